@@ -1,0 +1,104 @@
+//! `radiosity formfactors`: the form factor matrix of a scene, summarised and optionally as JSON.
+
+use anyhow::{Context, Result};
+
+use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix, FormFactorStats, Method};
+use radiosity::output::json::{write_form_factors, RunInfo};
+use radiosity::raytrace::Tracer;
+use radiosity::scene::{self, LoadOptions, Scene};
+
+use super::args::{FormFactorArgs, SceneArgs};
+use super::progress;
+
+/// Loads the scene named by `args`, printing its warnings to stderr.
+pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
+    let scene = scene::load(
+        &args.scene,
+        &LoadOptions {
+            patch_size: args.patch_size,
+        },
+    )?;
+    for w in &scene.warnings {
+        eprintln!("warning: {}: {w}", args.scene.display());
+    }
+    Ok(scene)
+}
+
+pub fn run(args: &FormFactorArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+    let est = &args.estimator;
+    let (matrix, stats, samples) = match est.method {
+        Method::Area => {
+            let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
+            let bar = progress::bar("form factors", scene.patches.len() as u64, args.quiet);
+            let (m, s) = compute(&scene, &estimator, &|| bar.inc(1));
+            bar.finish_and_clear();
+            (m, s, estimator.samples_per_pair())
+        }
+    };
+    print_summary(&scene, &matrix, &stats, samples, est.samples);
+    if let Some(path) = &args.json {
+        let run = RunInfo {
+            scene: &scene.name,
+            method: &est.method.to_string(),
+            samples,
+            seed: est.seed,
+        };
+        write_form_factors(path, &run, &scene, &matrix, &stats)
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote        {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_summary(
+    scene: &Scene,
+    m: &FormFactorMatrix,
+    s: &FormFactorStats,
+    samples: u32,
+    asked: u32,
+) {
+    let n = m.n();
+    let (lo, hi) = (0..n)
+        .map(|i| m.row_sum(i))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    println!("scene        {}", scene.name);
+    println!(
+        "patches      {} ({} warning{})",
+        n,
+        scene.warnings.len(),
+        if scene.warnings.len() == 1 { "" } else { "s" }
+    );
+    let note = if samples != asked {
+        format!(" (asked {asked}; rounded up to whole replicates)")
+    } else {
+        String::new()
+    };
+    println!("samples      {samples} point pairs per patch pair{note}");
+    println!(
+        "pairs        {} considered, {} culled (behind each other's plane), {} nonzero",
+        s.pairs, s.culled, s.nonzero
+    );
+    println!(
+        "rays         {} cast, {:.3} Mrays/s",
+        s.rays,
+        s.rays_per_second() / 1e6
+    );
+    println!("time         {:.3} s", s.seconds);
+    println!(
+        "stderr       largest {:.3e}, mean {:.3e}",
+        m.max_stderr(),
+        m.mean_stderr()
+    );
+    println!("row sums     min {lo:.6}, max {hi:.6}");
+    let bytes = m.memory_bytes();
+    println!(
+        "matrix       {} nonzero, {} bytes ({:.1} bytes per nonzero)",
+        m.nnz(),
+        bytes,
+        bytes as f64 / m.nnz().max(1) as f64
+    );
+}

@@ -1,0 +1,24 @@
+//! Subcommands: parse arguments (clap), run the library, print summaries. Only this layer turns
+//! errors into messages (anyhow) and exit codes.
+
+mod args;
+mod formfactors;
+mod progress;
+
+use anyhow::Result;
+use clap::Parser;
+
+use args::{Cli, Command};
+
+/// Parses the command line and runs the chosen subcommand.
+pub fn run() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Formfactors(a) => formfactors::run(&a),
+        Command::Version => {
+            println!("radiosity {}", env!("CARGO_PKG_VERSION"));
+            println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,141 @@
+//! The form factor pass: every ordered pair of patches, culled, estimated, gathered into rows.
+//!
+//! Rows are independent, so rayon runs over rows and each row is a pure function of (scene,
+//! row, method, samples, seed): bit-identical output for any thread count, and a row range is
+//! the natural unit for splitting the work across machines (DESIGN.md §6).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{Entry, Estimator, FormFactorMatrix};
+use crate::scene::{Patch, Scene};
+
+/// Settings of a form factor pass.
+#[derive(Clone, Debug)]
+pub struct FormFactorOptions {
+    /// Point pairs per patch pair (Monte Carlo).
+    pub samples: u32,
+    pub seed: u64,
+}
+
+impl Default for FormFactorOptions {
+    fn default() -> Self {
+        FormFactorOptions {
+            samples: DEFAULT_SAMPLES,
+            seed: 0,
+        }
+    }
+}
+
+/// Point pairs per patch pair when none is given: the error bar of the opposed unit squares
+/// (F = 0.19982) comes out near 3e-4 (measured), below the 1e-3 a user expects by default.
+pub const DEFAULT_SAMPLES: u32 = 4096;
+
+/// What a pass did: the counts a run summary prints.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FormFactorStats {
+    /// Ordered pairs (i, j), i ≠ j, considered.
+    pub pairs: u64,
+    /// Pairs skipped because one patch lies wholly behind the other's plane.
+    pub culled: u64,
+    /// Entries stored (estimate > 0).
+    pub nonzero: u64,
+    /// Occlusion rays cast.
+    pub rays: u64,
+    pub seconds: f64,
+}
+
+impl FormFactorStats {
+    /// Occlusion rays per second of wall time.
+    pub fn rays_per_second(&self) -> f64 {
+        if self.seconds > 0.0 {
+            self.rays as f64 / self.seconds
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Why a pair is skipped before any sampling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PairCull {
+    /// Both patches can see each other's front: estimate it.
+    Keep,
+    /// `j` lies wholly behind (or in) the plane of `i`, or `i` behind `j`'s.
+    Behind,
+}
+
+/// Decides whether patches `i` and `j` can exchange light at all.
+///
+/// A patch is behind another's plane when none of its corners is in front by more than a
+/// rounding tolerance relative to the pair's size; coplanar patches are culled this way too.
+pub fn cull(pi: &Patch, pj: &Patch) -> PairCull {
+    let tol = 1e-6 * (pi.centroid.distance(pj.centroid) + pi.longest_edge() + pj.longest_edge());
+    let in_front =
+        |from: &Patch, to: &Patch| to.vertices.iter().any(|&v| from.plane_distance(v) > tol);
+    if in_front(pi, pj) && in_front(pj, pi) {
+        PairCull::Keep
+    } else {
+        PairCull::Behind
+    }
+}
+
+/// Runs `estimator` over every pair of `scene` that passes [`cull`], calling `row_done` once
+/// per finished row (for progress bars).
+pub fn compute(
+    scene: &Scene,
+    estimator: &dyn Estimator,
+    row_done: &(dyn Fn() + Sync),
+) -> (FormFactorMatrix, FormFactorStats) {
+    let start = Instant::now();
+    let n = scene.patches.len();
+    let culled = AtomicU64::new(0);
+    let rays = AtomicU64::new(0);
+    let rows: Vec<Vec<Entry>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (row, row_culled, row_rays) = compute_row(scene, estimator, i);
+            culled.fetch_add(row_culled, Ordering::Relaxed);
+            rays.fetch_add(row_rays, Ordering::Relaxed);
+            row_done();
+            row
+        })
+        .collect();
+    let matrix = FormFactorMatrix::from_rows(rows);
+    let stats = FormFactorStats {
+        pairs: (n as u64) * (n as u64).saturating_sub(1),
+        culled: culled.into_inner(),
+        nonzero: matrix.nnz() as u64,
+        rays: rays.into_inner(),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    (matrix, stats)
+}
+
+/// One row: the entries, the pairs culled and the rays cast.
+fn compute_row(scene: &Scene, estimator: &dyn Estimator, i: usize) -> (Vec<Entry>, u64, u64) {
+    let pi = &scene.patches[i];
+    let mut row = Vec::new();
+    let (mut culled, mut rays) = (0, 0);
+    for (j, pj) in scene.patches.iter().enumerate() {
+        if j == i {
+            continue;
+        }
+        if cull(pi, pj) == PairCull::Behind {
+            culled += 1;
+            continue;
+        }
+        let e = estimator.estimate(i, j);
+        rays += e.rays;
+        if e.value > 0.0 {
+            row.push(Entry {
+                j: j as u32,
+                value: e.value as f32,
+                stderr: e.stderr as f32,
+            });
+        }
+    }
+    (row, culled, rays)
+}

@@ -1,0 +1,202 @@
+//! The sparse form factor matrix: compressed sparse rows with an error bar on every entry.
+//!
+//! Row `i` holds the nonzero `F_ij` (fraction of the power leaving patch `i` that arrives at
+//! patch `j`, DESIGN.md §2) with `u32` column indices, `f32` values and `f32` standard errors.
+//! Row sums and their standard errors are accumulated in `f64`.
+
+/// One estimated entry of a row: column, value and its standard error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Entry {
+    pub j: u32,
+    pub value: f32,
+    /// Standard error of `value`; NaN where the estimator gives none (a hemicube with one
+    /// sample point), 0 where the value is exact.
+    pub stderr: f32,
+}
+
+/// Compressed sparse rows of `F`, square, `n × n`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FormFactorMatrix {
+    n: usize,
+    row_start: Vec<usize>,
+    cols: Vec<u32>,
+    values: Vec<f32>,
+    stderrs: Vec<f32>,
+    row_sums: Vec<f64>,
+    row_sum_stderrs: Vec<f64>,
+}
+
+impl FormFactorMatrix {
+    /// Builds the matrix from one vector of entries per row, each sorted by column.
+    ///
+    /// # Panics
+    /// If a row is not strictly sorted by column or names a column `>= rows.len()`.
+    #[track_caller]
+    pub fn from_rows(rows: Vec<Vec<Entry>>) -> FormFactorMatrix {
+        let n = rows.len();
+        let nnz: usize = rows.iter().map(Vec::len).sum();
+        let mut m = FormFactorMatrix {
+            n,
+            row_start: Vec::with_capacity(n + 1),
+            cols: Vec::with_capacity(nnz),
+            values: Vec::with_capacity(nnz),
+            stderrs: Vec::with_capacity(nnz),
+            row_sums: Vec::with_capacity(n),
+            row_sum_stderrs: Vec::with_capacity(n),
+        };
+        m.row_start.push(0);
+        for row in rows {
+            assert!(
+                row.windows(2).all(|w| w[0].j < w[1].j),
+                "row entries must be sorted by column"
+            );
+            let mut sum = 0.0f64;
+            let mut var = 0.0f64;
+            for e in &row {
+                assert!((e.j as usize) < n, "column {} out of range {n}", e.j);
+                m.cols.push(e.j);
+                m.values.push(e.value);
+                m.stderrs.push(e.stderr);
+                sum += e.value as f64;
+                if e.stderr.is_finite() {
+                    var += (e.stderr as f64).powi(2);
+                }
+            }
+            m.row_sums.push(sum);
+            m.row_sum_stderrs.push(var.sqrt());
+            m.row_start.push(m.cols.len());
+        }
+        m
+    }
+
+    /// Number of patches (rows and columns).
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of stored nonzero entries.
+    pub fn nnz(&self) -> usize {
+        self.cols.len()
+    }
+
+    /// Columns, values and standard errors of row `i`.
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f32], &[f32]) {
+        let (a, b) = (self.row_start[i], self.row_start[i + 1]);
+        (&self.cols[a..b], &self.values[a..b], &self.stderrs[a..b])
+    }
+
+    /// Iterates over the entries of row `i`.
+    pub fn row_entries(&self, i: usize) -> impl Iterator<Item = Entry> + '_ {
+        let (c, v, s) = self.row(i);
+        c.iter()
+            .zip(v)
+            .zip(s)
+            .map(|((&j, &value), &stderr)| Entry { j, value, stderr })
+    }
+
+    /// `F_ij` (0 where not stored).
+    pub fn get(&self, i: usize, j: usize) -> f32 {
+        self.entry(i, j).map_or(0.0, |e| e.value)
+    }
+
+    /// The stored entry `(i, j)`, if any.
+    pub fn entry(&self, i: usize, j: usize) -> Option<Entry> {
+        let (c, v, s) = self.row(i);
+        c.binary_search(&(j as u32)).ok().map(|k| Entry {
+            j: j as u32,
+            value: v[k],
+            stderr: s[k],
+        })
+    }
+
+    /// `Σ_j F_ij`, accumulated in f64.
+    pub fn row_sum(&self, i: usize) -> f64 {
+        self.row_sums[i]
+    }
+
+    /// Standard error of the row sum (entries' errors combined as independent).
+    pub fn row_sum_stderr(&self, i: usize) -> f64 {
+        self.row_sum_stderrs[i]
+    }
+
+    /// `y = F x` in f64.
+    ///
+    /// # Panics
+    /// If `x` or `y` is not of length `n`.
+    #[track_caller]
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.n && y.len() == self.n, "dimension mismatch");
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi = self.row_dot(i, x);
+        }
+    }
+
+    /// `Σ_j F_ij x_j` for one row, in f64.
+    #[inline]
+    pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (c, v, _) = self.row(i);
+        c.iter()
+            .zip(v)
+            .map(|(&j, &f)| f as f64 * x[j as usize])
+            .sum()
+    }
+
+    /// Bytes held by the matrix's arrays.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.row_start.capacity() * size_of::<usize>()
+            + self.cols.capacity() * size_of::<u32>()
+            + (self.values.capacity() + self.stderrs.capacity()) * size_of::<f32>()
+            + (self.row_sums.capacity() + self.row_sum_stderrs.capacity()) * size_of::<f64>()
+    }
+
+    /// Largest standard error over all entries (NaN entries ignored).
+    pub fn max_stderr(&self) -> f32 {
+        self.stderrs
+            .iter()
+            .copied()
+            .filter(|s| s.is_finite())
+            .fold(0.0, f32::max)
+    }
+
+    /// Mean standard error over the stored entries (NaN entries ignored).
+    pub fn mean_stderr(&self) -> f64 {
+        let (sum, count) = self
+            .stderrs
+            .iter()
+            .filter(|s| s.is_finite())
+            .fold((0.0f64, 0usize), |(s, c), &e| (s + e as f64, c + 1));
+        if count == 0 {
+            0.0
+        } else {
+            sum / count as f64
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn e(j: u32, value: f32, stderr: f32) -> Entry {
+        Entry { j, value, stderr }
+    }
+
+    #[test]
+    fn rows_sums_and_products() {
+        let m = FormFactorMatrix::from_rows(vec![
+            vec![e(1, 0.25, 0.01), e(2, 0.5, 0.02)],
+            vec![],
+            vec![e(0, 1.0, 0.0)],
+        ]);
+        assert_eq!(m.nnz(), 3);
+        assert_eq!(m.get(0, 2), 0.5);
+        assert_eq!(m.get(1, 0), 0.0);
+        assert!((m.row_sum(0) - 0.75).abs() < 1e-12);
+        assert!((m.row_sum_stderr(0) - (0.0005f64).sqrt()).abs() < 1e-6);
+        let mut y = [0.0; 3];
+        m.mul_vec(&[1.0, 2.0, 4.0], &mut y);
+        assert_eq!(y, [2.5, 0.0, 1.0]);
+    }
+}

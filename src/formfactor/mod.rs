@@ -1,0 +1,61 @@
+//! Form factors: the estimators, the pass over all patch pairs, and the sparse matrix.
+//!
+//! `F_ij` is the fraction of the power leaving patch `i` (diffusely) that arrives at patch
+//! `j` (DESIGN.md §2). Every estimator implements [`Estimator`] for one pair; [`compute`] runs
+//! one over all pairs that can exchange light (rayon over rows), and [`FormFactorMatrix`]
+//! stores the result with an error bar on every entry.
+
+mod compute;
+pub mod matrix;
+mod montecarlo;
+
+pub use compute::{compute, cull, FormFactorOptions, FormFactorStats, PairCull, DEFAULT_SAMPLES};
+pub use matrix::{Entry, FormFactorMatrix};
+pub use montecarlo::AreaSampling;
+
+use std::fmt;
+use std::str::FromStr;
+
+/// One estimated form factor with its standard error and the rays it cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    pub value: f64,
+    /// Standard error of `value` (NaN if the estimator cannot give one).
+    pub stderr: f64,
+    pub rays: u64,
+}
+
+/// An estimator of `F_ij` for one pair of patches that passed culling.
+pub trait Estimator: Sync {
+    /// The name written to JSON as `"method"`.
+    fn name(&self) -> &'static str;
+    /// Estimates `F_ij` (`i ≠ j`).
+    fn estimate(&self, i: usize, j: usize) -> Estimate;
+}
+
+/// The form factor methods selectable with `--method`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Area-to-area Monte Carlo with occlusion rays (DESIGN.md §3 estimator 1).
+    Area,
+}
+
+impl FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Method, String> {
+        match s {
+            "area" => Ok(Method::Area),
+            other => Err(format!(
+                "unknown form factor method '{other}' (known: area)"
+            )),
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Method::Area => "area",
+        })
+    }
+}

@@ -1,0 +1,110 @@
+//! The form factor JSON file (`radiosity formfactors --json`), schema in the README.
+
+use std::io::{self, Write};
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::write_atomically;
+use crate::formfactor::{FormFactorMatrix, FormFactorStats};
+use crate::scene::Scene;
+
+#[derive(Serialize)]
+struct PatchRecord<'a> {
+    id: u32,
+    object: &'a str,
+    face: u32,
+    area: f64,
+    centroid: [f32; 3],
+    normal: [f32; 3],
+    reflectance: [f32; 3],
+    emission: [f32; 3],
+}
+
+#[derive(Serialize)]
+struct FormFactorRecord {
+    i: u32,
+    j: u32,
+    value: f32,
+    /// `null` where the estimator gives no error bar.
+    stderr: Option<f32>,
+}
+
+#[derive(Serialize)]
+struct StatsRecord {
+    pairs: u64,
+    culled: u64,
+    rays: u64,
+    seconds: f64,
+}
+
+#[derive(Serialize)]
+struct FormFactorFile<'a> {
+    scene: &'a str,
+    method: &'a str,
+    samples: u32,
+    seed: u64,
+    patches: Vec<PatchRecord<'a>>,
+    form_factors: Vec<FormFactorRecord>,
+    stats: StatsRecord,
+}
+
+/// What the JSON file records about the run besides the matrix.
+pub struct RunInfo<'a> {
+    pub scene: &'a str,
+    pub method: &'a str,
+    pub samples: u32,
+    pub seed: u64,
+}
+
+/// Writes the patches and the nonzero form factors of `matrix` to `path`, atomically.
+pub fn write_form_factors(
+    path: &Path,
+    run: &RunInfo,
+    scene: &Scene,
+    matrix: &FormFactorMatrix,
+    stats: &FormFactorStats,
+) -> io::Result<()> {
+    let patches = scene
+        .patches
+        .iter()
+        .map(|p| PatchRecord {
+            id: p.id,
+            object: scene.object_name(p),
+            face: p.face,
+            area: p.area,
+            centroid: p.centroid.to_array(),
+            normal: p.normal.to_array(),
+            reflectance: p.reflectance,
+            emission: p.emission,
+        })
+        .collect();
+    let form_factors = (0..matrix.n())
+        .flat_map(|i| {
+            matrix.row_entries(i).map(move |e| FormFactorRecord {
+                i: i as u32,
+                j: e.j,
+                value: e.value,
+                stderr: e.stderr.is_finite().then_some(e.stderr),
+            })
+        })
+        .collect();
+    let file = FormFactorFile {
+        scene: run.scene,
+        method: run.method,
+        samples: run.samples,
+        seed: run.seed,
+        patches,
+        form_factors,
+        stats: StatsRecord {
+            pairs: stats.pairs,
+            culled: stats.culled,
+            rays: stats.rays,
+            seconds: stats.seconds,
+        },
+    };
+    write_atomically(path, |w| {
+        serde_json::to_writer(&mut *w, &file).map_err(io::Error::other)?;
+        w.write_all(b"\n")
+    })
+}

@@ -1,0 +1,78 @@
+//! Scenes: OBJ + MTL input turned into patches, the unit of the radiosity system.
+//!
+//! [`load`] reads a Wavefront OBJ with `tobj`, checks every material and vertex, splits faces
+//! into [`Patch`]es (whole faces by default, smaller with `patch_size`) and collects the
+//! warnings a user should see. Everything downstream (ray tracing, form factors, solve,
+//! rendering) reads the [`Scene`] only.
+
+mod error;
+mod obj;
+mod patch;
+mod subdivide;
+
+pub use error::{SceneError, Warning};
+pub use obj::{load, LoadOptions};
+pub use patch::{polygon_frame, Patch};
+pub use subdivide::subdivide;
+
+use glam::Vec3;
+
+/// Patches with the names of the objects they came from.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// Where the scene came from (a path, or a generator's name).
+    pub name: String,
+    /// Object names, indexed by [`Patch::object`].
+    pub objects: Vec<String>,
+    pub patches: Vec<Patch>,
+    /// Things the loader fixed or skipped, for the run summary.
+    pub warnings: Vec<Warning>,
+}
+
+impl Scene {
+    /// A scene from ready-made patches (ids are reassigned to their index).
+    pub fn from_patches(name: &str, objects: Vec<String>, mut patches: Vec<Patch>) -> Scene {
+        for (k, p) in patches.iter_mut().enumerate() {
+            p.id = k as u32;
+        }
+        Scene {
+            name: name.to_string(),
+            objects,
+            patches,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// Axis-aligned bounds `(min, max)` of all patch corners.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for v in self.patches.iter().flat_map(|p| &p.vertices) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        (lo, hi)
+    }
+
+    /// Length of the bounding box diagonal: the scene's length scale.
+    pub fn scale(&self) -> f32 {
+        let (lo, hi) = self.bounds();
+        if lo.x.is_finite() {
+            (hi - lo).length()
+        } else {
+            0.0
+        }
+    }
+
+    /// Name of the object patch `p` belongs to.
+    pub fn object_name(&self, p: &Patch) -> &str {
+        self.objects
+            .get(p.object as usize)
+            .map_or("", String::as_str)
+    }
+
+    /// True if any patch emits.
+    pub fn has_emitters(&self) -> bool {
+        self.patches.iter().any(Patch::is_emitter)
+    }
+}

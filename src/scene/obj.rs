@@ -1,0 +1,455 @@
+//! Reads Wavefront OBJ + MTL into a [`Scene`]: validation, materials, faces to patches.
+//!
+//! `tobj` does the parsing. Before it runs, a line scan of the OBJ and each MTL checks what
+//! `tobj` would report without a location (vertex coordinates, face indices, colour lines), so
+//! every error names the file and line. Materials map `Kd` to reflectance ρ (each channel in
+//! [0, 1)) and `Ke` to emitted radiance.
+
+use std::cell::RefCell;
+use std::fs;
+use std::io::BufReader;
+use std::path::Path;
+
+use glam::Vec3;
+
+use super::error::{SceneError, Warning};
+use super::patch::{polygon_frame, Patch};
+use super::subdivide::{patch_count, subdivide};
+use super::Scene;
+
+/// How faces become patches.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// Split faces until no patch edge is longer than this (scene units); `None` keeps every
+    /// face whole.
+    pub patch_size: Option<f32>,
+}
+
+/// Most patches a load may make (about 8·10¹² form factor pairs): a guard against a typo in
+/// `--patch-size`.
+const MAX_PATCHES: u64 = 4_000_000;
+
+/// Grey reflectance for faces without a material or materials without `Kd`.
+const DEFAULT_REFLECTANCE: [f32; 3] = [0.5; 3];
+
+/// A material after validation.
+#[derive(Clone, Debug)]
+struct Surface {
+    reflectance: [f32; 3],
+    emission: [f32; 3],
+}
+
+/// Loads `path` (OBJ, with the MTL files it names) into patches.
+pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+    if let Some(size) = options.patch_size {
+        if !(size.is_finite() && size > 0.0) {
+            return Err(SceneError::PatchSize {
+                path: path.into(),
+                value: size,
+            });
+        }
+    }
+    let text = fs::read_to_string(path).map_err(|source| SceneError::Io {
+        path: path.into(),
+        source,
+    })?;
+    scan_obj(path, &text)?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mtl_error = RefCell::new(None);
+    let loaded = tobj::load_obj_buf(
+        &mut BufReader::new(text.as_bytes()),
+        &tobj::LoadOptions {
+            triangulate: false,
+            single_index: false,
+            ignore_points: true,
+            ignore_lines: true,
+        },
+        |mtl| load_mtl(&dir.join(mtl), &mtl_error),
+    );
+    if let Some(e) = mtl_error.into_inner() {
+        return Err(e);
+    }
+    let (models, materials) = loaded.map_err(|e| SceneError::Parse {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
+    let materials = materials.map_err(|e| SceneError::Parse {
+        path: path.into(),
+        message: format!("materials: {e}"),
+    })?;
+    let mut warnings = Vec::new();
+    let surfaces = validate_materials(path, &materials, &mut warnings)?;
+    build_scene(path, &models, &surfaces, options, warnings)
+}
+
+/// Loads one MTL file for `tobj`, after a line scan; errors are kept in `slot` with the path.
+fn load_mtl(path: &Path, slot: &RefCell<Option<SceneError>>) -> tobj::MTLLoadResult {
+    let fail = |e: SceneError| {
+        slot.borrow_mut().get_or_insert(e);
+        Err(tobj::LoadError::OpenFileFailed)
+    };
+    let text = match fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(source) => {
+            return fail(SceneError::Io {
+                path: path.into(),
+                source,
+            })
+        }
+    };
+    if let Err(e) = scan_mtl(path, &text) {
+        return fail(e);
+    }
+    tobj::load_mtl_buf(&mut BufReader::new(text.as_bytes()))
+}
+
+fn syntax(path: &Path, line: usize, message: String) -> SceneError {
+    SceneError::Syntax {
+        path: path.into(),
+        line,
+        message,
+    }
+}
+
+/// Checks vertex lines (three finite numbers) and face lines (in-range indices, ≥ 3 corners).
+fn scan_obj(path: &Path, text: &str) -> Result<(), SceneError> {
+    let mut vertices = 0i64;
+    for (k, raw) in text.lines().enumerate() {
+        let line = k + 1;
+        let mut words = raw.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let coords: Vec<&str> = words.collect();
+                if coords.len() < 3 {
+                    return Err(syntax(path, line, "vertex needs three coordinates".into()));
+                }
+                for c in &coords[..3] {
+                    match c.parse::<f32>() {
+                        Ok(x) if x.is_finite() => {}
+                        Ok(_) => {
+                            return Err(syntax(
+                                path,
+                                line,
+                                format!("vertex coordinate '{c}' is not finite"),
+                            ))
+                        }
+                        Err(_) => {
+                            return Err(syntax(
+                                path,
+                                line,
+                                format!("vertex coordinate '{c}' is not a number"),
+                            ))
+                        }
+                    }
+                }
+                vertices += 1;
+            }
+            Some("f") => {
+                let corners: Vec<&str> = words.collect();
+                if corners.len() < 3 {
+                    return Err(syntax(
+                        path,
+                        line,
+                        "face needs at least three corners".into(),
+                    ));
+                }
+                for c in corners {
+                    let index = c.split('/').next().unwrap_or("");
+                    let ok = index
+                        .parse::<i64>()
+                        .ok()
+                        .filter(|&i| i != 0 && i <= vertices && i >= -vertices);
+                    if ok.is_none() {
+                        return Err(syntax(
+                            path,
+                            line,
+                            format!(
+                                "face corner '{c}' does not name one of the {vertices} vertices defined so far"
+                            ),
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Checks that colour lines of an MTL file hold three numbers.
+fn scan_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
+    for (k, raw) in text.lines().enumerate() {
+        let mut words = raw.split_whitespace();
+        if let Some(key @ ("Kd" | "Ke" | "Ka" | "Ks")) = words.next() {
+            let values: Vec<&str> = words.collect();
+            let bad = values.len() < 3 || values[..3].iter().any(|v| v.parse::<f32>().is_err());
+            if bad {
+                return Err(syntax(
+                    path,
+                    k + 1,
+                    format!("{key} needs three numbers, got '{}'", values.join(" ")),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Maps `Kd` to ρ and `Ke` to emitted radiance, rejecting values no physical surface has.
+fn validate_materials(
+    path: &Path,
+    materials: &[tobj::Material],
+    warnings: &mut Vec<Warning>,
+) -> Result<Vec<Surface>, SceneError> {
+    let fail = |m: &tobj::Material, message: String| SceneError::Material {
+        path: path.into(),
+        material: m.name.clone(),
+        message,
+    };
+    materials
+        .iter()
+        .map(|m| {
+            let reflectance = match m.diffuse {
+                Some(kd) => {
+                    if let Some(c) = kd.iter().find(|c| !(**c >= 0.0 && **c < 1.0)) {
+                        return Err(fail(
+                            m,
+                            format!("Kd component {c} is outside [0, 1): a surface cannot reflect more than it receives"),
+                        ));
+                    }
+                    kd
+                }
+                None => {
+                    warnings.push(Warning::NoDiffuse {
+                        material: m.name.clone(),
+                    });
+                    DEFAULT_REFLECTANCE
+                }
+            };
+            let emission = m.emissive.unwrap_or([0.0; 3]);
+            if let Some(c) = emission.iter().find(|c| !(c.is_finite() && **c >= 0.0)) {
+                return Err(fail(
+                    m,
+                    format!("Ke component {c} must be finite and non-negative"),
+                ));
+            }
+            Ok(Surface {
+                reflectance,
+                emission,
+            })
+        })
+        .collect()
+}
+
+/// One face's corners, after duplicate consecutive corners are dropped.
+fn face_corners(mesh: &tobj::Mesh, start: usize, arity: usize) -> Vec<Vec3> {
+    let mut out: Vec<Vec3> = Vec::with_capacity(arity);
+    for &idx in &mesh.indices[start..start + arity] {
+        let k = 3 * idx as usize;
+        let v = Vec3::new(
+            mesh.positions[k],
+            mesh.positions[k + 1],
+            mesh.positions[k + 2],
+        );
+        if out.last() != Some(&v) {
+            out.push(v);
+        }
+    }
+    if out.len() > 1 && out.first() == out.last() {
+        out.pop();
+    }
+    out
+}
+
+fn build_scene(
+    path: &Path,
+    models: &[tobj::Model],
+    surfaces: &[Surface],
+    options: &LoadOptions,
+    mut warnings: Vec<Warning>,
+) -> Result<Scene, SceneError> {
+    let mut objects = Vec::with_capacity(models.len());
+    let mut polygons: Vec<(u32, u32, Vec<Vec3>, &Surface)> = Vec::new();
+    let grey = Surface {
+        reflectance: DEFAULT_REFLECTANCE,
+        emission: [0.0; 3],
+    };
+    for (object, model) in models.iter().enumerate() {
+        let name = if model.name.is_empty() {
+            format!("object{object}")
+        } else {
+            model.name.clone()
+        };
+        let mesh = &model.mesh;
+        let surface = match mesh.material_id.and_then(|m| surfaces.get(m)) {
+            Some(s) => s,
+            None => &grey,
+        };
+        let arities: Vec<usize> = if mesh.face_arities.is_empty() {
+            vec![3; mesh.indices.len() / 3]
+        } else {
+            mesh.face_arities.iter().map(|&a| a as usize).collect()
+        };
+        if mesh.material_id.is_none() && !arities.is_empty() {
+            warnings.push(Warning::NoMaterial {
+                object: name.clone(),
+                faces: arities.len(),
+            });
+        }
+        let mut start = 0;
+        for (face, &arity) in arities.iter().enumerate() {
+            let corners = face_corners(mesh, start, arity);
+            start += arity;
+            for poly in split_face(corners, &name, face, &mut warnings) {
+                polygons.push((object as u32, face as u32, poly, surface));
+            }
+        }
+        objects.push(name);
+    }
+    if polygons.is_empty() {
+        return Err(SceneError::Empty { path: path.into() });
+    }
+    if let Some(size) = options.patch_size {
+        let count: u64 = polygons.iter().map(|p| patch_count(&p.2, size)).sum();
+        if count > MAX_PATCHES {
+            return Err(SceneError::TooManyPatches {
+                path: path.into(),
+                size,
+                count,
+                limit: MAX_PATCHES,
+            });
+        }
+    }
+    let mut patches = Vec::new();
+    for (object, face, poly, s) in polygons {
+        let pieces = match options.patch_size {
+            Some(size) => subdivide(&poly, size),
+            None => vec![poly],
+        };
+        for piece in pieces {
+            let id = patches.len() as u32;
+            if let Some(p) = Patch::new(id, object, face, piece, s.reflectance, s.emission) {
+                patches.push(p);
+            }
+        }
+    }
+    let mut scene = Scene {
+        name: path.display().to_string(),
+        objects,
+        patches,
+        warnings,
+    };
+    if !scene.has_emitters() {
+        scene.warnings.push(Warning::NoEmitters);
+    }
+    Ok(scene)
+}
+
+/// Relative tolerance for planarity and zero area, against the face's size.
+const FLAT_TOLERANCE: f64 = 1e-4;
+
+/// Splits a face into planar convex polygons, warning about what had to be fixed.
+fn split_face(
+    corners: Vec<Vec3>,
+    object: &str,
+    face: usize,
+    warnings: &mut Vec<Warning>,
+) -> Vec<Vec<Vec3>> {
+    let zero = || Warning::ZeroAreaFace {
+        object: object.to_string(),
+        face,
+    };
+    let Some((area, normal, centroid)) = polygon_frame(&corners) else {
+        warnings.push(zero());
+        return Vec::new();
+    };
+    let size = diameter(&corners);
+    if area <= (FLAT_TOLERANCE * size).powi(2) * 1e-2 {
+        warnings.push(zero());
+        return Vec::new();
+    }
+    if corners.len() == 3 {
+        return vec![corners];
+    }
+    let off_plane = corners
+        .iter()
+        .map(|v| ((*v - centroid).dot(normal) as f64).abs())
+        .fold(0.0, f64::max);
+    if off_plane > FLAT_TOLERANCE * size {
+        warnings.push(Warning::NonPlanar {
+            object: object.to_string(),
+            face,
+        });
+        return fan(&corners);
+    }
+    if is_convex(&corners, normal) {
+        return vec![corners];
+    }
+    warnings.push(Warning::NonConvex {
+        object: object.to_string(),
+        face,
+    });
+    ear_clip(&corners, normal)
+}
+
+fn diameter(v: &[Vec3]) -> f64 {
+    let mut d = 0.0f64;
+    for a in v {
+        for b in v {
+            d = d.max(a.distance(*b) as f64);
+        }
+    }
+    d
+}
+
+fn fan(v: &[Vec3]) -> Vec<Vec<Vec3>> {
+    (1..v.len() - 1)
+        .map(|k| vec![v[0], v[k], v[k + 1]])
+        .filter(|t| polygon_frame(t).is_some())
+        .collect()
+}
+
+/// True if every corner turns the same way as `normal` (collinear corners allowed).
+fn is_convex(v: &[Vec3], normal: Vec3) -> bool {
+    let n = v.len();
+    (0..n).all(|k| {
+        let a = v[k];
+        let b = v[(k + 1) % n];
+        let c = v[(k + 2) % n];
+        let turn = (b - a).cross(c - b).dot(normal);
+        turn >= -1e-6 * (b - a).length() * (c - b).length()
+    })
+}
+
+/// Ear-clipping triangulation of a planar simple polygon with front normal `normal`.
+fn ear_clip(v: &[Vec3], normal: Vec3) -> Vec<Vec<Vec3>> {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    let mut out = Vec::new();
+    let turn = |a: Vec3, b: Vec3, c: Vec3| (b - a).cross(c - b).dot(normal);
+    let inside = |p: Vec3, a: Vec3, b: Vec3, c: Vec3| {
+        turn(a, b, p) > 0.0 && turn(b, c, p) > 0.0 && turn(c, a, p) > 0.0
+    };
+    while idx.len() > 3 {
+        let n = idx.len();
+        let ear = (0..n).find(|&k| {
+            let (a, b, c) = (v[idx[(k + n - 1) % n]], v[idx[k]], v[idx[(k + 1) % n]]);
+            turn(a, b, c) > 0.0
+                && idx
+                    .iter()
+                    .all(|&q| [a, b, c].contains(&v[q]) || !inside(v[q], a, b, c))
+        });
+        match ear {
+            Some(k) => {
+                out.push(vec![
+                    v[idx[(k + n - 1) % n]],
+                    v[idx[k]],
+                    v[idx[(k + 1) % n]],
+                ]);
+                idx.remove(k);
+            }
+            None => return fan(v), // self-intersecting: fall back to a fan
+        }
+    }
+    out.push(idx.iter().map(|&k| v[k]).collect());
+    out
+}

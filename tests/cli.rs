@@ -1,0 +1,135 @@
+//! The command line: summaries, JSON output, exit codes, determinism across thread counts.
+
+use std::fs;
+
+use serde_json::Value;
+
+use crate::support::{run_cli, scene_path};
+
+fn json_without_timing(path: &std::path::Path) -> Value {
+    let mut v: Value =
+        serde_json::from_str(&fs::read_to_string(path).expect("json")).expect("parses");
+    v["stats"]
+        .as_object_mut()
+        .expect("stats")
+        .remove("seconds")
+        .expect("seconds recorded");
+    v
+}
+
+#[test]
+fn formfactors_json_has_the_documented_schema() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("ff.json");
+    let scene = scene_path("parallel-squares");
+    let o = run_cli(
+        &[
+            "formfactors",
+            scene.to_str().expect("utf8"),
+            "--samples",
+            "512",
+            "--seed",
+            "7",
+            "--json",
+            out.to_str().expect("utf8"),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for key in [
+        "patches", "pairs", "culled", "rays", "Mrays/s", "stderr", "row sums",
+    ] {
+        assert!(stdout.contains(key), "summary lacks {key}: {stdout}");
+    }
+    let v: Value = serde_json::from_str(&fs::read_to_string(&out).expect("json")).expect("parses");
+    assert_eq!(v["method"], "area");
+    assert_eq!(v["samples"], 512);
+    assert_eq!(v["seed"], 7);
+    let p = &v["patches"][1];
+    assert_eq!(p["object"], "top");
+    assert_eq!(p["normal"][2], -1.0);
+    assert_eq!(p["area"], 1.0);
+    let ff = v["form_factors"].as_array().expect("array");
+    assert_eq!(ff.len(), 2);
+    assert!((ff[0]["value"].as_f64().expect("value") - 0.19982).abs() < 0.01);
+    assert!(ff[0]["stderr"].as_f64().expect("stderr") > 0.0);
+    assert_eq!(v["stats"]["pairs"], 2);
+    assert_eq!(v["stats"]["rays"], 1024);
+}
+
+#[test]
+fn output_is_identical_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = scene_path("cornell-box");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("ff{threads}.json"));
+        let o = run_cli(
+            &[
+                "formfactors",
+                scene.to_str().expect("utf8"),
+                "--patch-size",
+                "150",
+                "--samples",
+                "64",
+                "--quiet",
+                "--json",
+                out.to_str().expect("utf8"),
+            ],
+            &[("RAYON_NUM_THREADS", threads)],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        outputs.push(json_without_timing(&out));
+    }
+    assert!(outputs[0]["form_factors"].as_array().expect("ff").len() > 1000);
+    assert_eq!(outputs[0], outputs[1]);
+}
+
+#[test]
+fn bad_input_exits_nonzero_with_a_message_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bad = dir.path().join("bad.obj");
+    fs::write(&bad, "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n").expect("write");
+    let out = dir.path().join("out.json");
+    let o = run_cli(
+        &[
+            "formfactors",
+            bad.to_str().expect("utf8"),
+            "--json",
+            out.to_str().expect("utf8"),
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("bad.obj:2") && stderr.contains("not finite"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!out.exists());
+    assert_eq!(
+        fs::read_dir(dir.path()).expect("dir").count(),
+        1,
+        "no temporary files left"
+    );
+}
+
+#[test]
+fn warnings_are_counted_in_the_summary() {
+    let scene = scene_path("cornell-box");
+    let o = run_cli(
+        &[
+            "formfactors",
+            scene.to_str().expect("utf8"),
+            "--samples",
+            "16",
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(1 warning)"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("red_wall"));
+}
