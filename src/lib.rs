@@ -1,8 +1,14 @@
 //! radiosity: form factors by Monte Carlo ray tracing (Embree 4) and hemicubes, sparse
 //! iterative solvers, and HDR OpenEXR output for diffuse scenes.
+//!
+//! The modules follow the pipeline: [`scene`] (OBJ → patches) → [`sampling`] and
+//! [`raytrace`] (points and visibility) → [`formfactor`] (the sparse matrix with error bars)
+//! → `solve` (radiosity per patch) → [`render`] and [`output`] (images and files).
 
 pub mod formfactor;
 pub mod output;
 pub mod raytrace;
+pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod solve;

@@ -2,6 +2,9 @@
 
 mod support;
 
+mod bake;
 mod cli;
 mod formfactors;
+mod render;
 mod scene_input;
+mod solve;

@@ -21,6 +21,8 @@ pub struct Cli {
 pub enum Command {
     /// Compute the form factor matrix of a scene, with an error bar on every entry.
     Formfactors(FormFactorArgs),
+    /// Form factors, solve and render: write the lit scene as HDR OpenEXR.
+    Bake(Box<BakeArgs>),
     /// Print the version and which Embree library the build linked.
     Version,
 }
@@ -62,4 +64,171 @@ pub struct FormFactorArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// A vector argument written `x,y,z`.
+#[derive(Clone, Copy, Debug)]
+pub struct Vec3Arg(pub glam::Vec3);
+
+impl std::str::FromStr for Vec3Arg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Vec3Arg, String> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let nums: Result<Vec<f32>, _> = parts.iter().map(|p| p.parse::<f32>()).collect();
+        match nums {
+            Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+                Ok(Vec3Arg(glam::Vec3::new(v[0], v[1], v[2])))
+            }
+            _ => Err(format!("expected three finite numbers x,y,z, got '{s}'")),
+        }
+    }
+}
+
+/// `--start`: `e` (emission), `zero`, or a constant such as `0.5`.
+#[derive(Clone, Copy, Debug)]
+pub struct StartArg(pub radiosity::solve::Start);
+
+impl std::str::FromStr for StartArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<StartArg, String> {
+        use radiosity::solve::Start;
+        match s {
+            "e" | "emission" => Ok(StartArg(Start::Emission)),
+            "zero" | "0" => Ok(StartArg(Start::Zero)),
+            other => match other.parse::<f64>() {
+                Ok(c) if c.is_finite() => Ok(StartArg(Start::Constant(c))),
+                _ => Err(format!("expected e, zero or a number, got '{other}'")),
+            },
+        }
+    }
+}
+
+/// Extra EXR layers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Layer {
+    /// `direct`, `bounce1` … `bounceK`, `rest`: they add up to the full image.
+    Bounces,
+    /// The patch id per pixel (`patch.id`, u32).
+    Patch,
+    /// Propagated standard error of the radiance.
+    Stderr,
+}
+
+/// `--shading`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShadingArg {
+    Flat,
+    Smooth,
+}
+
+impl From<ShadingArg> for radiosity::render::Shading {
+    fn from(s: ShadingArg) -> Self {
+        match s {
+            ShadingArg::Flat => radiosity::render::Shading::Flat,
+            ShadingArg::Smooth => radiosity::render::Shading::Smooth,
+        }
+    }
+}
+
+/// Camera and image size.
+#[derive(Args, Clone)]
+pub struct CameraArgs {
+    /// Camera position x,y,z (with --target; default: the scene's camera file, else a view
+    /// framing the scene).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub eye: Option<Vec3Arg>,
+    /// Point the camera looks at.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub target: Option<Vec3Arg>,
+    /// Up direction (default 0,1,0).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub up: Option<Vec3Arg>,
+    /// Vertical field of view in degrees (default 40, or the camera file's).
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f32>,
+    /// Image width in pixels (default 512, or the camera file's).
+    #[arg(long, value_name = "W")]
+    pub width: Option<u32>,
+    /// Image height in pixels.
+    #[arg(long, value_name = "H")]
+    pub height: Option<u32>,
+}
+
+#[derive(Args)]
+pub struct BakeArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Form factor method.
+    #[command(flatten)]
+    pub estimator: BakeEstimatorArgs,
+    /// Output OpenEXR file.
+    #[arg(long, value_name = "FILE.exr")]
+    pub out: PathBuf,
+    /// Solver.
+    #[arg(long, default_value = "gauss-seidel")]
+    pub solver: radiosity::solve::SolverKind,
+    /// Stop when an iteration changes no radiosity by more than this fraction of the largest
+    /// emitted radiosity.
+    #[arg(long, value_name = "T", default_value_t = 1e-7)]
+    pub tol: f64,
+    /// Iteration limit (reaching it is an error that says how far the solve got).
+    #[arg(long, value_name = "N", default_value_t = 10_000)]
+    pub max_iters: usize,
+    /// First iterate: e (emission), zero, or a constant such as 0.5.
+    #[arg(long, value_name = "START", default_value = "e")]
+    pub start: StartArg,
+    /// Limit the light to K bounces (the first K+1 terms of the power series).
+    #[arg(long, value_name = "K")]
+    pub bounces: Option<usize>,
+    /// Extra EXR layers (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub layers: Vec<Layer>,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Samples per pixel (stratified).
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub spp: u32,
+    /// Flat (one value per patch) or smooth (interpolated across shared vertices).
+    #[arg(long, default_value = "smooth")]
+    pub shading: ShadingArg,
+    /// Also write a tone-mapped sRGB PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub preview: Option<PathBuf>,
+    /// Write per-patch radiosity as JSON or CSV (by extension).
+    #[arg(long, value_name = "FILE")]
+    pub patches_out: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Form factor settings of `bake`, whose defaults favour a quick image over tight error bars.
+#[derive(Args, Clone)]
+pub struct BakeEstimatorArgs {
+    #[arg(long, default_value = "area")]
+    pub method: Method,
+    /// Point pairs per patch pair.
+    #[arg(long, value_name = "N", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+    pub samples: u32,
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl BakeArgs {
+    /// `--patch-size`, or one sixteenth of the longest side of the scene's bounding box
+    /// (about 1,700 patches for the Cornell box), as fine as bake can go within a minute.
+    pub fn auto_patch_size(&self) -> PatchSize {
+        match self.scene.patch_size {
+            Some(l) => PatchSize::Fixed(l),
+            None => PatchSize::FractionOfBounds(16.0),
+        }
+    }
+}
+
+/// How bake chooses the patch size.
+#[derive(Clone, Copy, Debug)]
+pub enum PatchSize {
+    Fixed(f32),
+    /// Longest bounding-box side divided by this.
+    FractionOfBounds(f32),
 }

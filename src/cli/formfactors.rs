@@ -7,17 +7,26 @@ use radiosity::output::json::{write_form_factors, RunInfo};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Scene};
 
-use super::args::{FormFactorArgs, SceneArgs};
+use super::args::{FormFactorArgs, PatchSize, SceneArgs};
 use super::progress;
 
 /// Loads the scene named by `args`, printing its warnings to stderr.
 pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
-    let scene = scene::load(
-        &args.scene,
-        &LoadOptions {
-            patch_size: args.patch_size,
-        },
-    )?;
+    load_scene_sized(args, args.patch_size.map(PatchSize::Fixed))
+}
+
+/// Loads the scene named by `args` with the given patch size, printing its warnings.
+pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Scene> {
+    let patch_size = match size {
+        None => None,
+        Some(PatchSize::Fixed(l)) => Some(l),
+        Some(PatchSize::FractionOfBounds(k)) => {
+            let whole = scene::load(&args.scene, &LoadOptions::default())?;
+            let (lo, hi) = whole.bounds();
+            Some((hi - lo).max_element() / k)
+        }
+    };
+    let scene = scene::load(&args.scene, &LoadOptions { patch_size })?;
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", args.scene.display());
     }

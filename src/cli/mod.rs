@@ -2,6 +2,7 @@
 //! errors into messages (anyhow) and exit codes.
 
 mod args;
+mod bake;
 mod formfactors;
 mod progress;
 
@@ -15,6 +16,7 @@ pub fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Formfactors(a) => formfactors::run(&a),
+        Command::Bake(a) => bake::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

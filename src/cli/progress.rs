@@ -16,3 +16,19 @@ pub fn bar(stage: &str, len: u64, quiet: bool) -> ProgressBar {
     bar.set_prefix(stage.to_string());
     bar
 }
+
+/// A spinner with a message, for work of unknown length (iterative solves).
+pub fn spinner(stage: &str, quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new_spinner();
+    if let Ok(style) =
+        ProgressStyle::with_template("{prefix:>12} {spinner} {msg} {elapsed_precise}")
+    {
+        bar.set_style(style);
+    }
+    bar.set_prefix(stage.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}

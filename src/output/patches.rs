@@ -1,0 +1,58 @@
+//! Per-patch results (`bake --patches-out`): radiosity B of every patch as JSON or CSV.
+
+use std::io::{self, Write};
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::{write_atomically, OutputError};
+use crate::scene::Scene;
+
+#[derive(Serialize)]
+struct PatchResult<'a> {
+    id: u32,
+    object: &'a str,
+    area: f64,
+    /// Radiosity B (W/m², not radiance) per RGB channel.
+    radiosity: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct PatchResults<'a> {
+    patches: Vec<PatchResult<'a>>,
+}
+
+/// Writes `{"patches": [{"id", "object", "area", "radiosity": [r, g, b]}, …]}` to a `.json`
+/// path, or the same columns (`id,object,area,r,g,b`) to any other path as CSV.
+pub fn write_patch_results(path: &Path, scene: &Scene, b: &[[f64; 3]]) -> Result<(), OutputError> {
+    let rows: Vec<PatchResult> = scene
+        .patches
+        .iter()
+        .zip(b)
+        .map(|(p, &radiosity)| PatchResult {
+            id: p.id,
+            object: scene.object_name(p),
+            area: p.area,
+            radiosity,
+        })
+        .collect();
+    let json = path.extension().is_some_and(|e| e == "json");
+    write_atomically(path, |w| {
+        if json {
+            serde_json::to_writer(&mut *w, &PatchResults { patches: rows })
+                .map_err(io::Error::other)?;
+            w.write_all(b"\n")
+        } else {
+            writeln!(w, "id,object,area,r,g,b")?;
+            for r in &rows {
+                let name = r.object.replace('"', "\"\"");
+                writeln!(
+                    w,
+                    "{},\"{}\",{},{},{},{}",
+                    r.id, name, r.area, r.radiosity[0], r.radiosity[1], r.radiosity[2]
+                )?;
+            }
+            Ok(())
+        }
+    })
+}

@@ -1,0 +1,214 @@
+//! Rendering: turns per-patch radiosity into a multi-layer radiance image seen by a camera.
+//!
+//! [`render`] traces `spp` stratified camera rays per pixel (Owen-scrambled Sobol points from
+//! `sobol_burley`, seeded by a hash of the render seed and the pixel index), takes each ray's
+//! first hit from [`Tracer::first_hit`] and, if the hit is on a patch's front side, adds every
+//! layer's radiance there (B / π, flat or smooth, see [`shading`]). Back faces and background
+//! are black. All layers share the same rays, so layers that add up per patch add up per
+//! pixel. Rows are rendered in parallel with rayon and every sample position depends only on
+//! (seed, pixel, sample index), so the image is bit-identical for any thread count.
+
+pub mod camera;
+pub mod shading;
+
+use rayon::prelude::*;
+
+pub use camera::{camera_file_beside, frame_bounds, load_camera_file, Camera, CameraError};
+
+use crate::raytrace::Tracer;
+use crate::scene::Scene;
+use camera::Basis;
+use shading::{Scratch, Shader};
+
+/// Most samples per pixel (the limit of `sobol_burley`'s sample index).
+pub const MAX_SPP: u32 = 1 << 16;
+
+/// How radiance varies across a patch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Shading {
+    /// One value per patch: B / π.
+    #[default]
+    Flat,
+    /// Interpolated across shared vertices of coplanar patches of one object.
+    Smooth,
+}
+
+/// Settings of one render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Samples per pixel, clamped to `1..=MAX_SPP`.
+    pub spp: u32,
+    pub shading: Shading,
+    pub seed: u64,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            spp: 16,
+            shading: Shading::Flat,
+            seed: 0,
+        }
+    }
+}
+
+/// A rendered image: linear radiance layers and a patch-id buffer, rows top to bottom.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// `(name, pixels)`, each `width × height` RGB radiance values, row-major from the top.
+    /// Layer 0 is the main image.
+    pub layers: Vec<(String, Vec<[f32; 3]>)>,
+    /// Per pixel, the id of the patch hit by the ray through the pixel centre (front or back
+    /// side), or `u32::MAX` if that ray hits nothing.
+    pub patch_id: Vec<u32>,
+}
+
+impl Frame {
+    /// The pixels of the layer called `name`.
+    pub fn layer(&self, name: &str) -> Option<&[[f32; 3]]> {
+        self.layers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    /// Number of pixels, `width × height`.
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+}
+
+/// Renders `layers` (per-patch radiosity B in W/m², indexed by patch id) as seen by
+/// `camera`. `tracer` must have been built from `scene`. Layer 0 is the main image by
+/// convention. Each pixel value is the mean over `opts.spp` samples of the radiance B / π
+/// of the front face hit, 0 for back faces and misses. `camera` should come from
+/// [`Camera::new`] (a hand-built invalid camera renders black).
+pub fn render(
+    scene: &Scene,
+    tracer: &Tracer,
+    camera: &Camera,
+    opts: &RenderOptions,
+    layers: &[(&str, &[[f64; 3]])],
+) -> Frame {
+    let ctx = Context {
+        scene,
+        tracer,
+        basis: camera.basis(),
+        shader: Shader::new(scene, layers, opts.shading == Shading::Smooth),
+        spp: opts.spp.clamp(1, MAX_SPP),
+        seed: opts.seed,
+        width: camera.width,
+    };
+    let rows: Vec<Row> = (0..camera.height)
+        .into_par_iter()
+        .map(|y| ctx.row(y))
+        .collect();
+    assemble(camera, layers, rows)
+}
+
+/// One rendered row: `pixels[layer][x]` and the centre ray's patch per pixel.
+struct Row {
+    pixels: Vec<Vec<[f32; 3]>>,
+    patch_id: Vec<u32>,
+}
+
+/// Everything the per-row work needs, shared by all threads.
+struct Context<'a> {
+    scene: &'a Scene,
+    tracer: &'a Tracer,
+    basis: Basis,
+    shader: Shader,
+    spp: u32,
+    seed: u64,
+    width: u32,
+}
+
+impl Context<'_> {
+    fn row(&self, y: u32) -> Row {
+        let layers = self.shader.layer_count();
+        let mut pixels = vec![Vec::with_capacity(self.width as usize); layers];
+        let mut patch_id = Vec::with_capacity(self.width as usize);
+        let mut acc = vec![[0.0f64; 3]; layers];
+        let mut scratch = Scratch::default();
+        for x in 0..self.width {
+            acc.iter_mut().for_each(|a| *a = [0.0; 3]);
+            let index = u64::from(y) * u64::from(self.width) + u64::from(x);
+            let seed = pixel_seed(self.seed, index);
+            for s in 0..self.spp {
+                let u = sobol_burley::sample(s, 0, seed);
+                let v = sobol_burley::sample(s, 1, seed);
+                self.sample(x as f32 + u, y as f32 + v, &mut scratch, &mut acc);
+            }
+            let inv = 1.0 / f64::from(self.spp);
+            for (out, a) in pixels.iter_mut().zip(&acc) {
+                out.push(a.map(|c| (c * inv) as f32));
+            }
+            patch_id.push(self.centre_patch(x, y));
+        }
+        Row { pixels, patch_id }
+    }
+
+    /// Adds the radiance seen along the ray through image position `(x, y)` to `acc`.
+    fn sample(&self, x: f32, y: f32, scratch: &mut Scratch, acc: &mut [[f64; 3]]) {
+        let (origin, dir) = self.basis.ray(x, y);
+        if !dir.is_finite() {
+            return; // only for a Camera built by hand, bypassing Camera::new
+        }
+        let Some(hit) = self.tracer.first_hit(origin, dir) else {
+            return;
+        };
+        let Some(patch) = self.scene.patches.get(hit.patch as usize) else {
+            return;
+        };
+        if dir.dot(patch.normal) < 0.0 {
+            self.shader
+                .add(hit.patch as usize, patch, hit.point, scratch, acc);
+        }
+    }
+
+    fn centre_patch(&self, x: u32, y: u32) -> u32 {
+        let (origin, dir) = self.basis.ray(x as f32 + 0.5, y as f32 + 0.5);
+        if !dir.is_finite() {
+            return u32::MAX;
+        }
+        self.tracer
+            .first_hit(origin, dir)
+            .map_or(u32::MAX, |h| h.patch)
+    }
+}
+
+/// Stitches rows (top to bottom) into a [`Frame`].
+fn assemble(camera: &Camera, layers: &[(&str, &[[f64; 3]])], rows: Vec<Row>) -> Frame {
+    let n = camera.width as usize * camera.height as usize;
+    let mut out: Vec<(String, Vec<[f32; 3]>)> = layers
+        .iter()
+        .map(|(name, _)| (name.to_string(), Vec::with_capacity(n)))
+        .collect();
+    let mut patch_id = Vec::with_capacity(n);
+    for row in rows {
+        for ((_, dst), src) in out.iter_mut().zip(row.pixels) {
+            dst.extend(src);
+        }
+        patch_id.extend(row.patch_id);
+    }
+    Frame {
+        width: camera.width,
+        height: camera.height,
+        layers: out,
+        patch_id,
+    }
+}
+
+/// A 32-bit Sobol scrambling seed from the render seed and the pixel index (SplitMix64).
+fn pixel_seed(seed: u64, index: u64) -> u32 {
+    (splitmix64(seed ^ splitmix64(index)) >> 32) as u32
+}
+
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

@@ -1,0 +1,258 @@
+//! Conjugate gradients on the symmetrised radiosity system, with iterative refinement.
+//!
+//! Row `i` of `(I − RF) b = e` times `A_i/ρ_i` gives `(diag(A/ρ) − K) b = A e/ρ` with
+//! `K_ij = A_i F_ij`, symmetric exactly when F is reciprocal. Monte Carlo form factors are not
+//! exactly reciprocal, so K is symmetrised explicitly, `K_ij = (A_i F_ij + A_j F_ji)/2`; the
+//! matrix `M = diag(A/ρ) − K` is then symmetric, and positive definite for `0 < ρ < 1` when
+//! rows of F sum to at most 1 (it is diagonally dominant). Patches with `ρ = 0` are eliminated
+//! (`b_i = e_i`).
+//!
+//! The symmetrised system's solution differs from the original's by O(reciprocity error), so
+//! CG never solves for `b` directly. It solves for corrections, iterative refinement style:
+//! `r = e − (I − RF) b` with the ORIGINAL F, `M δ = (A/ρ) r`, `b += δ`, repeated. Each outer step
+//! shrinks the error by about the relative asymmetry of `A F`, so this converges to the
+//! original system's solution unless F is far from reciprocal, in which case the solve returns
+//! [`SolveError::Stagnated`] with the residual it reached. With an exactly reciprocal F one
+//! inner CG run does the whole solve.
+
+use super::csr::Csr;
+use super::monitor::Monitor;
+use super::{
+    initial_guess, max_abs, norm_inf, residual_at, true_residual, validate, IterationRecord,
+    SolveError, SolveInfo, SolveParams, Solver, System,
+};
+
+/// Jacobi-preconditioned CG with iterative refinement; stops when the TRUE residual of the
+/// original system `‖e − (I − RF) b‖∞` is below `tol`.
+///
+/// Each iteration costs one product with `M` and one with F (for the true residual). An outer
+/// refinement step whose residual is not below 0.9 times the previous one ends the solve with
+/// [`SolveError::Stagnated`]; a non-positive curvature `pᵀMp ≤ 0` ends it with
+/// [`SolveError::NotPositiveDefinite`]. Needs positive areas.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Cg;
+
+impl Solver for Cg {
+    fn name(&self) -> &'static str {
+        "cg"
+    }
+
+    fn solve(
+        &self,
+        sys: &System,
+        params: &SolveParams,
+        progress: &mut dyn FnMut(&IterationRecord),
+    ) -> Result<SolveInfo, SolveError> {
+        validate(sys, true)?;
+        let mon = Monitor::new(self.name(), progress);
+        let mut run = Run {
+            op: SymOperator::new(sys),
+            sys,
+            params,
+            mon,
+            iterations: 0,
+        };
+        let mut b = initial_guess(sys, params.start);
+        let mut r = residual_vector(sys, &b);
+        let mut res = norm_inf(&r);
+        let mut previous = f64::INFINITY;
+        loop {
+            if res < params.tol {
+                break;
+            }
+            if !res.is_finite() {
+                return Err(run.mon.diverged(run.iterations));
+            }
+            if res >= 0.9 * previous {
+                return Err(SolveError::Stagnated {
+                    solver: self.name(),
+                    iterations: run.iterations,
+                    residual: res,
+                });
+            }
+            previous = res;
+            run.correct(&mut b, &r, res)?;
+            r = residual_vector(sys, &b);
+            res = norm_inf(&r);
+        }
+        let iterations = run.iterations;
+        Ok(run.mon.finish(sys, b, iterations))
+    }
+}
+
+/// `M = diag(A/ρ) − K` on the patches with `ρ > 0`, in compact numbering.
+struct SymOperator {
+    /// Patch of each unknown.
+    free: Vec<usize>,
+    /// `A_i/ρ_i` of each unknown.
+    d: Vec<f64>,
+    /// Symmetrised `A_i F_ij` between unknowns.
+    k: Csr,
+    /// Inverse diagonal of M (the preconditioner).
+    inv_diag: Vec<f64>,
+}
+
+impl SymOperator {
+    fn new(sys: &System) -> SymOperator {
+        let free: Vec<usize> = (0..sys.n()).filter(|&i| sys.rho[i] > 0.0).collect();
+        let mut pos = vec![u32::MAX; sys.n()];
+        for (p, &i) in free.iter().enumerate() {
+            pos[i] = p as u32;
+        }
+        let mut g = Csr::with_capacity(sys.f.nnz());
+        for &i in &free {
+            for entry in sys.f.row_entries(i) {
+                let p = pos[entry.j as usize];
+                if p != u32::MAX {
+                    g.push(p, sys.area[i] * entry.value as f64);
+                }
+            }
+            g.end_row();
+        }
+        let k = g.symmetric_part();
+        let d: Vec<f64> = free.iter().map(|&i| sys.area[i] / sys.rho[i]).collect();
+        let inv_diag = (0..free.len())
+            .map(|p| 1.0 / (d[p] - k.diagonal(p)))
+            .collect();
+        SymOperator {
+            free,
+            d,
+            k,
+            inv_diag,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.free.len()
+    }
+
+    /// `y = M x`.
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.k.mul_vec(x, y);
+        for ((yi, &di), &xi) in y.iter_mut().zip(&self.d).zip(x) {
+            *yi = di * xi - *yi;
+        }
+    }
+}
+
+/// State of one CG solve across refinement steps.
+struct Run<'s, 'p> {
+    op: SymOperator,
+    sys: &'s System<'s>,
+    params: &'s SolveParams,
+    mon: Monitor<'p>,
+    iterations: usize,
+}
+
+impl Run<'_, '_> {
+    /// One refinement step: solves `M δ = (A/ρ) r` by PCG and applies `b += δ`.
+    ///
+    /// Stops when the true residual of `b + δ` is below tol, or when CG's own residual (mapped
+    /// back to the original scale) falls below a tenth of the true one (the asymmetry of F then
+    /// dominates and a new refinement step is needed), or at the iteration limit (an error).
+    fn correct(&mut self, b: &mut [f64], r: &[f64], residual: f64) -> Result<(), SolveError> {
+        let (sys, op) = (self.sys, &self.op);
+        let mut pcg = Pcg::new(op, r);
+        let mut candidate = b.to_vec();
+        let (mut true_res, mut step) = (residual, f64::NAN);
+        while pcg.rz != 0.0 {
+            if self.iterations >= self.params.max_iters {
+                return Err(self.mon.no_convergence(self.iterations, true_res, step));
+            }
+            step = pcg
+                .step(op)
+                .map_err(|curvature| SolveError::NotPositiveDefinite {
+                    solver: "cg",
+                    iterations: self.iterations,
+                    curvature,
+                })?;
+            self.iterations += 1;
+            for (k, &i) in op.free.iter().enumerate() {
+                candidate[i] = b[i] + pcg.x[k];
+            }
+            true_res = true_residual(sys, &candidate);
+            self.mon.record(self.iterations, step, true_res);
+            let own = pcg.own_residual(op, sys);
+            if true_res.is_nan() || true_res < self.params.tol || own < 0.1 * true_res {
+                break;
+            }
+            pcg.next_direction(op);
+        }
+        b.copy_from_slice(&candidate);
+        Ok(())
+    }
+}
+
+/// Jacobi-preconditioned CG vectors for `M x = (A/ρ) r`, from `x = 0`.
+struct Pcg {
+    x: Vec<f64>,
+    /// CG's (recursively updated) residual of the scaled system.
+    rr: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    rz: f64,
+}
+
+impl Pcg {
+    fn new(op: &SymOperator, r: &[f64]) -> Pcg {
+        let rr: Vec<f64> = op.free.iter().zip(&op.d).map(|(&i, &d)| r[i] * d).collect();
+        let z: Vec<f64> = rr.iter().zip(&op.inv_diag).map(|(a, w)| a * w).collect();
+        Pcg {
+            x: vec![0.0; op.len()],
+            rz: dot(&rr, &z),
+            p: z.clone(),
+            q: vec![0.0; op.len()],
+            rr,
+            z,
+        }
+    }
+
+    /// Moves `x` along `p`; returns `‖Δx‖∞`, or the curvature `pᵀMp` if it is not positive.
+    fn step(&mut self, op: &SymOperator) -> Result<f64, f64> {
+        op.apply(&self.p, &mut self.q);
+        let curvature = dot(&self.p, &self.q);
+        if curvature.is_nan() || curvature <= 0.0 {
+            return Err(curvature);
+        }
+        let alpha = self.rz / curvature;
+        axpy(alpha, &self.p, &mut self.x);
+        axpy(-alpha, &self.q, &mut self.rr);
+        Ok(self.p.iter().fold(0.0, |s, &v| max_abs(s, alpha * v)))
+    }
+
+    /// CG's own residual mapped back to the original system's scale, `‖(ρ/A) rr‖∞`.
+    fn own_residual(&self, op: &SymOperator, sys: &System) -> f64 {
+        op.free
+            .iter()
+            .zip(&self.rr)
+            .fold(0.0, |s, (&i, &v)| max_abs(s, v * sys.rho[i] / sys.area[i]))
+    }
+
+    /// The next search direction `p = z + β p`.
+    fn next_direction(&mut self, op: &SymOperator) {
+        for ((zi, &ri), &w) in self.z.iter_mut().zip(&self.rr).zip(&op.inv_diag) {
+            *zi = ri * w;
+        }
+        let rz_new = dot(&self.rr, &self.z);
+        let beta = rz_new / self.rz;
+        self.rz = rz_new;
+        for (pi, &zi) in self.p.iter_mut().zip(&self.z) {
+            *pi = zi + beta * *pi;
+        }
+    }
+}
+
+/// The residual vector `e − (I − RF) b` of the original system.
+fn residual_vector(sys: &System, b: &[f64]) -> Vec<f64> {
+    (0..sys.n()).map(|i| residual_at(sys, b, i)).collect()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `y += a x`.
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    y.iter_mut().zip(x).for_each(|(yi, xi)| *yi += a * xi);
+}

@@ -1,0 +1,136 @@
+//! Jacobi iteration `b^k = e + R F b^{k−1}`, and the bounce series it sums.
+//!
+//! Started from `b⁰ = e`, the iterate `b^K` is `Σ_{k≤K} (RF)^k e`, where term `k` is the light
+//! after exactly `k` bounces (term 0 is the emission, the directly visible light). That makes
+//! Jacobi the natural way to split a solution into bounce layers ([`bounce_terms`]) or to
+//! limit light to `K` bounces ([`truncated`]).
+
+use super::monitor::Monitor;
+use super::{
+    initial_guess, max_abs, validate, IterationRecord, SolveError, SolveInfo, SolveParams, Solver,
+    System,
+};
+
+/// Jacobi iteration; stops when `‖b^k − b^{k−1}‖∞ < tol`.
+///
+/// The true residual of `b^k` is `‖b^{k+1} − b^k‖∞`, so recording it costs nothing: each
+/// iteration computes the next iterate before deciding whether to stop, and the returned `b`
+/// is `b^k` with `k = iterations`. Converges for `ρ < 1` and rows of `F` summing to at most 1,
+/// with the error shrinking by about `max ρ` per iteration.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Jacobi;
+
+impl Solver for Jacobi {
+    fn name(&self) -> &'static str {
+        "jacobi"
+    }
+
+    fn solve(
+        &self,
+        sys: &System,
+        params: &SolveParams,
+        progress: &mut dyn FnMut(&IterationRecord),
+    ) -> Result<SolveInfo, SolveError> {
+        validate(sys, false)?;
+        let mut mon = Monitor::new(self.name(), progress);
+        let mut b = initial_guess(sys, params.start);
+        let mut next = vec![0.0; sys.n()];
+        let mut step = f64::INFINITY;
+        let mut k = 0;
+        loop {
+            let residual = jacobi_step(sys, &b, &mut next);
+            if k > 0 {
+                mon.record(k, step, residual);
+                if step < params.tol {
+                    return Ok(mon.finish(sys, b, k));
+                }
+            }
+            if !residual.is_finite() {
+                return Err(mon.diverged(k));
+            }
+            if k >= params.max_iters {
+                return Err(mon.no_convergence(k, residual, step));
+            }
+            step = residual;
+            std::mem::swap(&mut b, &mut next);
+            k += 1;
+        }
+    }
+}
+
+/// `next = e + RF b`; returns `‖next − b‖∞`, the true residual of `b`.
+fn jacobi_step(sys: &System, b: &[f64], next: &mut [f64]) -> f64 {
+    let mut change = 0.0;
+    for (i, out) in next.iter_mut().enumerate() {
+        *out = if sys.rho[i] == 0.0 {
+            sys.e[i]
+        } else {
+            sys.e[i] + sys.rho[i] * sys.f.row_dot(i, b)
+        };
+        change = max_abs(change, *out - b[i]);
+    }
+    change
+}
+
+/// `out = R F x` (black patches get exactly 0).
+fn mul_rf(sys: &System, x: &[f64], out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = if sys.rho[i] == 0.0 {
+            0.0
+        } else {
+            sys.rho[i] * sys.f.row_dot(i, x)
+        };
+    }
+}
+
+/// Bounce terms `t_0 = e, t_k = (RF)^k e` for `k = 0..=bounces`, and the rest of `full`.
+///
+/// Term `k` is the light after exactly `k` bounces. `full` is a converged solution of the same
+/// system (e.g. [`SolveInfo::b`] from any solver); `rest = full − Σ_k t_k` is the light after
+/// more than `bounces` bounces, so the layers `t_0, …, t_K, rest` add up to `full` exactly up
+/// to rounding. `rest` inherits the solve's error and may be slightly negative where it is
+/// tiny.
+///
+/// # Panics
+/// On a dimension mismatch (including `full`).
+#[track_caller]
+pub fn bounce_terms(sys: &System, bounces: usize, full: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+    sys.assert_dimensions();
+    assert!(
+        full.len() == sys.n(),
+        "dimension mismatch: full has {}",
+        full.len()
+    );
+    let mut terms = vec![sys.e.to_vec()];
+    for k in 1..=bounces {
+        let mut t = vec![0.0; sys.n()];
+        mul_rf(sys, &terms[k - 1], &mut t);
+        terms.push(t);
+    }
+    let mut rest = full.to_vec();
+    for t in &terms {
+        rest.iter_mut().zip(t).for_each(|(r, v)| *r -= v);
+    }
+    (terms, rest)
+}
+
+/// Light limited to `bounces` bounces: `Σ_{k≤bounces} (RF)^k e`.
+///
+/// Equals the sum of the terms of [`bounce_terms`] and Jacobi's `b^K` from `b⁰ = e`.
+/// `bounces = 0` gives `e`.
+///
+/// # Panics
+/// On a dimension mismatch.
+#[track_caller]
+pub fn truncated(sys: &System, bounces: usize) -> Vec<f64> {
+    sys.assert_dimensions();
+    let mut term = sys.e.to_vec();
+    let mut sum = term.clone();
+    let mut next = vec![0.0; sys.n()];
+    for _ in 0..bounces {
+        mul_rf(sys, &term, &mut next);
+        std::mem::swap(&mut term, &mut next);
+        sum.iter_mut().zip(&term).for_each(|(s, t)| *s += t);
+    }
+    sum
+}
