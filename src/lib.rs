@@ -6,6 +6,7 @@
 //! → `solve` (radiosity per patch) → [`render`] and [`output`] (images and files).
 
 pub mod formfactor;
+pub mod generate;
 pub mod output;
 pub mod raytrace;
 pub mod render;

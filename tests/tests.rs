@@ -5,6 +5,7 @@ mod support;
 mod bake;
 mod cli;
 mod formfactors;
+mod generate;
 mod render;
 mod scene_input;
 mod solve;

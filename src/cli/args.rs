@@ -23,6 +23,10 @@ pub enum Command {
     Formfactors(FormFactorArgs),
     /// Form factors, solve and render: write the lit scene as HDR OpenEXR.
     Bake(Box<BakeArgs>),
+    /// Throughput of the form factor pass next to raw Embree on the same rays.
+    Bench(BenchArgs),
+    /// Write a deterministic test scene of about N patches (OBJ + MTL).
+    Generate(GenerateArgs),
     /// Print the version and which Embree library the build linked.
     Version,
 }
@@ -231,4 +235,42 @@ pub enum PatchSize {
     Fixed(f32),
     /// Longest bounding-box side divided by this.
     FractionOfBounds(f32),
+}
+
+/// `generate` scene kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GenerateKind {
+    /// Box buildings on a ground plane under an emitting sky panel.
+    City,
+    /// A closed room with boxes on the floor and a ceiling light.
+    RoomClutter,
+}
+
+#[derive(Args)]
+pub struct GenerateArgs {
+    /// What to generate.
+    pub kind: GenerateKind,
+    /// About how many patches (faces are split to reach it).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=4_000_000))]
+    pub patches: u64,
+    /// Seed of the layout.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Output OBJ (the MTL is written beside it).
+    #[arg(long, value_name = "FILE.obj")]
+    pub out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Point pairs per patch pair.
+    #[arg(long, value_name = "N", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+    pub samples: u32,
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
 }

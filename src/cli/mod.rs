@@ -3,7 +3,9 @@
 
 mod args;
 mod bake;
+mod bench;
 mod formfactors;
+mod generate;
 mod progress;
 
 use anyhow::Result;
@@ -17,6 +19,8 @@ pub fn run() -> Result<()> {
     match cli.command {
         Command::Formfactors(a) => formfactors::run(&a),
         Command::Bake(a) => bake::run(&a),
+        Command::Generate(a) => generate::run(&a),
+        Command::Bench(a) => bench::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

@@ -72,7 +72,9 @@ pub enum PairCull {
 /// A patch is behind another's plane when none of its corners is in front by more than a
 /// rounding tolerance relative to the pair's size; coplanar patches are culled this way too.
 pub fn cull(pi: &Patch, pj: &Patch) -> PairCull {
-    let tol = 1e-6 * (pi.centroid.distance(pj.centroid) + pi.longest_edge() + pj.longest_edge());
+    // Rounding of f32 plane distances grows with the coordinates' magnitude and the distance.
+    let size = |p: &Patch| p.centroid.abs().max_element();
+    let tol = 1e-6 * (size(pi) + size(pj) + pi.centroid.distance(pj.centroid));
     let in_front =
         |from: &Patch, to: &Patch| to.vertices.iter().any(|&v| from.plane_distance(v) > tol);
     if in_front(pi, pj) && in_front(pj, pi) {

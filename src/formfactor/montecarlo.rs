@@ -14,7 +14,7 @@
 use glam::Vec3;
 
 use super::{Estimate, Estimator};
-use crate::raytrace::Tracer;
+use crate::raytrace::{Tracer, VisibilityBatch};
 use crate::sampling::{sobol4, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
 use crate::scene::Scene;
 
@@ -55,30 +55,34 @@ impl<'a> AreaSampling<'a> {
         }
     }
 
+    /// The tracer the estimator casts its rays with.
+    pub fn tracer(&self) -> &Tracer {
+        self.tracer
+    }
+
     /// Point pairs per patch pair actually used.
     pub fn samples_per_pair(&self) -> u32 {
         self.replicates * self.per_replicate
     }
 
-    /// Mean of the kernel over one replicate's points; also returns the rays cast.
-    fn replicate(&self, i: usize, j: usize, r: u32) -> (f64, u64) {
+    /// Kernel sums per replicate (before the `A_j / M` factor) and the rays cast, tracing
+    /// the pair's rays in packets of 16.
+    fn replicate_sums(&self, i: usize, j: usize, sums: &mut [f64]) -> u64 {
         let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
         let (si, sj) = (&self.samplers[i], &self.samplers[j]);
-        let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-        let mut sum = 0.0f64;
-        let mut rays = 0u64;
-        for k in 0..self.per_replicate {
-            let u = sobol4(k, seed);
-            let x = si.sample([u[0], u[1]]);
-            let y = sj.sample([u[2], u[3]]);
-            if let Some(g) = kernel(x, pi.normal, y, pj.normal) {
-                rays += 1;
-                if !self.tracer.occluded(x, pi.normal, y, pj.normal) {
-                    sum += g;
+        let mut batch = VisibilityBatch::new(self.tracer);
+        for r in 0..self.replicates {
+            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
+            for k in 0..self.per_replicate {
+                let u = sobol4(k, seed);
+                let x = si.sample([u[0], u[1]]);
+                let y = sj.sample([u[2], u[3]]);
+                if let Some(g) = kernel(x, pi.normal, y, pj.normal) {
+                    batch.push(x, pi.normal, y, pj.normal, g, r as usize, sums);
                 }
             }
         }
-        (pj.area * sum / self.per_replicate as f64, rays)
+        batch.finish(sums)
     }
 }
 
@@ -98,15 +102,14 @@ impl Estimator for AreaSampling<'_> {
     }
 
     fn estimate(&self, i: usize, j: usize) -> Estimate {
-        let mut means = [0.0f64; REPLICATES as usize];
-        let mut rays = 0;
-        for r in 0..self.replicates {
-            let (m, n) = self.replicate(i, j, r);
-            means[r as usize] = m;
-            rays += n;
+        let mut sums = [0.0f64; REPLICATES as usize];
+        let sums = &mut sums[..self.replicates as usize];
+        let rays = self.replicate_sums(i, j, sums);
+        let scale = self.scene.patches[j].area / self.per_replicate as f64;
+        for s in sums.iter_mut() {
+            *s *= scale;
         }
-        let means = &means[..self.replicates as usize];
-        let (value, stderr) = mean_and_stderr(means);
+        let (value, stderr) = mean_and_stderr(sums);
         Estimate {
             value,
             stderr,
@@ -125,4 +128,24 @@ pub(crate) fn mean_and_stderr(x: &[f64]) -> (f64, f64) {
     }
     let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
     (mean, (var / n).sqrt())
+}
+
+impl AreaSampling<'_> {
+    /// Appends the occlusion segments that [`Estimator::estimate`] casts for pair (i, j), in
+    /// the same order and from the same seeds, for benchmarking Embree on exactly those rays.
+    pub fn segments(&self, i: usize, j: usize, out: &mut Vec<crate::raytrace::Segment>) {
+        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
+        let (si, sj) = (&self.samplers[i], &self.samplers[j]);
+        for r in 0..self.replicates {
+            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
+            for k in 0..self.per_replicate {
+                let u = sobol4(k, seed);
+                let x = si.sample([u[0], u[1]]);
+                let y = sj.sample([u[2], u[3]]);
+                if kernel(x, pi.normal, y, pj.normal).is_some() {
+                    out.push(self.tracer.segment(x, pi.normal, y, pj.normal));
+                }
+            }
+        }
+    }
 }

@@ -6,10 +6,12 @@
 //! ray) and "which patch does this camera ray hit first?" ([`Tracer::first_hit`]). No other
 //! module builds raw Embree rays.
 
+mod batch;
 pub mod embree;
 
 use glam::Vec3;
 
+pub use batch::VisibilityBatch;
 pub use embree::{EmbreeError, Hit, RayScene, Segment};
 
 use crate::scene::Scene;

@@ -13,7 +13,7 @@ mod subdivide;
 pub use error::{SceneError, Warning};
 pub use obj::{load, LoadOptions};
 pub use patch::{polygon_frame, Patch};
-pub use subdivide::subdivide;
+pub use subdivide::{patch_count, subdivide};
 
 use glam::Vec3;
 

@@ -1,0 +1,184 @@
+//! `radiosity bench`: the engine's throughput next to raw Embree on the same rays and machine.
+//!
+//! Raw Embree is timed on exactly the occlusion segments the form factor pass casts,
+//! regenerated from the same seeds into a buffer (untimed) and then queried with nothing else
+//! in the loop, once with `rtcOccluded1` and once with `rtcOccluded16` packets, on the same
+//! rayon threads as the engine. The engine figure is the whole form factor pass (culling,
+//! sampling, kernel, rays) divided into its rays.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+
+use radiosity::formfactor::{compute, cull, AreaSampling, FormFactorMatrix, PairCull};
+use radiosity::raytrace::{Segment, Tracer};
+use radiosity::scene::Scene;
+use radiosity::solve::{GaussSeidel, Jacobi, SolveParams, Solver, Start, System};
+
+use super::args::BenchArgs;
+use super::formfactors::load_scene;
+use super::progress;
+
+/// Segments buffered per batch of rows when replaying rays (about 200 MB).
+const BATCH_SEGMENTS: usize = 6_000_000;
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let t = Instant::now();
+    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+    let build_seconds = t.elapsed().as_secs_f64();
+    let threads = rayon::current_num_threads();
+    println!(
+        "scene        {} ({} patches, {} triangles)",
+        scene.name,
+        scene.patches.len(),
+        tracer.ray_scene().triangle_count()
+    );
+    println!("threads      {threads}");
+    println!("embree build {build_seconds:.3} s");
+
+    let est = AreaSampling::new(&scene, &tracer, args.samples, args.seed);
+    let bar = progress::bar("engine", scene.patches.len() as u64, args.quiet);
+    let (matrix, stats) = compute(&scene, &est, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let engine_rate = stats.rays_per_second();
+    println!(
+        "engine       {} rays in {:.3} s: {:.3} Mrays/s; {:.0} pairs/s ({} pairs, {} culled)",
+        stats.rays,
+        stats.seconds,
+        engine_rate / 1e6,
+        stats.pairs as f64 / stats.seconds,
+        stats.pairs,
+        stats.culled
+    );
+
+    let raw = replay(&scene, &est, args.quiet);
+    println!(
+        "raw embree   {} rays: rtcOccluded1 {:.3} Mrays/s ({:.3} s), rtcOccluded16 {:.3} Mrays/s ({:.3} s)",
+        raw.rays,
+        raw.rays as f64 / raw.single_seconds / 1e6,
+        raw.single_seconds,
+        raw.rays as f64 / raw.packet_seconds / 1e6,
+        raw.packet_seconds
+    );
+    if raw.rays != stats.rays {
+        println!(
+            "warning: replayed {} rays, the pass cast {}",
+            raw.rays, stats.rays
+        );
+    }
+    let raw_rate = raw.rays as f64 / raw.single_seconds.min(raw.packet_seconds);
+    solver_rates(&scene, &matrix);
+    let nnz = matrix.nnz().max(1);
+    println!(
+        "memory       peak {:.1} MiB; matrix {} nonzero, {:.1} bytes per nonzero",
+        peak_memory_mib().unwrap_or(f64::NAN),
+        matrix.nnz(),
+        matrix.memory_bytes() as f64 / nnz as f64
+    );
+    println!("ratio engine/raw: {:.2}", engine_rate / raw_rate);
+    Ok(())
+}
+
+struct Replay {
+    rays: u64,
+    single_seconds: f64,
+    packet_seconds: f64,
+}
+
+/// Regenerates the pass's segments batch by batch and times raw Embree on them.
+fn replay(scene: &Scene, est: &AreaSampling, quiet: bool) -> Replay {
+    let n = scene.patches.len();
+    let mut out = Replay {
+        rays: 0,
+        single_seconds: 0.0,
+        packet_seconds: 0.0,
+    };
+    let tracer_rays = est.tracer().ray_scene();
+    let bar = progress::bar("raw embree", n as u64, quiet);
+    let mut row = 0;
+    while row < n {
+        let mut batch: Vec<Segment> = Vec::new();
+        while row < n && batch.len() < BATCH_SEGMENTS {
+            let pi = &scene.patches[row];
+            for (j, pj) in scene.patches.iter().enumerate() {
+                if j != row && cull(pi, pj) == PairCull::Keep {
+                    est.segments(row, j, &mut batch);
+                }
+            }
+            row += 1;
+            bar.inc(1);
+        }
+        out.rays += batch.len() as u64;
+        let t = Instant::now();
+        let hits: usize = batch
+            .par_chunks(4096)
+            .map(|c| {
+                c.iter()
+                    .filter(|s| tracer_rays.occluded(s.origin, s.dir, s.tnear, s.tfar))
+                    .count()
+            })
+            .sum();
+        out.single_seconds += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let hits16: usize = batch
+            .par_chunks(4096)
+            .map(|c| {
+                let mut flags = [false; 16];
+                c.chunks(16)
+                    .map(|p| {
+                        tracer_rays.occluded16(p, &mut flags);
+                        flags[..p.len()].iter().filter(|&&f| f).count()
+                    })
+                    .sum::<usize>()
+            })
+            .sum();
+        out.packet_seconds += t.elapsed().as_secs_f64();
+        debug_assert_eq!(hits, hits16);
+        std::hint::black_box((hits, hits16));
+    }
+    bar.finish_and_clear();
+    out
+}
+
+/// Jacobi and Gauss-Seidel iterations per second on the matrix (green channel).
+fn solver_rates(scene: &Scene, f: &FormFactorMatrix) {
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let rho: Vec<f64> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance[1] as f64)
+        .collect();
+    let e: Vec<f64> = scene
+        .patches
+        .iter()
+        .map(|p| std::f64::consts::PI * p.emission[1] as f64)
+        .collect();
+    let sys = System::new(f, &area, &rho, &e);
+    let params = SolveParams {
+        tol: 0.0,
+        max_iters: 20,
+        start: Start::Emission,
+    };
+    let mut parts = Vec::new();
+    for solver in [&Jacobi as &dyn Solver, &GaussSeidel] {
+        let t = Instant::now();
+        let mut iterations = 0;
+        let _ = solver.solve(&sys, &params, &mut |r| iterations = r.iteration);
+        parts.push(format!(
+            "{} {:.0} iterations/s",
+            solver.name(),
+            iterations as f64 / t.elapsed().as_secs_f64()
+        ));
+    }
+    println!("solvers      {}", parts.join(", "));
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), in MiB.
+pub fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}

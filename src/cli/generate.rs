@@ -1,0 +1,34 @@
+//! `radiosity generate`: deterministic test scenes of a requested size.
+
+use anyhow::{bail, Context, Result};
+
+use radiosity::generate::{generate, SceneKind};
+
+use super::args::{GenerateArgs, GenerateKind};
+
+pub fn run(args: &GenerateArgs) -> Result<()> {
+    if args.out.extension().and_then(|e| e.to_str()) != Some("obj") {
+        bail!("{}: output must end in .obj", args.out.display());
+    }
+    let kind = match args.kind {
+        GenerateKind::City => SceneKind::City,
+        GenerateKind::RoomClutter => SceneKind::RoomClutter,
+    };
+    let scene = generate(kind, args.patches, args.seed);
+    let header = format!(
+        "radiosity generate {:?} --patches {} --seed {}: {} faces (one patch each)",
+        kind,
+        args.patches,
+        args.seed,
+        scene.face_count()
+    );
+    scene
+        .write_obj(&args.out, &header)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    println!(
+        "wrote        {} ({} patches)",
+        args.out.display(),
+        scene.face_count()
+    );
+    Ok(())
+}
