@@ -5,6 +5,7 @@
 //! [`raytrace`] (points and visibility) → [`formfactor`] (the sparse matrix with error bars)
 //! → `solve` (radiosity per patch) → [`render`] and [`output`] (images and files).
 
+pub mod compare;
 pub mod formfactor;
 pub mod output;
 pub mod raytrace;

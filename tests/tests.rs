@@ -4,7 +4,9 @@ mod support;
 
 mod bake;
 mod cli;
+mod compare;
 mod formfactors;
+mod hemicube;
 mod render;
 mod scene_input;
 mod solve;

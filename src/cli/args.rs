@@ -23,6 +23,9 @@ pub enum Command {
     Formfactors(FormFactorArgs),
     /// Form factors, solve and render: write the lit scene as HDR OpenEXR.
     Bake(Box<BakeArgs>),
+    /// Hemicube against Monte Carlo on the same patches: per-entry, row-sum and radiosity
+    /// errors as CSV, JSON and an error image.
+    Compare(Box<CompareArgs>),
     /// Print the version and which Embree library the build linked.
     Version,
 }
@@ -58,6 +61,8 @@ pub struct FormFactorArgs {
     pub scene: SceneArgs,
     #[command(flatten)]
     pub estimator: EstimatorArgs,
+    #[command(flatten)]
+    pub hemicube: HemicubeArgs,
     /// Write patches and nonzero form factors as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -161,6 +166,8 @@ pub struct BakeArgs {
     /// Form factor method.
     #[command(flatten)]
     pub estimator: BakeEstimatorArgs,
+    #[command(flatten)]
+    pub hemicube: HemicubeArgs,
     /// Output OpenEXR file.
     #[arg(long, value_name = "FILE.exr")]
     pub out: PathBuf,
@@ -231,4 +238,57 @@ pub enum PatchSize {
     Fixed(f32),
     /// Longest bounding-box side divided by this.
     FractionOfBounds(f32),
+}
+
+/// Hemicube settings (`--method hemicube` and `compare`).
+#[derive(Args, Clone)]
+pub struct HemicubeArgs {
+    /// Hemicube resolution R: top face R×R pixels, side faces R×R/2 (even).
+    #[arg(long, value_name = "R", default_value_t = 128)]
+    pub resolution: u32,
+    /// Hemicubes per patch (1: one at the centroid; more: stratified points over the patch).
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub hemicube_samples: u32,
+    /// Pixel weights: delta form factors, or the source text's unweighted count n/M.
+    #[arg(long, value_name = "W", default_value = "delta")]
+    pub hemicube_weights: HemicubeWeightsArg,
+    /// Turn every hemicube about the normal by a random angle (breaks aliasing).
+    #[arg(long)]
+    pub hemicube_rotate: bool,
+}
+
+/// `--hemicube-weights`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum HemicubeWeightsArg {
+    /// Delta form factors (correct).
+    Delta,
+    /// 1/M per pixel (the source text's formula, kept to measure its error).
+    Uniform,
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Monte Carlo point pairs per patch pair (the reference).
+    #[arg(long, value_name = "N", default_value_t = radiosity::formfactor::DEFAULT_SAMPLES,
+          value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+    pub samples: u32,
+    /// Seed of every random stream.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub hemicube: HemicubeArgs,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Samples per pixel of the error image.
+    #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub spp: u32,
+    /// Output directory (created if missing): entries.csv, summary.json,
+    /// radiosity-error.exr, radiosity-error.png.
+    #[arg(long, value_name = "DIR", default_value = "compare-out")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
 }

@@ -18,17 +18,21 @@ use radiosity::solve::{
     SolveParams, System,
 };
 
-use super::args::{BakeArgs, Layer};
+use super::args::{BakeArgs, CameraArgs, Layer};
 use super::formfactors::load_scene_sized;
-use super::progress;
+use super::{hemicube, progress};
 
 pub fn run(args: &BakeArgs) -> Result<()> {
     check_outputs(args)?;
+    let est = &args.estimator;
+    let hemicube_options = match est.method {
+        Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
+        _ => None,
+    };
     let scene = load_scene_sized(&args.scene, Some(args.auto_patch_size()))?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
-    let camera = choose_camera(args, &scene)?;
+    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
 
-    let est = &args.estimator;
     let (matrix, ff_stats) = match est.method {
         Method::Area => {
             let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
@@ -37,6 +41,11 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             bar.finish_and_clear();
             out
         }
+        Method::Hemicube => hemicube::matrix(
+            &scene,
+            &hemicube_options.clone().unwrap_or_default(),
+            args.quiet,
+        )?,
     };
     let violations = row_sum_violations(&matrix, 4.0);
     for v in violations.iter().take(5) {
@@ -153,10 +162,13 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         scene.patches.len(),
         scene.warnings.len()
     );
+    let detail = match &hemicube_options {
+        Some(o) => hemicube::describe(o),
+        None => format!("{} samples/pair", est.samples),
+    };
     println!(
-        "form factors {} ({} samples/pair): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
+        "form factors {} ({detail}): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
         est.method,
-        est.samples,
         ff_stats.seconds,
         ff_stats.rays,
         ff_stats.rays_per_second() / 1e6,
@@ -224,8 +236,9 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
     Ok(())
 }
 
-fn choose_camera(args: &BakeArgs, scene: &Scene) -> Result<Camera> {
-    let c = &args.camera;
+/// The camera of `--eye`/`--target`, else the camera file beside `scene_path`, else a view
+/// framing the scene's bounds.
+pub(super) fn choose_camera(c: &CameraArgs, scene_path: &Path, scene: &Scene) -> Result<Camera> {
     if let (Some(eye), Some(target)) = (c.eye, c.target) {
         let up = c.up.map_or(Vec3::Y, |u| u.0);
         let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
@@ -241,7 +254,7 @@ fn choose_camera(args: &BakeArgs, scene: &Scene) -> Result<Camera> {
     if c.eye.is_some() || c.target.is_some() {
         bail!("--eye and --target go together");
     }
-    let file = camera_file_beside(&args.scene.scene);
+    let file = camera_file_beside(scene_path);
     if file.exists() {
         let mut cam = load_camera_file(&file, c.width, c.height)?;
         if let Some(fov) = c.fov {

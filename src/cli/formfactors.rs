@@ -8,7 +8,7 @@ use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Scene};
 
 use super::args::{FormFactorArgs, PatchSize, SceneArgs};
-use super::progress;
+use super::{hemicube, progress};
 
 /// Loads the scene named by `args`, printing its warnings to stderr.
 pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -34,19 +34,29 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
 }
 
 pub fn run(args: &FormFactorArgs) -> Result<()> {
-    let scene = load_scene(&args.scene)?;
-    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let est = &args.estimator;
-    let (matrix, stats, samples) = match est.method {
+    let hemicube_options = match est.method {
+        Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
+        _ => None,
+    };
+    let scene = load_scene(&args.scene)?;
+    let (matrix, stats, samples, samples_line) = match est.method {
         Method::Area => {
+            let tracer = Tracer::new(&scene).context("building the Embree scene")?;
             let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
             let bar = progress::bar("form factors", scene.patches.len() as u64, args.quiet);
             let (m, s) = compute(&scene, &estimator, &|| bar.inc(1));
             bar.finish_and_clear();
-            (m, s, estimator.samples_per_pair())
+            let samples = estimator.samples_per_pair();
+            (m, s, samples, area_samples_line(samples, est.samples))
+        }
+        Method::Hemicube => {
+            let o = hemicube_options.unwrap_or_default();
+            let (m, s) = hemicube::matrix(&scene, &o, args.quiet)?;
+            (m, s, o.samples, hemicube::describe(&o) + " (no rays)")
         }
     };
-    print_summary(&scene, &matrix, &stats, samples, est.samples);
+    print_summary(&scene, &matrix, &stats, &samples_line);
     if let Some(path) = &args.json {
         let run = RunInfo {
             scene: &scene.name,
@@ -61,13 +71,17 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(
-    scene: &Scene,
-    m: &FormFactorMatrix,
-    s: &FormFactorStats,
-    samples: u32,
-    asked: u32,
-) {
+/// The `samples` line of the area method's summary.
+fn area_samples_line(samples: u32, asked: u32) -> String {
+    let note = if samples != asked {
+        format!(" (asked {asked}; rounded up to whole replicates)")
+    } else {
+        String::new()
+    };
+    format!("{samples} point pairs per patch pair{note}")
+}
+
+fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, samples_line: &str) {
     let n = m.n();
     let (lo, hi) = (0..n)
         .map(|i| m.row_sum(i))
@@ -81,12 +95,7 @@ fn print_summary(
         scene.warnings.len(),
         if scene.warnings.len() == 1 { "" } else { "s" }
     );
-    let note = if samples != asked {
-        format!(" (asked {asked}; rounded up to whole replicates)")
-    } else {
-        String::new()
-    };
-    println!("samples      {samples} point pairs per patch pair{note}");
+    println!("samples      {samples_line}");
     println!(
         "pairs        {} considered, {} culled (behind each other's plane), {} nonzero",
         s.pairs, s.culled, s.nonzero

@@ -3,7 +3,9 @@
 
 mod args;
 mod bake;
+mod compare;
 mod formfactors;
+mod hemicube;
 mod progress;
 
 use anyhow::Result;
@@ -17,6 +19,7 @@ pub fn run() -> Result<()> {
     match cli.command {
         Command::Formfactors(a) => formfactors::run(&a),
         Command::Bake(a) => bake::run(&a),
+        Command::Compare(a) => compare::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

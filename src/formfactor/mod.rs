@@ -6,10 +6,12 @@
 //! stores the result with an error bar on every entry.
 
 mod compute;
+pub mod hemicube;
 pub mod matrix;
 mod montecarlo;
 
 pub use compute::{compute, cull, FormFactorOptions, FormFactorStats, PairCull, DEFAULT_SAMPLES};
+pub use hemicube::{compute_hemicube, HemicubeOptions};
 pub use matrix::{Entry, FormFactorMatrix};
 pub use montecarlo::AreaSampling;
 
@@ -38,6 +40,8 @@ pub trait Estimator: Sync {
 pub enum Method {
     /// Area-to-area Monte Carlo with occlusion rays (DESIGN.md §3 estimator 1).
     Area,
+    /// Hemicubes at sample points of each patch, rasterised on the CPU (§3 estimator 4).
+    Hemicube,
 }
 
 impl FromStr for Method {
@@ -45,8 +49,9 @@ impl FromStr for Method {
     fn from_str(s: &str) -> Result<Method, String> {
         match s {
             "area" => Ok(Method::Area),
+            "hemicube" => Ok(Method::Hemicube),
             other => Err(format!(
-                "unknown form factor method '{other}' (known: area)"
+                "unknown form factor method '{other}' (known: area, hemicube)"
             )),
         }
     }
@@ -56,6 +61,7 @@ impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Method::Area => "area",
+            Method::Hemicube => "hemicube",
         })
     }
 }

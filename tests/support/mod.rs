@@ -1,6 +1,7 @@
 //! Shared fixtures: shipped scenes, closed-form answers, running the CLI.
 
 pub mod howell;
+pub mod lambert;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

@@ -1,0 +1,240 @@
+//! `radiosity compare`: hemicube against Monte Carlo on the same patches, as numbers and a
+//! picture.
+//!
+//! Both matrices are computed on the same patches, compared entry by entry and row by row
+//! ([`radiosity::compare`]), both are solved with Gauss–Seidel and the per-patch radiosity
+//! error is rendered from the scene's camera. Files in `--out DIR`: `entries.csv`,
+//! `summary.json`, `radiosity-error.exr` (main layer `|B_h − B_mc|/π` per channel, layers
+//! `relative`, `monte_carlo`, `hemicube`) and `radiosity-error.png` (the main layer).
+
+use std::fs;
+use std::io::{self, Write};
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+
+use radiosity::compare::{
+    entry_errors, entry_pairs, radiosity_errors, row_sum_errors, write_entries_csv, EntryErrors,
+    RadiosityErrors, RowSumErrors,
+};
+use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix};
+use radiosity::output::{write_atomically, write_exr, write_preview_png};
+use radiosity::raytrace::Tracer;
+use radiosity::render::{self, RenderOptions, Shading};
+use radiosity::scene::Scene;
+use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams, Start};
+
+use super::args::CompareArgs;
+use super::bake::choose_camera;
+use super::formfactors::load_scene;
+use super::{hemicube, progress};
+
+/// The error-bar multiple of the "exceeds the Monte Carlo error bar" count.
+const K: f64 = 3.0;
+
+#[derive(Serialize)]
+struct MethodRun {
+    method: String,
+    settings: String,
+    seconds: f64,
+    rays: u64,
+    nonzero: u64,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    scene: String,
+    patches: usize,
+    monte_carlo: MethodRun,
+    hemicube: MethodRun,
+    entries: EntryErrors,
+    row_sums: RowSumErrors,
+    radiosity: RadiosityErrors,
+}
+
+pub fn run(args: &CompareArgs) -> Result<()> {
+    let options = hemicube::options(&args.hemicube, args.seed)?;
+    prepare_out_dir(&args.out)?;
+    let scene = load_scene(&args.scene)?;
+    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
+
+    let estimator = AreaSampling::new(&scene, &tracer, args.samples, args.seed);
+    let bar = progress::bar("monte carlo", scene.patches.len() as u64, args.quiet);
+    let (mc, mc_stats) = compute(&scene, &estimator, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let (hc, hc_stats) = hemicube::matrix(&scene, &options, args.quiet)?;
+
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let pairs = entry_pairs(&mc, &hc);
+    let b_mc = solve(&scene, &mc).context("solving with the Monte Carlo form factors")?;
+    let b_hc = solve(&scene, &hc).context("solving with the hemicube form factors")?;
+    let summary = Summary {
+        scene: scene.name.clone(),
+        patches: scene.patches.len(),
+        monte_carlo: MethodRun {
+            method: "area".into(),
+            settings: format!(
+                "{} point pairs per patch pair",
+                estimator.samples_per_pair()
+            ),
+            seconds: mc_stats.seconds,
+            rays: mc_stats.rays,
+            nonzero: mc_stats.nonzero,
+        },
+        hemicube: MethodRun {
+            method: "hemicube".into(),
+            settings: hemicube::describe(&options),
+            seconds: hc_stats.seconds,
+            rays: 0,
+            nonzero: hc_stats.nonzero,
+        },
+        entries: entry_errors(&pairs, &area, K),
+        row_sums: row_sum_errors(&mc, &hc),
+        radiosity: radiosity_errors(&b_mc, &b_hc, &area),
+    };
+
+    let started = Instant::now();
+    let layers = error_layers(&b_mc, &b_hc);
+    let refs: Vec<(&str, &[[f64; 3]])> = layers.iter().map(|(n, v)| (*n, v.as_slice())).collect();
+    let opts = RenderOptions {
+        spp: args.spp,
+        shading: Shading::Flat,
+        seed: args.seed,
+    };
+    let frame = render::render(&scene, &tracer, &camera, &opts, &refs);
+    let render_seconds = started.elapsed().as_secs_f64();
+
+    let csv = args.out.join("entries.csv");
+    write_atomically(&csv, |w| write_entries_csv(w, &pairs))
+        .map_err(|e: io::Error| e)
+        .with_context(|| format!("writing {}", csv.display()))?;
+    let json = args.out.join("summary.json");
+    write_atomically(&json, |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary).map_err(io::Error::other)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e: io::Error| e)
+    .with_context(|| format!("writing {}", json.display()))?;
+    let exr = args.out.join("radiosity-error.exr");
+    let attributes = vec![
+        ("radiosity/scene".to_string(), scene.name.clone()),
+        ("radiosity/compare".to_string(), describe_main_layer()),
+        (
+            "radiosity/hemicube".to_string(),
+            hemicube::describe(&options),
+        ),
+        ("radiosity/samples".to_string(), args.samples.to_string()),
+    ];
+    write_exr(&exr, &frame, &attributes, false)
+        .with_context(|| format!("writing {}", exr.display()))?;
+    let png = args.out.join("radiosity-error.png");
+    write_preview_png(&png, &frame, f32::NAN)
+        .with_context(|| format!("writing {}", png.display()))?;
+
+    print_summary(&summary, render_seconds);
+    for p in [&csv, &json, &exr, &png] {
+        println!("wrote        {}", p.display());
+    }
+    Ok(())
+}
+
+fn describe_main_layer() -> String {
+    "main layer |B_hemicube - B_mc| / pi per channel; layers relative (|dB|/B_mc), \
+     monte_carlo and hemicube (B/pi)"
+        .to_string()
+}
+
+/// Creates `dir` if needed; fails if it is a file.
+fn prepare_out_dir(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("{}: --out must be a directory", dir.display());
+    }
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
+}
+
+/// Radiosity of every patch with Gauss–Seidel, to 1e-9 of the largest emitted radiosity.
+fn solve(scene: &Scene, f: &FormFactorMatrix) -> Result<Vec<[f64; 3]>> {
+    let pi = std::f64::consts::PI;
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let rho: Vec<[f64; 3]> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance.map(f64::from))
+        .collect();
+    let e: Vec<[f64; 3]> = scene
+        .patches
+        .iter()
+        .map(|p| p.emission.map(|l| pi * f64::from(l)))
+        .collect();
+    let scale = e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+    let params = SolveParams {
+        tol: 1e-9 * if scale > 0.0 { scale } else { 1.0 },
+        max_iters: 100_000,
+        start: Start::Emission,
+    };
+    Ok(solve_rgb(f, &area, &rho, &e, &GaussSeidel, &params, &mut |_, _| {})?.b)
+}
+
+/// Layers of the error image: absolute error (main), relative error, both solutions.
+fn error_layers(b_mc: &[[f64; 3]], b_hc: &[[f64; 3]]) -> Vec<(&'static str, Vec<[f64; 3]>)> {
+    let abs: Vec<[f64; 3]> = b_mc
+        .iter()
+        .zip(b_hc)
+        .map(|(m, h)| std::array::from_fn(|c| (h[c] - m[c]).abs()))
+        .collect();
+    // The renderer divides by π (radiance); relative errors are pre-multiplied to survive it.
+    let rel: Vec<[f64; 3]> = b_mc
+        .iter()
+        .zip(&abs)
+        .map(|(m, d)| {
+            std::array::from_fn(|c| {
+                if m[c] > 0.0 {
+                    std::f64::consts::PI * d[c] / m[c]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    vec![
+        ("rgb", abs),
+        ("relative", rel),
+        ("monte_carlo", b_mc.to_vec()),
+        ("hemicube", b_hc.to_vec()),
+    ]
+}
+
+fn print_summary(s: &Summary, render_seconds: f64) {
+    let (e, r, b) = (&s.entries, &s.row_sums, &s.radiosity);
+    println!("scene        {} ({} patches)", s.scene, s.patches);
+    for m in [&s.monte_carlo, &s.hemicube] {
+        println!(
+            "{:<12} {}: {:.3} s, {} rays, {} nonzero",
+            m.method, m.settings, m.seconds, m.rays, m.nonzero
+        );
+    }
+    println!(
+        "entries      {} compared: |dF| max {:.3e}, rms {:.3e}, area-weighted {:.3e}",
+        e.entries, e.max_abs, e.rms_abs, e.area_weighted_abs
+    );
+    println!(
+        "relative     over {} resolved entries: max {:.3e}, rms {:.3e}; area-weighted {:.3e}",
+        e.resolved, e.max_rel, e.rms_rel, e.area_weighted_rel
+    );
+    println!(
+        "error bars   {} of {} differences exceed {} Monte Carlo standard errors",
+        e.exceeding, e.entries, e.k
+    );
+    println!(
+        "row sums     |d| max {:.3e}, rms {:.3e} (mean {:.6} Monte Carlo, {:.6} hemicube)",
+        r.max_abs, r.rms, r.mean_ref, r.mean_test
+    );
+    println!(
+        "radiosity    |dB| max {:.3e}, rms {:.3e}, area-weighted {:.3e}; relative max {:.3e}, area-weighted {:.3e}",
+        b.max_abs, b.rms, b.area_weighted_abs, b.max_rel, b.area_weighted_rel
+    );
+    println!("render       {render_seconds:.2} s");
+}

@@ -1,0 +1,231 @@
+//! The hemicube pass: one row of `F` per patch from hemicubes at sample points over it.
+//!
+//! Row `i` is `F_ij = Σ_ρ (A_iρ/A_i) F_{iρ→j}`, the source text's sub-patch sum, with the
+//! hemicube standing at `S` sample points `x_ρ` over patch `i`: the centroid for `S = 1`
+//! (the classic single hemicube), otherwise `S` points of a 2-D Owen-scrambled Sobol
+//! sequence mapped uniformly by area, so each stands for `A_iρ/A_i = 1/S` of the patch. The
+//! eye is lifted off the surface by a scale-aware offset, so patch `i` and every patch
+//! coplanar with it fall below the hemicube's base and stay invisible. Optionally each
+//! hemicube is turned about the normal by a random angle, which turns the grid's aliasing
+//! into noise that the error bar sees.
+//!
+//! The error bar of an entry is the standard error of the mean across the sample points,
+//! `sd/√S` (NaN for `S = 1`); for the stratified points this is an upper estimate. Each row
+//! is a pure function of (scene, i, options, seed), so the matrix is bit-identical for any
+//! thread count. No rays are cast (`rays = 0`); `pairs` and `culled` count exactly as the
+//! Monte Carlo pass does ([`super::super::cull`]), although the hemicube needs no culling.
+
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::{Buffers, Frame, Hemicube, HemicubeError, Weighting};
+use crate::formfactor::{cull, Entry, FormFactorMatrix, FormFactorStats, PairCull};
+use crate::sampling::{sobol2, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
+use crate::scene::{Patch, Scene};
+
+/// Settings of a hemicube pass.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HemicubeOptions {
+    /// `R`: the top face is `R × R` pixels, each side `R × R/2` (even).
+    pub resolution: u32,
+    /// `S`: hemicubes per patch (`1` = one at the centroid).
+    pub samples: u32,
+    pub weighting: Weighting,
+    /// Turn every hemicube about the normal by a random angle.
+    pub rotate: bool,
+    pub seed: u64,
+}
+
+impl Default for HemicubeOptions {
+    fn default() -> Self {
+        HemicubeOptions {
+            resolution: 128,
+            samples: 1,
+            weighting: Weighting::Delta,
+            rotate: false,
+            seed: 0,
+        }
+    }
+}
+
+impl HemicubeOptions {
+    /// Checks the settings without doing any work.
+    ///
+    /// # Errors
+    /// A bad resolution (zero, odd, above the maximum) or zero sample points.
+    pub fn validate(&self) -> Result<(), HemicubeError> {
+        let r = self.resolution;
+        if r < 2 || r % 2 != 0 || r > super::MAX_RESOLUTION {
+            return Err(HemicubeError::Resolution(r));
+        }
+        if self.samples == 0 || self.samples > MAX_STREAM_SAMPLES {
+            return Err(HemicubeError::Samples(self.samples));
+        }
+        Ok(())
+    }
+}
+
+/// Relative offset of the eye above the surface and of the near plane, times the scene's
+/// size: far above f32 rounding of coordinates (~1e-7), far below any patch.
+const EYE_OFFSET: f64 = 1e-5;
+
+/// Stream counter that separates hemicube sample points from other streams of a patch.
+const STREAM: u64 = 0x4845_4d49;
+
+/// Everything the rows share: the scene, the hemicube and the samplers.
+pub struct HemicubePass<'a> {
+    scene: &'a Scene,
+    options: HemicubeOptions,
+    cube: Hemicube,
+    samplers: Vec<PolygonSampler>,
+    offset: f64,
+}
+
+impl<'a> HemicubePass<'a> {
+    /// Prepares a pass over `scene`.
+    ///
+    /// # Errors
+    /// Invalid `options` (see [`HemicubeOptions::validate`]).
+    pub fn new(scene: &'a Scene, options: &HemicubeOptions) -> Result<Self, HemicubeError> {
+        options.validate()?;
+        Ok(HemicubePass {
+            scene,
+            options: options.clone(),
+            cube: Hemicube::new(options.resolution, options.weighting)?,
+            samplers: scene
+                .patches
+                .iter()
+                .map(|p| PolygonSampler::new(&p.vertices))
+                .collect(),
+            offset: EYE_OFFSET * f64::from(scene.scale()).max(f64::MIN_POSITIVE),
+        })
+    }
+
+    /// Row `i`: entries sorted by column, values the mean over the sample points and
+    /// stderr their standard error (NaN for one sample point).
+    pub fn row(&self, i: usize, buffers: &mut Buffers) -> Vec<Entry> {
+        let n = self.scene.patches.len();
+        let s = self.options.samples;
+        let mut view = vec![0.0; n];
+        let mut mean = vec![0.0; n];
+        let mut m2 = vec![0.0; n];
+        for k in 0..s {
+            view.fill(0.0);
+            let frame = self.frame(i, k);
+            self.cube
+                .accumulate(self.scene, &frame, Some(i), self.offset, buffers, &mut view);
+            // Welford's update of the mean and the sum of squared deviations.
+            let count = f64::from(k + 1);
+            for ((m, q), &x) in mean.iter_mut().zip(m2.iter_mut()).zip(&view) {
+                let d = x - *m;
+                *m += d / count;
+                *q += d * (x - *m);
+            }
+        }
+        let sf = f64::from(s);
+        (0..n)
+            .filter(|&j| mean[j] > 0.0)
+            .map(|j| Entry {
+                j: j as u32,
+                value: mean[j] as f32,
+                stderr: if s > 1 {
+                    (m2[j].max(0.0) / (sf - 1.0) / sf).sqrt() as f32
+                } else {
+                    f32::NAN
+                },
+            })
+            .collect()
+    }
+
+    /// Empty buffers for [`HemicubePass::row`].
+    pub fn buffers(&self) -> Buffers {
+        self.cube.buffers()
+    }
+
+    /// The hemicube frame of sample point `k` over patch `i`.
+    fn frame(&self, i: usize, k: u32) -> Frame {
+        let p = &self.scene.patches[i];
+        let seed = stream_seed(self.options.seed, i as u64, STREAM, 0);
+        let (point, angle) = if self.options.samples == 1 {
+            let u = sobol2(0, 1, seed);
+            (p.centroid, f64::from(u[0]))
+        } else {
+            let u = sobol2(k, 0, seed);
+            (self.samplers[i].sample(u), f64::from(sobol2(k, 1, seed)[0]))
+        };
+        let normal = p.normal.as_dvec3();
+        let origin = point.as_dvec3() + normal * self.offset;
+        let base = patch_frame(p, origin);
+        if self.options.rotate {
+            base.rotated(2.0 * PI * angle)
+        } else {
+            base
+        }
+    }
+}
+
+/// The patch's own frame at `origin`: `+x` along its first edge, `+z` its normal.
+fn patch_frame(p: &Patch, origin: DVec3) -> Frame {
+    let n = p.normal.as_dvec3();
+    let edge = (p.vertices[1] - p.vertices[0]).as_dvec3();
+    Frame::new(origin, n, edge)
+        .or_else(|| Frame::new(origin, n, n.any_orthonormal_vector()))
+        .unwrap_or(Frame {
+            origin,
+            tangent: DVec3::X,
+            bitangent: DVec3::Y,
+            normal: DVec3::Z,
+        })
+}
+
+/// Hemicube form factors of every row of `scene` (rayon over rows), calling `row_done`
+/// once per finished row.
+///
+/// # Errors
+/// Invalid `options`, before any work.
+pub fn compute_hemicube(
+    scene: &Scene,
+    options: &HemicubeOptions,
+    row_done: &(dyn Fn() + Sync),
+) -> Result<(FormFactorMatrix, FormFactorStats), HemicubeError> {
+    let start = Instant::now();
+    let pass = HemicubePass::new(scene, options)?;
+    let n = scene.patches.len();
+    let culled = AtomicU64::new(0);
+    let rows: Vec<Vec<Entry>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || pass.buffers(),
+            |buffers, i| {
+                let row = pass.row(i, buffers);
+                culled.fetch_add(culled_in_row(scene, i), Ordering::Relaxed);
+                row_done();
+                row
+            },
+        )
+        .collect();
+    let matrix = FormFactorMatrix::from_rows(rows);
+    let stats = FormFactorStats {
+        pairs: (n as u64) * (n as u64).saturating_sub(1),
+        culled: culled.into_inner(),
+        nonzero: matrix.nnz() as u64,
+        rays: 0,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    Ok((matrix, stats))
+}
+
+/// Pairs `(i, j)` of row `i` that [`cull`] rejects.
+fn culled_in_row(scene: &Scene, i: usize) -> u64 {
+    let pi = &scene.patches[i];
+    scene
+        .patches
+        .iter()
+        .enumerate()
+        .filter(|&(j, pj)| j != i && cull(pi, pj) == PairCull::Behind)
+        .count() as u64
+}
