@@ -39,9 +39,10 @@ fn weights_sum_to_one_and_match_the_classic_delta_form_factors() {
             continue;
         }
         // The classic midpoint value k(centre) h² differs from the pixel's integral by the
-        // midpoint rule's error h²/24 Δk per unit k: |Δk/k| ≤ 8 on the top face and ≤ 16
-        // on the sides (worked out in the README's hemicube notes), so relative ≤ 16 h²/24
-        // = 8/(3R²) plus higher orders; allow 4/R².
+        // midpoint rule's error h²/24 Δk per unit k. Top: k ∝ (1+ρ²)⁻², Δk/k =
+        // (16ρ² − 8)/(1+ρ²)², |.| ≤ 8. Side: k = z·f, Δk/k = Δf/f + 2 f_z/(z f), which adds
+        // −8/(1+ρ²), |.| ≤ 16. So relative ≤ 16 h²/24 = 8/(3R²) plus higher orders;
+        // allow 4/R².
         let h = 2.0 / r as f64;
         let tol = 4.0 / (r as f64 * r as f64);
         let c = |k: u32| -1.0 + (k as f64 + 0.5) * h;
@@ -89,10 +90,10 @@ fn point_to_polygon_converges_to_lamberts_formula_as_r_grows() {
     let mut logs = Vec::new();
     for &r in &rs {
         let cube = Hemicube::new(r, Weighting::Delta).expect("cube");
-        let angles = 16;
+        let angles = 64;
         let sq: f64 = (0..angles)
             .map(|k| {
-                let f = cube.view(&scene, &frame_z(k as f64 * 0.3927), None, 1e-9)[0];
+                let f = cube.view(&scene, &frame_z(k as f64 * 2.39996), None, 1e-9)[0];
                 (f - exact).powi(2)
             })
             .sum();
@@ -104,7 +105,7 @@ fn point_to_polygon_converges_to_lamberts_formula_as_r_grows() {
     // its weight ~ 1/R², and there are ~R of them. If their errors add up (an edge along the
     // grid) the error goes like 1/R; for a generic edge in a random rotation they are
     // independent and add like √R · 1/R² = R^{-3/2}. The fitted slope must lie between the
-    // two, with 0.3 of margin for the scatter of single R values (measured: −1.42).
+    // two, with 0.3 of margin for the scatter of single R values (measured: −1.58).
     let slope = fit_slope(&logs);
     eprintln!("slope {slope:.3}");
     assert!(slope < -0.7 && slope > -1.8, "slope {slope}");

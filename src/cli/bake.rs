@@ -119,7 +119,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let render_seconds = render_start.elapsed().as_secs_f64();
 
     let residual = max_residual(&solution);
-    let attributes = vec![
+    let mut attributes = vec![
         ("radiosity/scene".to_string(), scene.name.clone()),
         (
             "radiosity/patches".to_string(),
@@ -140,6 +140,9 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             "radiance B/pi, W m^-2 sr^-1".to_string(),
         ),
     ];
+    if let Some(o) = &hemicube_options {
+        attributes.push(("radiosity/hemicube".to_string(), hemicube::describe(o)));
+    }
     write_exr(
         &args.out,
         &frame,

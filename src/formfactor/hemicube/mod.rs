@@ -36,6 +36,15 @@ pub enum HemicubeError {
     Samples(u32),
 }
 
+/// Accepts an even resolution in `2..=MAX_RESOLUTION`.
+fn check_resolution(r: u32) -> Result<(), HemicubeError> {
+    if (2..=MAX_RESOLUTION).contains(&r) && r.is_multiple_of(2) {
+        Ok(())
+    } else {
+        Err(HemicubeError::Resolution(r))
+    }
+}
+
 /// The five faces, in the order of [`Hemicube::weights`] and the buffers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Face {
@@ -124,9 +133,7 @@ impl Hemicube {
     /// # Errors
     /// [`HemicubeError::Resolution`] for an odd, zero or too large `r`.
     pub fn new(r: u32, weighting: Weighting) -> Result<Hemicube, HemicubeError> {
-        if r < 2 || r % 2 != 0 || r > MAX_RESOLUTION {
-            return Err(HemicubeError::Resolution(r));
-        }
+        check_resolution(r)?;
         let (top, side) = match weighting {
             Weighting::Delta => (weights::top_face(r), weights::side_face(r)),
             Weighting::Uniform => {

@@ -58,10 +58,7 @@ impl HemicubeOptions {
     /// # Errors
     /// A bad resolution (zero, odd, above the maximum) or zero sample points.
     pub fn validate(&self) -> Result<(), HemicubeError> {
-        let r = self.resolution;
-        if r < 2 || r % 2 != 0 || r > super::MAX_RESOLUTION {
-            return Err(HemicubeError::Resolution(r));
-        }
+        super::check_resolution(self.resolution)?;
         if self.samples == 0 || self.samples > MAX_STREAM_SAMPLES {
             return Err(HemicubeError::Samples(self.samples));
         }

@@ -187,7 +187,7 @@ impl InvDepth {
 fn centre_range(lo: f64, hi: f64, n: u32) -> Option<(u32, u32)> {
     let first = (lo - 0.5).ceil().max(0.0);
     let last = (hi - 0.5).floor().min(n as f64 - 1.0);
-    (first <= last).then(|| (first as u32, last as u32))
+    (first <= last).then_some((first as u32, last as u32))
 }
 
 /// The `x` interval of the convex polygon `p` (orientation sign `s`) on the line `y = yc`.
