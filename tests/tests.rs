@@ -4,8 +4,10 @@ mod support;
 
 mod bake;
 mod cli;
+mod compare;
 mod formfactors;
 mod generate;
+mod hemicube;
 mod render;
 mod scene_input;
 mod solve;

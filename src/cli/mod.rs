@@ -4,8 +4,10 @@
 mod args;
 mod bake;
 mod bench;
+mod compare;
 mod formfactors;
 mod generate;
+mod hemicube;
 mod progress;
 
 use anyhow::Result;
@@ -21,6 +23,7 @@ pub fn run() -> Result<()> {
         Command::Bake(a) => bake::run(&a),
         Command::Generate(a) => generate::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Compare(a) => compare::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));
