@@ -11,7 +11,9 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 
-use radiosity::formfactor::{compute, cull, AreaSampling, FormFactorMatrix, PairCull};
+use radiosity::formfactor::{
+    compute, compute_hemicube, cull, AreaSampling, FormFactorMatrix, HemicubeOptions, PairCull,
+};
 use radiosity::raytrace::{Segment, Tracer};
 use radiosity::scene::Scene;
 use radiosity::solve::{GaussSeidel, Jacobi, SolveParams, Solver, Start, System};
@@ -69,6 +71,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     let raw_rate = raw.rays as f64 / raw.single_seconds.min(raw.packet_seconds);
+    hemicube_rate(&scene, args.quiet)?;
     solver_rates(&scene, &matrix);
     let nnz = matrix.nnz().max(1);
     println!(
@@ -140,6 +143,21 @@ fn replay(scene: &Scene, est: &AreaSampling, quiet: bool) -> Replay {
     }
     bar.finish_and_clear();
     out
+}
+
+/// Hemicube rows (patches) per second at R = 128, one hemicube per patch.
+fn hemicube_rate(scene: &Scene, quiet: bool) -> Result<()> {
+    let opts = HemicubeOptions::default();
+    let bar = progress::bar("hemicube", scene.patches.len() as u64, quiet);
+    let (_, stats) = compute_hemicube(scene, &opts, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    println!(
+        "hemicube     R = {}: {:.0} patches/s ({:.3} s)",
+        opts.resolution,
+        scene.patches.len() as f64 / stats.seconds,
+        stats.seconds
+    );
+    Ok(())
 }
 
 /// Jacobi and Gauss-Seidel iterations per second on the matrix (green channel).
