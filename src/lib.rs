@@ -12,3 +12,4 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod solve;
+pub mod stress;

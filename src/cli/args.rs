@@ -23,6 +23,8 @@ pub enum Command {
     Formfactors(FormFactorArgs),
     /// Form factors, solve and render: write the lit scene as HDR OpenEXR.
     Bake(Box<BakeArgs>),
+    /// Run the accuracy stress suite against closed forms and print the table.
+    Stress(StressArgs),
     /// Print the version and which Embree library the build linked.
     Version,
 }
@@ -40,8 +42,8 @@ pub struct SceneArgs {
 /// How form factors are estimated.
 #[derive(Args, Clone)]
 pub struct EstimatorArgs {
-    /// Form factor method.
-    #[arg(long, default_value = "area")]
+    /// Form factor method: area, solid-angle, projected, analytic or auto.
+    #[arg(long, default_value_t = Method::default())]
     pub method: Method,
     /// Point pairs per patch pair.
     #[arg(long, value_name = "N", default_value_t = radiosity::formfactor::DEFAULT_SAMPLES,
@@ -50,6 +52,8 @@ pub struct EstimatorArgs {
     /// Seed of every random stream.
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
+    #[command(flatten)]
+    pub accuracy: super::accuracy::AccuracyArgs,
 }
 
 #[derive(Args)]
@@ -205,13 +209,16 @@ pub struct BakeArgs {
 /// Form factor settings of `bake`, whose defaults favour a quick image over tight error bars.
 #[derive(Args, Clone)]
 pub struct BakeEstimatorArgs {
-    #[arg(long, default_value = "area")]
+    #[arg(long, default_value_t = Method::default())]
     pub method: Method,
-    /// Point pairs per patch pair.
-    #[arg(long, value_name = "N", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+    /// Samples per patch pair (32: with auto most pairs are exact and the rest use
+    /// projected sampling, so the bake stays under a minute on 2 cores).
+    #[arg(long, value_name = "N", default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
     pub samples: u32,
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
+    #[command(flatten)]
+    pub accuracy: super::accuracy::AccuracyArgs,
 }
 
 impl BakeArgs {
@@ -231,4 +238,11 @@ pub enum PatchSize {
     Fixed(f32),
     /// Longest bounding-box side divided by this.
     FractionOfBounds(f32),
+}
+
+#[derive(Args)]
+pub struct StressArgs {
+    /// Also write stress.csv and stress.md into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
 
-use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix, Method};
+use radiosity::formfactor::{FormFactorMatrix, QuadratureOptions};
 use radiosity::output::{patches::write_patch_results, write_exr, write_preview_png};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{
@@ -22,6 +22,14 @@ use super::args::{BakeArgs, Layer};
 use super::formfactors::load_scene_sized;
 use super::progress;
 
+/// Analytic values to 1e-4 relative: far below the noise of the sampled pairs at bake's
+/// sample count, and a fraction of the cost of the default 1e-7.
+const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
+    rel_tol: 1e-4,
+    abs_tol: 1e-8,
+    max_splits: 256,
+};
+
 pub fn run(args: &BakeArgs) -> Result<()> {
     check_outputs(args)?;
     let scene = load_scene_sized(&args.scene, Some(args.auto_patch_size()))?;
@@ -29,15 +37,15 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let camera = choose_camera(args, &scene)?;
 
     let est = &args.estimator;
-    let (matrix, ff_stats) = match est.method {
-        Method::Area => {
-            let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
-            let bar = progress::bar("form factors", scene.patches.len() as u64, args.quiet);
-            let out = compute(&scene, &estimator, &|| bar.inc(1));
-            bar.finish_and_clear();
-            out
-        }
-    };
+    let pass = super::accuracy::run_pass(
+        &scene,
+        &tracer,
+        (est.method, est.samples, est.seed),
+        &est.accuracy,
+        BAKE_QUADRATURE,
+        args.quiet,
+    )?;
+    let (matrix, ff_stats) = (pass.matrix, pass.stats);
     let violations = row_sum_violations(&matrix, 4.0);
     for v in violations.iter().take(5) {
         eprintln!(
@@ -162,6 +170,10 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.rays_per_second() / 1e6,
         ff_stats.nonzero,
         ff_stats.culled
+    );
+    println!(
+        "             {} unoccluded pairs solved without rays",
+        ff_stats.unoccluded_without_rays
     );
     print_solve(args, &solution, solve_seconds);
     println!(

@@ -2,13 +2,13 @@
 
 use anyhow::{Context, Result};
 
-use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix, FormFactorStats, Method};
+use radiosity::formfactor::{FormFactorMatrix, FormFactorStats};
 use radiosity::output::json::{write_form_factors, RunInfo};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Scene};
 
+use super::accuracy::{print_accuracy, run_pass};
 use super::args::{FormFactorArgs, PatchSize, SceneArgs};
-use super::progress;
 
 /// Loads the scene named by `args`, printing its warnings to stderr.
 pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -37,16 +37,17 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let est = &args.estimator;
-    let (matrix, stats, samples) = match est.method {
-        Method::Area => {
-            let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
-            let bar = progress::bar("form factors", scene.patches.len() as u64, args.quiet);
-            let (m, s) = compute(&scene, &estimator, &|| bar.inc(1));
-            bar.finish_and_clear();
-            (m, s, estimator.samples_per_pair())
-        }
-    };
-    print_summary(&scene, &matrix, &stats, samples, est.samples);
+    let pass = run_pass(
+        &scene,
+        &tracer,
+        (est.method, est.samples, est.seed),
+        &est.accuracy,
+        radiosity::formfactor::QuadratureOptions::default(),
+        args.quiet,
+    )?;
+    let (matrix, stats, samples) = (&pass.matrix, &pass.stats, pass.samples);
+    print_summary(&scene, matrix, stats, samples, est.samples);
+    print_accuracy(&pass, &est.accuracy);
     if let Some(path) = &args.json {
         let run = RunInfo {
             scene: &scene.name,
@@ -54,7 +55,7 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
             samples,
             seed: est.seed,
         };
-        write_form_factors(path, &run, &scene, &matrix, &stats)
+        write_form_factors(path, &run, &scene, matrix, stats)
             .with_context(|| format!("writing {}", path.display()))?;
         println!("wrote        {}", path.display());
     }
@@ -81,7 +82,7 @@ fn print_summary(
         scene.warnings.len(),
         if scene.warnings.len() == 1 { "" } else { "s" }
     );
-    let note = if samples != asked {
+    let note = if samples != asked && samples != 0 {
         format!(" (asked {asked}; rounded up to whole replicates)")
     } else {
         String::new()

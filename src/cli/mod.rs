@@ -1,10 +1,12 @@
 //! Subcommands: parse arguments (clap), run the library, print summaries. Only this layer turns
 //! errors into messages (anyhow) and exit codes.
 
+mod accuracy;
 mod args;
 mod bake;
 mod formfactors;
 mod progress;
+mod stress;
 
 use anyhow::Result;
 use clap::Parser;
@@ -17,6 +19,7 @@ pub fn run() -> Result<()> {
     match cli.command {
         Command::Formfactors(a) => formfactors::run(&a),
         Command::Bake(a) => bake::run(&a),
+        Command::Stress(a) => stress::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

@@ -45,6 +45,15 @@ pub struct FormFactorStats {
     /// Occlusion rays cast.
     pub rays: u64,
     pub seconds: f64,
+    /// Pairs whose shaft held no other geometry, solved exactly without rays.
+    pub unoccluded_without_rays: u64,
+    /// `analytic` only: pairs with geometry in their shaft, still treated as unoccluded.
+    pub assumed_unoccluded: u64,
+    /// Pairs refined toward `--target-error`, and how many met it.
+    pub target_pairs: u64,
+    pub target_met: u64,
+    /// Largest error bar of any pair estimated.
+    pub largest_stderr_left: f64,
 }
 
 impl FormFactorStats {
@@ -104,7 +113,13 @@ pub fn compute(
         })
         .collect();
     let matrix = FormFactorMatrix::from_rows(rows);
+    let c = estimator.counters();
     let stats = FormFactorStats {
+        unoccluded_without_rays: c.unoccluded_without_rays,
+        assumed_unoccluded: c.assumed_unoccluded,
+        target_pairs: c.target_pairs,
+        target_met: c.target_met,
+        largest_stderr_left: c.largest_stderr_left,
         pairs: (n as u64) * (n as u64).saturating_sub(1),
         culled: culled.into_inner(),
         nonzero: matrix.nnz() as u64,

@@ -5,13 +5,32 @@
 //! one over all pairs that can exchange light (rayon over rows), and [`FormFactorMatrix`]
 //! stores the result with an error bar on every entry.
 
+pub mod adaptive;
+pub mod analytic;
+mod auto;
+mod build;
+mod bvh;
 mod compute;
+mod counters;
+pub mod diagnostics;
 pub mod matrix;
 mod montecarlo;
+pub mod projected;
+pub mod quadrature;
+pub mod shaft;
+pub mod solid_angle;
 
+pub use adaptive::{SampleBudget, TargetError};
+pub use analytic::Analytic;
+pub use auto::Auto;
+pub use build::{build_estimator, samples_per_pair, EstimatorError, EstimatorSettings};
 pub use compute::{compute, cull, FormFactorOptions, FormFactorStats, PairCull, DEFAULT_SAMPLES};
+pub use counters::Counters;
 pub use matrix::{Entry, FormFactorMatrix};
 pub use montecarlo::AreaSampling;
+pub use projected::Projected;
+pub use quadrature::QuadratureOptions;
+pub use solid_angle::SolidAngle;
 
 use std::fmt;
 use std::str::FromStr;
@@ -31,6 +50,20 @@ pub trait Estimator: Sync {
     fn name(&self) -> &'static str;
     /// Estimates `F_ij` (`i ≠ j`).
     fn estimate(&self, i: usize, j: usize) -> Estimate;
+    /// What the estimator counted over all pairs it estimated so far (none by default).
+    fn counters(&self) -> Counters {
+        Counters::default()
+    }
+}
+
+/// The method `formfactors`, `bake` and `compare` use unless told otherwise: the most
+/// accurate per second.
+pub const DEFAULT_METHOD: Method = Method::Auto;
+
+impl Default for Method {
+    fn default() -> Self {
+        DEFAULT_METHOD
+    }
 }
 
 /// The form factor methods selectable with `--method`.
@@ -38,6 +71,14 @@ pub trait Estimator: Sync {
 pub enum Method {
     /// Area-to-area Monte Carlo with occlusion rays (DESIGN.md §3 estimator 1).
     Area,
+    /// Points on i, directions uniform in j's solid angle (Arvo), one ray each.
+    SolidAngle,
+    /// Exact unoccluded value per point, visibility by cosine-weighted rays.
+    Projected,
+    /// Lambert's contour formula integrated over i, no rays (assumes no occlusion).
+    Analytic,
+    /// Analytic where the shaft is empty, projected elsewhere.
+    Auto,
 }
 
 impl FromStr for Method {
@@ -45,8 +86,12 @@ impl FromStr for Method {
     fn from_str(s: &str) -> Result<Method, String> {
         match s {
             "area" => Ok(Method::Area),
+            "solid-angle" => Ok(Method::SolidAngle),
+            "projected" => Ok(Method::Projected),
+            "analytic" => Ok(Method::Analytic),
+            "auto" => Ok(Method::Auto),
             other => Err(format!(
-                "unknown form factor method '{other}' (known: area)"
+                "unknown form factor method '{other}' (known: area, solid-angle, projected, analytic, auto)"
             )),
         }
     }
@@ -56,6 +101,10 @@ impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Method::Area => "area",
+            Method::SolidAngle => "solid-angle",
+            Method::Projected => "projected",
+            Method::Analytic => "analytic",
+            Method::Auto => "auto",
         })
     }
 }

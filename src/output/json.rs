@@ -36,6 +36,10 @@ struct StatsRecord {
     culled: u64,
     rays: u64,
     seconds: f64,
+    unoccluded_without_rays: u64,
+    target_pairs: u64,
+    target_met: u64,
+    largest_stderr_left: f64,
 }
 
 #[derive(Serialize)]
@@ -101,6 +105,10 @@ pub fn write_form_factors(
             culled: stats.culled,
             rays: stats.rays,
             seconds: stats.seconds,
+            unoccluded_without_rays: stats.unoccluded_without_rays,
+            target_pairs: stats.target_pairs,
+            target_met: stats.target_met,
+            largest_stderr_left: stats.largest_stderr_left,
         },
     };
     write_atomically(path, |w| {

@@ -77,10 +77,17 @@ impl Tracer {
 
     /// The occlusion segment from `x` (normal `nx`) to `y` (normal `ny`), both ends pushed off
     /// their surfaces along the normals so neither patch shadows itself or its neighbour.
+    ///
+    /// Each push is at most a quarter of the other end's height above the surface, so that
+    /// for surfaces closer than the offset (plates a millionth of their size apart) the
+    /// segment still runs between them instead of crossing both.
     #[inline]
     pub fn segment(&self, x: Vec3, nx: Vec3, y: Vec3, ny: Vec3) -> Segment {
-        let o = x + nx * self.offset(x);
-        let t = y + ny * self.offset(y);
+        let d = y - x;
+        let hx = 0.25 * d.dot(nx).abs();
+        let hy = 0.25 * d.dot(ny).abs();
+        let o = x + nx * self.offset(x).min(hx);
+        let t = y + ny * self.offset(y).min(hy);
         Segment {
             origin: o,
             dir: t - o,

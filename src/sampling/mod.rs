@@ -6,6 +6,7 @@
 
 mod polygon;
 mod rng;
+pub mod spherical;
 
 pub use polygon::PolygonSampler;
 pub use rng::{hash64, stream_seed};

@@ -1,0 +1,55 @@
+//! `radiosity stress`: the accuracy stress suite as a table (and CSV/Markdown files).
+
+use std::io::Write;
+
+use anyhow::{bail, Context, Result};
+
+use radiosity::output::write_atomically;
+use radiosity::stress::{csv, markdown, run_suite};
+
+use super::args::StressArgs;
+
+/// Samples per pair for the sampled methods in the table.
+const SAMPLES: u32 = 4096;
+
+pub fn run(args: &StressArgs) -> Result<()> {
+    if let Some(dir) = &args.out {
+        if !dir.is_dir() {
+            bail!("--out {}: not a directory", dir.display());
+        }
+    }
+    let rows = run_suite(SAMPLES, 0).context("running the stress suite")?;
+    println!(
+        "{:<34} {:<11} {:>16} {:>16} {:>10} {:>8}  pass  note",
+        "case", "method", "exact", "estimate", "error bar", "err/bar"
+    );
+    for r in &rows {
+        println!(
+            "{:<34} {:<11} {:>16.9e} {:>16.9e} {:>10.3e} {:>8.2}  {:<4}  {}",
+            r.case,
+            r.method,
+            r.exact,
+            r.estimate,
+            r.stderr,
+            r.sigmas,
+            if r.pass { "yes" } else { "NO" },
+            r.note
+        );
+    }
+    if let Some(dir) = &args.out {
+        for (name, text) in [("stress.csv", csv(&rows)), ("stress.md", markdown(&rows))] {
+            let path = dir.join(name);
+            write_atomically::<_, std::io::Error, std::io::Error>(&path, |w| {
+                w.write_all(text.as_bytes())
+            })
+            .with_context(|| format!("writing {}", path.display()))?;
+            println!("wrote        {}", path.display());
+        }
+    }
+    let failed = rows.iter().filter(|r| !r.pass).count();
+    if failed > 0 {
+        bail!("{failed} of {} stress cases failed", rows.len());
+    }
+    println!("all {} stress cases pass", rows.len());
+    Ok(())
+}

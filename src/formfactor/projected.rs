@@ -1,0 +1,196 @@
+//! Projected-solid-angle sampling: the exact unoccluded value at each point, visibility
+//! estimated by rays drawn with the cosine-weighted density over patch j.
+//!
+//! For `x` on `i` (stratified, a 2-D Owen-scrambled Sobol stream), let `Ω_j` be `j` clipped to
+//! the hemisphere above `x` and `Fx = F_dx→j = (1/π) ∫_{Ω_j} cos θ_x dω` its exact unoccluded
+//! value (Lambert's contour formula, [`super::analytic`]). Draw one direction `ω` from
+//! `p(ω) = cos θ_x / (π Fx)` on `Ω_j` and return `Fx · V(ω)`.
+//!
+//! **Unbiasedness.** `E_p[Fx V] = Fx ∫ V cos θ_x / (π Fx) dω = (1/π) ∫_{Ω_j} cos θ_x V dω`, which
+//! is the occluded `F_dx→j`; averaging over uniform stratified `x` gives
+//! `F_ij = (1/A_i) ∫ F_dx→j dA_x`. The density is sampled exactly by rejection: candidates
+//! uniform in solid angle (Arvo) are accepted with probability `cos θ_x / c_max`, where
+//! `c_max` bounds `cos θ_x` on `Ω_j` (the largest of the corners, the arcs' interior maxima
+//! and 1 when the normal points into `Ω_j`); an accepted candidate has density
+//! `∝ cos θ_x`, whatever `c_max` is. The candidates come from a counter-based stream of
+//! (pair, replicate, sample, attempt), so results do not depend on threads. Should a sample
+//! reject [`MAX_ATTEMPTS`] candidates (probability below `(1 − acceptance)^4096`) its last
+//! candidate is used.
+//!
+//! An unoccluded pair is exact for every `x` (`V = 1`): only the outer integral over `i` and
+//! visibility contribute variance, and the integrand is bounded by 1, also for touching
+//! patches.
+
+use glam::DVec3;
+
+use super::adaptive::{replicated, SampleBudget};
+use super::analytic::{contour, corners_f64, with_clipped};
+use super::counters::CounterCells;
+use super::solid_angle::{visible_along, SphericalPolygon};
+use super::{Counters, Estimate, Estimator};
+use crate::raytrace::Tracer;
+use crate::sampling::{hash64, sobol2, stream_seed, PolygonSampler};
+use crate::scene::Scene;
+
+/// Candidates per sample before the rejection loop gives up.
+pub const MAX_ATTEMPTS: u32 = 4096;
+
+/// The projected-solid-angle estimator over one scene.
+pub struct Projected<'a> {
+    scene: &'a Scene,
+    tracer: &'a Tracer,
+    samplers: Vec<PolygonSampler>,
+    corners: Vec<(Vec<DVec3>, DVec3)>,
+    budget: SampleBudget,
+    seed: u64,
+    cells: CounterCells,
+}
+
+/// Largest `n·ω` over the spherical polygon of `poly` seen from `x`.
+fn max_cosine(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
+    let m = poly.len().min(STACK);
+    let mut dirs = [DVec3::ZERO; STACK];
+    for (d, p) in dirs.iter_mut().zip(poly) {
+        *d = (*p - x).normalize_or_zero();
+    }
+    let mut best = dirs[..m].iter().map(|d| d.dot(n)).fold(0.0, f64::max);
+    let mut inside = [true, true];
+    for k in 0..m {
+        let (a, b) = (dirs[k], dirs[(k + 1) % m]);
+        let g = a.cross(b);
+        let side = g.dot(n);
+        inside[0] &= side >= 0.0;
+        inside[1] &= side <= 0.0;
+        let len = g.length();
+        if len == 0.0 {
+            continue;
+        }
+        let g = g / len;
+        // The projection of n onto the arc's great circle, if it falls inside the arc.
+        let q = n - n.dot(g) * g;
+        if a.cross(q).dot(g) >= 0.0 && q.cross(b).dot(g) >= 0.0 {
+            best = best.max(q.length());
+        }
+    }
+    if inside[0] || inside[1] {
+        1.0
+    } else {
+        best.min(1.0)
+    }
+}
+
+/// Corners handled by [`max_cosine`] (clipped patches have fewer).
+const STACK: usize = 33;
+
+/// A uniform in (0, 1) from 32 bits.
+#[inline]
+fn unit(bits: u64) -> f64 {
+    ((bits & 0xFFFF_FFFF) as f64 + 0.5) / 4_294_967_296.0
+}
+
+impl<'a> Projected<'a> {
+    pub fn new(scene: &'a Scene, tracer: &'a Tracer, budget: SampleBudget, seed: u64) -> Self {
+        Projected {
+            scene,
+            tracer,
+            samplers: scene
+                .patches
+                .iter()
+                .map(|p| PolygonSampler::new(&p.vertices))
+                .collect(),
+            corners: scene.patches.iter().map(corners_f64).collect(),
+            budget,
+            seed,
+            cells: CounterCells::default(),
+        }
+    }
+
+    /// A direction with density `∝ cos θ_x` on `sp` (rejection), for sample `key`.
+    fn cosine_direction(&self, sp: &SphericalPolygon, n: DVec3, cmax: f64, key: u64) -> DVec3 {
+        let mut last = n;
+        for attempt in 0..MAX_ATTEMPTS as u64 {
+            let h0 = hash64(self.seed, key, attempt, 0);
+            let h1 = hash64(self.seed, key, attempt, 1);
+            let Some(w) = sp.sample([unit(h0), unit(h0 >> 32)]) else {
+                continue;
+            };
+            last = w;
+            if unit(h1) * cmax < w.dot(n) {
+                return w;
+            }
+        }
+        last
+    }
+
+    /// `Fx · V` for sample `k` of the replicate stream `seed`, and the rays cast (0 or 1).
+    fn sample(&self, i: usize, j: usize, seed: u32, r: u32, k: u32) -> (f64, u64) {
+        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
+        let x = self.samplers[i].sample(sobol2(k, 0, seed));
+        let (xd, ni) = (x.as_dvec3(), pi.normal.as_dvec3());
+        let (cj, nj) = &self.corners[j];
+        if (xd - cj[0]).dot(*nj) <= 0.0 {
+            return (0.0, 0);
+        }
+        with_clipped(cj, xd, ni, |poly| {
+            let fx = contour(xd, ni, poly);
+            let Some(sp) = SphericalPolygon::new(xd, poly) else {
+                return (0.0, 0);
+            };
+            if fx <= 0.0 {
+                return (0.0, 0);
+            }
+            let key = hash64(i as u64, j as u64, r as u64, k as u64);
+            let w = self.cosine_direction(&sp, ni, max_cosine(xd, ni, poly), key);
+            match visible_along(self.tracer, x, pi.normal, w, cj[0], pj.normal) {
+                Some(true) => (fx, 1),
+                Some(false) => (0.0, 1),
+                None => (0.0, 0),
+            }
+        })
+    }
+}
+
+impl Estimator for Projected<'_> {
+    fn name(&self) -> &'static str {
+        "projected"
+    }
+
+    fn estimate(&self, i: usize, j: usize) -> Estimate {
+        replicated(&self.budget, &self.cells, &mut |r, k0, k1| {
+            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
+            (k0..k1).fold((0.0, 0), |(s, n), k| {
+                let (v, m) = self.sample(i, j, seed, r, k);
+                (s + v, n + m)
+            })
+        })
+    }
+
+    fn counters(&self) -> Counters {
+        self.cells.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cosine_bound_holds_and_is_tight_at_the_zenith() {
+        let sq = [
+            DVec3::new(-1.0, -1.0, 1.0),
+            DVec3::new(1.0, -1.0, 1.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(-1.0, 1.0, 1.0),
+        ];
+        assert_eq!(max_cosine(DVec3::ZERO, DVec3::Z, &sq), 1.0);
+        // A wall beside x: the largest cosine is on its top arc or a top corner.
+        let wall = [
+            DVec3::new(1.0, -1.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(1.0, -1.0, 1.0),
+        ];
+        let c = max_cosine(DVec3::ZERO, DVec3::Z, &wall);
+        assert!((c - 1.0 / 2f64.sqrt()).abs() < 1e-12, "{c}");
+    }
+}

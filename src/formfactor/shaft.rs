@@ -1,0 +1,135 @@
+//! Shaft culling (Haines & Wallace 1991): does any other patch lie between two patches?
+//!
+//! The shaft of a pair is the convex hull of its two convex polygons. Its faces are the
+//! planes through an edge of one polygon and a corner of the other that support every corner
+//! of both (plus either polygon's own plane when it supports the rest). A third patch can
+//! only block the pair if it crosses the hull's interior; it is ruled out when all its
+//! corners lie outside (or on) one hull face, or when every hull corner lies on one side of
+//! its own plane. Candidates come from a bounding-volume hierarchy over the patches' boxes,
+//! pruned by the same face planes, with an early exit at the first patch that may block.
+//! The test is conservative: "empty" is exact, "maybe occupied" may be a false alarm, which
+//! only costs rays.
+
+use glam::DVec3;
+
+use super::bvh::{Aabb, Bvh};
+use crate::scene::Scene;
+
+/// Shaft tests over one scene.
+pub struct Shafts<'a> {
+    scene: &'a Scene,
+    bvh: Bvh,
+    corners: Vec<Vec<DVec3>>,
+}
+
+/// A plane `n·p ≤ d` bounding the shaft (outside where `n·p > d`).
+#[derive(Clone, Copy, Debug)]
+struct Face {
+    n: DVec3,
+    d: f64,
+}
+
+impl<'a> Shafts<'a> {
+    pub fn new(scene: &'a Scene) -> Self {
+        let corners: Vec<Vec<DVec3>> = scene
+            .patches
+            .iter()
+            .map(|p| p.vertices.iter().map(|v| v.as_dvec3()).collect())
+            .collect();
+        let boxes = corners.iter().map(|c| Aabb::of(c)).collect();
+        Shafts {
+            scene,
+            bvh: Bvh::new(boxes),
+            corners,
+        }
+    }
+
+    /// True if no patch other than `i` and `j` can intersect the shaft between them.
+    pub fn is_empty(&self, i: usize, j: usize) -> bool {
+        let (ci, cj) = (&self.corners[i], &self.corners[j]);
+        let tol = 1e-6 * size(ci, cj);
+        let faces = hull_faces(ci, cj, tol);
+        let hull = Aabb::of(ci).union(&Aabb::of(cj));
+        let scene = self.scene;
+        let blocked = self.bvh.any(
+            &|b: &Aabb| b.overlaps(&hull, tol) && !faces.iter().any(|f| box_outside(b, f, tol)),
+            &mut |k: usize| {
+                k != i
+                    && k != j
+                    && may_block(
+                        &self.corners[k],
+                        scene.patches[k].normal.as_dvec3(),
+                        ci,
+                        cj,
+                        &faces,
+                        tol,
+                    )
+            },
+        );
+        !blocked
+    }
+}
+
+/// Length scale of a pair: its bounding box diagonal.
+fn size(a: &[DVec3], b: &[DVec3]) -> f64 {
+    let bb = Aabb::of(a).union(&Aabb::of(b));
+    (bb.hi - bb.lo).length()
+}
+
+/// The supporting planes of the convex hull of two convex polygons (outward normals).
+fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64) -> Vec<Face> {
+    let mut faces = Vec::new();
+    let all = || a.iter().chain(b.iter());
+    let mut try_plane = |n: DVec3, p: DVec3| {
+        let len = n.length();
+        if len == 0.0 {
+            return;
+        }
+        let n = n / len;
+        let d = n.dot(p);
+        let (lo, hi) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+            let s = n.dot(*q) - d;
+            (lo.min(s), hi.max(s))
+        });
+        if hi <= tol {
+            faces.push(Face { n, d });
+        } else if lo >= -tol {
+            faces.push(Face { n: -n, d: -d });
+        }
+    };
+    for (p, q) in [(a, b), (b, a)] {
+        let m = p.len();
+        try_plane((p[1] - p[0]).cross(p[2] - p[0]), p[0]);
+        for k in 0..m {
+            let (e0, e1) = (p[k], p[(k + 1) % m]);
+            for v in q {
+                try_plane((e1 - e0).cross(*v - e0), e0);
+            }
+        }
+    }
+    faces
+}
+
+/// True if the whole box lies outside (or on) the face.
+fn box_outside(b: &Aabb, f: &Face, tol: f64) -> bool {
+    let c = 0.5 * (b.lo + b.hi);
+    let h = 0.5 * (b.hi - b.lo);
+    f.n.dot(c) - f.n.abs().dot(h) - f.d >= -tol
+}
+
+/// True unless a separating plane shows that polygon `k` misses the hull's interior.
+fn may_block(k: &[DVec3], nk: DVec3, a: &[DVec3], b: &[DVec3], faces: &[Face], tol: f64) -> bool {
+    let outside = |f: &Face| k.iter().all(|v| f.n.dot(*v) - f.d >= -tol);
+    if faces.iter().any(outside) {
+        return false;
+    }
+    let dk = nk.dot(k[0]);
+    let (lo, hi) =
+        a.iter()
+            .chain(b.iter())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+                let s = nk.dot(*q) - dk;
+                (lo.min(s), hi.max(s))
+            });
+    !(lo >= -tol || hi <= tol)
+}
