@@ -26,6 +26,8 @@ fn formfactors_json_has_the_documented_schema() {
         &[
             "formfactors",
             scene.to_str().expect("utf8"),
+            "--method",
+            "area",
             "--samples",
             "512",
             "--seed",
@@ -62,28 +64,96 @@ fn formfactors_json_has_the_documented_schema() {
 fn output_is_identical_on_one_and_two_threads() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = scene_path("cornell-box");
-    let mut outputs = Vec::new();
-    for threads in ["1", "2"] {
-        let out = dir.path().join(format!("ff{threads}.json"));
-        let o = run_cli(
-            &[
-                "formfactors",
-                scene.to_str().expect("utf8"),
-                "--patch-size",
-                "150",
-                "--samples",
-                "64",
-                "--quiet",
-                "--json",
-                out.to_str().expect("utf8"),
-            ],
-            &[("RAYON_NUM_THREADS", threads)],
-        );
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        outputs.push(json_without_timing(&out));
+    for method in ["area", "auto"] {
+        let mut outputs = Vec::new();
+        for threads in ["1", "2"] {
+            let out = dir.path().join(format!("ff{method}{threads}.json"));
+            let o = run_cli(
+                &[
+                    "formfactors",
+                    scene.to_str().expect("utf8"),
+                    "--method",
+                    method,
+                    "--patch-size",
+                    "150",
+                    "--samples",
+                    "64",
+                    "--quiet",
+                    "--json",
+                    out.to_str().expect("utf8"),
+                ],
+                &[("RAYON_NUM_THREADS", threads)],
+            );
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            outputs.push(json_without_timing(&out));
+        }
+        assert!(outputs[0]["form_factors"].as_array().expect("ff").len() > 1000);
+        assert_eq!(outputs[0], outputs[1], "{method}");
+        if method == "auto" {
+            let unoccluded = outputs[0]["stats"]["unoccluded_without_rays"].as_u64();
+            assert!(unoccluded.expect("counted") > 1000);
+        }
     }
-    assert!(outputs[0]["form_factors"].as_array().expect("ff").len() > 1000);
-    assert_eq!(outputs[0], outputs[1]);
+}
+
+#[test]
+fn auto_is_the_default_and_reports_shafts_target_and_reciprocity() {
+    let scene = scene_path("perpendicular-squares");
+    let o = run_cli(
+        &[
+            "formfactors",
+            scene.to_str().expect("utf8"),
+            "--target-error",
+            "1%",
+            "--reciprocity",
+            "average",
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for key in [
+        "2 unoccluded pairs solved without rays",
+        "reciprocity  largest violation",
+        "closure",
+    ] {
+        assert!(stdout.contains(key), "summary lacks {key}: {stdout}");
+    }
+}
+
+#[test]
+fn bad_accuracy_options_exit_nonzero_and_write_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out.json");
+    let scene = scene_path("parallel-squares");
+    let s = scene.to_str().expect("utf8");
+    let o_ = out.to_str().expect("utf8");
+    let cases: [&[&str]; 4] = [
+        &["--target-error", "-1"],
+        &[
+            "--target-error",
+            "1e-3",
+            "--min-samples",
+            "512",
+            "--max-samples",
+            "64",
+        ],
+        &["--target-error", "1e-3", "--method", "area"],
+        &["--method", "hemisphere"],
+    ];
+    for extra in cases {
+        let mut args = vec!["formfactors", s, "--json", o_];
+        args.extend_from_slice(extra);
+        let o = run_cli(&args, &[]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} accepted");
+        assert!(
+            !stderr.contains("panicked") && !stderr.is_empty(),
+            "{stderr}"
+        );
+        assert!(!out.exists(), "{extra:?} wrote output");
+    }
 }
 
 #[test]

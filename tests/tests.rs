@@ -2,9 +2,11 @@
 
 mod support;
 
+mod accuracy;
 mod bake;
 mod cli;
 mod formfactors;
 mod render;
 mod scene_input;
 mod solve;
+mod stress;

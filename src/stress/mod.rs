@@ -158,7 +158,8 @@ pub fn run_suite(samples: u32, seed: u64) -> Result<Vec<StressRow>, StressError>
     Ok(rows)
 }
 
-/// An emitter facing away from everything: every F is zero and the solve finite.
+/// An emitter facing away from everything: its row and column of F are zero, the solve is
+/// finite, and it keeps exactly its own emission while the rest stay dark.
 fn facing_away() -> Result<StressRow, StressError> {
     let scene = scenes::emitter_facing_away();
     let tracer = Tracer::new(&scene)?;
@@ -169,18 +170,23 @@ fn facing_away() -> Result<StressRow, StressError> {
         &EstimatorSettings::new(256, 0),
     )?;
     let (m, _) = crate::formfactor::compute(&scene, est.as_ref(), &|| {});
-    let total: f64 = (0..m.n()).map(|i| m.row_sum(i)).sum();
+    let total: f64 = m.row_sum(0) + (1..m.n()).map(|i| m.get(i, 0) as f64).sum::<f64>();
     let (b, solver) = solve_choosing(&scene, &m, 1e-12)?;
     let finite = b.iter().all(|v| v.is_finite());
+    let e = std::f64::consts::PI * scene.patches[0].emission[0] as f64;
+    let dark = b[1..].iter().all(|&v| v == 0.0);
     Ok(StressRow {
-        case: "emitter facing away (Σ F)".into(),
+        case: "emitter facing away (its F row + column)".into(),
         method: "auto".into(),
         exact: 0.0,
         estimate: total,
         stderr: 0.0,
         sigmas: 0.0,
-        pass: total == 0.0 && m.nnz() == 0 && finite,
-        note: format!("{solver}; B finite: {finite}"),
+        pass: total == 0.0 && finite && b[0] == e && dark,
+        note: format!(
+            "{solver}; B finite: {finite}, B_emitter = E: {}, rest dark: {dark}",
+            b[0] == e
+        ),
     })
 }
 

@@ -1,0 +1,232 @@
+//! The accuracy estimators against closed forms: touching patches, calibrated error bars
+//! over many seeds, shaft culling, target error and reciprocity averaging.
+
+use radiosity::formfactor::{
+    build_estimator, compute, diagnostics, EstimatorSettings, Method, SampleBudget, TargetError,
+};
+use radiosity::raytrace::Tracer;
+use radiosity::scene::Scene;
+use radiosity::stress::scenes;
+
+use crate::support::{howell, load};
+
+/// `(value, stderr)` of `F_ij` by `method` at `samples` and `seed` (f64, not the f32 matrix).
+fn estimate(
+    scene: &Scene,
+    method: Method,
+    samples: u32,
+    seed: u64,
+    ij: (usize, usize),
+) -> (f64, f64) {
+    let tracer = Tracer::new(scene).expect("embree");
+    let est = build_estimator(
+        method,
+        scene,
+        &tracer,
+        &EstimatorSettings::new(samples, seed),
+    )
+    .expect("estimator");
+    let e = est.estimate(ij.0, ij.1);
+    (e.value, e.stderr)
+}
+
+/// Fraction of `seeds` seeds whose error lies within 3 error bars.
+fn coverage(
+    scene: &Scene,
+    method: Method,
+    samples: u32,
+    ij: (usize, usize),
+    exact: f64,
+    seeds: u64,
+) -> f64 {
+    let tracer = Tracer::new(scene).expect("embree");
+    let mut inside = 0;
+    for seed in 0..seeds {
+        let est = build_estimator(
+            method,
+            scene,
+            &tracer,
+            &EstimatorSettings::new(samples, seed),
+        )
+        .expect("estimator");
+        let e = est.estimate(ij.0, ij.1);
+        assert!(e.stderr > 0.0 && e.value.is_finite());
+        inside += ((e.value - exact).abs() <= 3.0 * e.stderr) as u32;
+    }
+    inside as f64 / seeds as f64
+}
+
+#[test]
+fn touching_squares_error_bars_hold_in_99_percent_of_200_seeds() {
+    // The case where the area estimator's bar lies (tests/formfactors.rs): with solid-angle
+    // and projected sampling the integrand is bounded and the bar is honest.
+    let exact = howell::perpendicular_rectangles(1.0, 1.0, 1.0);
+    let scene = scenes::perpendicular(1.0, 1.0, 1.0);
+    for m in [Method::SolidAngle, Method::Projected] {
+        for ij in [(0, 1), (1, 0)] {
+            let c = coverage(&scene, m, 256, ij, exact, 200);
+            assert!(c >= 0.99, "{m} F{ij:?}: coverage {c}");
+        }
+    }
+}
+
+#[test]
+fn unequal_touching_and_opposed_pairs_keep_calibrated_bars() {
+    let cases = [
+        (
+            scenes::perpendicular(1.0, 0.1, 1.0),
+            (1, 0),
+            howell::perpendicular_rectangles(0.1, 1.0, 1.0),
+        ),
+        (
+            scenes::perpendicular(1.0, 0.1, 1.0),
+            (0, 1),
+            howell::perpendicular_rectangles(1.0, 0.1, 1.0),
+        ),
+        (
+            scenes::parallel(1.0, 1.0, 1.0),
+            (0, 1),
+            howell::parallel_rectangles(1.0, 1.0, 1.0),
+        ),
+    ];
+    for (scene, ij, exact) in &cases {
+        for m in [Method::SolidAngle, Method::Projected] {
+            let c = coverage(scene, m, 256, *ij, *exact, 200);
+            assert!(c >= 0.99, "{m} F{ij:?} exact {exact}: coverage {c}");
+        }
+    }
+}
+
+#[test]
+fn touching_squares_converge_at_the_monte_carlo_rate_not_n_to_the_minus_third() {
+    let exact = howell::perpendicular_rectangles(1.0, 1.0, 1.0);
+    let scene = scenes::perpendicular(1.0, 1.0, 1.0);
+    for m in [Method::SolidAngle, Method::Projected] {
+        let (_, s_small) = estimate(&scene, m, 1024, 1, (0, 1));
+        let (v, s_big) = estimate(&scene, m, 16384, 1, (0, 1));
+        // 16× the samples: at least 3× smaller bar (4× for N^-1/2; N^-1/3 would give 2.5×).
+        assert!(s_big < s_small / 3.0, "{m}: {s_small:.2e} → {s_big:.2e}");
+        assert!(
+            (v - exact).abs() < 3.0 * s_big,
+            "{m}: {v} vs {exact} ± {s_big:.1e}"
+        );
+    }
+}
+
+#[test]
+fn auto_is_exact_for_an_empty_box_and_casts_no_rays() {
+    let scene = load("unit-box");
+    let tracer = Tracer::new(&scene).expect("embree");
+    let est = build_estimator(
+        Method::Auto,
+        &scene,
+        &tracer,
+        &EstimatorSettings::new(64, 0),
+    )
+    .expect("auto");
+    let (m, stats) = compute(&scene, est.as_ref(), &|| {});
+    assert_eq!(stats.rays, 0);
+    assert_eq!(stats.unoccluded_without_rays, 30);
+    let (opposed, adjacent) = (
+        howell::parallel_rectangles(1.0, 1.0, 1.0),
+        howell::perpendicular_rectangles(1.0, 1.0, 1.0),
+    );
+    for i in 0..6 {
+        let mut seen_opposed = 0;
+        for e in m.row_entries(i) {
+            let v = e.value as f64;
+            let exact = if (v - opposed).abs() < (v - adjacent).abs() {
+                seen_opposed += 1;
+                opposed
+            } else {
+                adjacent
+            };
+            // Quadrature error bar, plus f32 storage of the value (2⁻²⁴ relative).
+            let tol = 3.0 * e.stderr as f64 + 1e-7 * exact;
+            assert!((v - exact).abs() <= tol, "F{i},{}: {v} vs {exact}", e.j);
+        }
+        assert_eq!(seen_opposed, 1);
+        assert!(
+            (m.row_sum(i) - 1.0).abs() < 1e-6,
+            "row {i}: {}",
+            m.row_sum(i)
+        );
+    }
+}
+
+#[test]
+fn a_blocker_in_the_shaft_sends_auto_to_rays_and_gives_zero() {
+    let scene = load("blocked-squares");
+    let tracer = Tracer::new(&scene).expect("embree");
+    let est = build_estimator(
+        Method::Auto,
+        &scene,
+        &tracer,
+        &EstimatorSettings::new(256, 0),
+    )
+    .expect("auto");
+    let (m, stats) = compute(&scene, est.as_ref(), &|| {});
+    assert!(stats.rays > 0);
+    assert_eq!(m.get(0, 2), 0.0);
+    assert_eq!(m.get(2, 0), 0.0);
+    // bottom ↔ blocker has an empty shaft: exact (1 × 1 squares 1 apart? the blocker's size
+    // is the scene's; the value must at least match projected sampling within its bars).
+    let (pv, ps) = estimate(&scene, Method::Projected, 4096, 3, (0, 1));
+    let v = m.get(0, 1) as f64;
+    assert!(
+        (v - pv).abs() < 3.0 * ps + 1e-6,
+        "auto {v} vs projected {pv} ± {ps}"
+    );
+}
+
+#[test]
+fn a_target_error_is_met_and_counted() {
+    let scene = scenes::perpendicular(1.0, 1.0, 1.0);
+    let tracer = Tracer::new(&scene).expect("embree");
+    let mut s = EstimatorSettings::new(0, 4);
+    s.budget = SampleBudget {
+        samples: 0,
+        target: Some(TargetError::Absolute(2e-4)),
+        min_samples: 64,
+        max_samples: 1 << 18,
+    };
+    let est = build_estimator(Method::Projected, &scene, &tracer, &s).expect("projected");
+    let (m, stats) = compute(&scene, est.as_ref(), &|| {});
+    assert_eq!((stats.target_pairs, stats.target_met), (2, 2));
+    assert!(stats.largest_stderr_left <= 2e-4 && stats.largest_stderr_left > 0.0);
+    let exact = howell::perpendicular_rectangles(1.0, 1.0, 1.0);
+    for (i, j) in [(0, 1), (1, 0)] {
+        let e = m.entry(i, j).expect("entry");
+        assert!((e.value as f64 - exact).abs() < 3.0 * e.stderr as f64);
+    }
+    // An impossible target within the budget is reported as not met.
+    s.budget.target = Some(TargetError::Absolute(1e-9));
+    s.budget.max_samples = 256;
+    let est = build_estimator(Method::Projected, &scene, &tracer, &s).expect("projected");
+    let (_, stats) = compute(&scene, est.as_ref(), &|| {});
+    assert_eq!((stats.target_pairs, stats.target_met), (2, 0));
+}
+
+#[test]
+fn reciprocity_averaging_is_reciprocal_and_within_the_original_bars() {
+    let scene = scenes::perpendicular(1.0, 0.3, 1.0);
+    let tracer = Tracer::new(&scene).expect("embree");
+    let est = build_estimator(
+        Method::SolidAngle,
+        &scene,
+        &tracer,
+        &EstimatorSettings::new(1024, 2),
+    )
+    .expect("solid-angle");
+    let (m, _) = compute(&scene, est.as_ref(), &|| {});
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let v = diagnostics::reciprocity_violation(&m, &area).expect("pairs");
+    assert!(v.sigmas < 4.0, "{v:?}");
+    let a = diagnostics::average_reciprocal(&m, &area);
+    let (l, r) = (area[0] * a.get(0, 1) as f64, area[1] * a.get(1, 0) as f64);
+    assert!((l - r).abs() < 1e-6 * l);
+    let exact = howell::perpendicular_rectangles(1.0, 0.3, 1.0);
+    let e = a.entry(0, 1).expect("entry");
+    assert!(e.stderr < m.entry(0, 1).expect("entry").stderr);
+    assert!((e.value as f64 - exact).abs() < 3.0 * e.stderr as f64);
+}
