@@ -22,12 +22,13 @@ use super::args::{BakeArgs, Layer};
 use super::formfactors::load_scene_sized;
 use super::progress;
 
-/// Analytic values to 1e-4 relative: far below the noise of the sampled pairs at bake's
-/// sample count, and a fraction of the cost of the default 1e-7.
+/// Analytic values by the double contour integral to 1e-8 absolute: far below the noise of the
+/// sampled pairs at bake's sample count.
 const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
     rel_tol: 1e-4,
     abs_tol: 1e-8,
     max_splits: 256,
+    contour: true,
 };
 
 pub fn run(args: &BakeArgs) -> Result<()> {

@@ -101,6 +101,11 @@ pub(crate) fn corners_f64(p: &Patch) -> (Vec<DVec3>, DVec3) {
 pub fn unoccluded_form_factor(pi: &Patch, pj: &Patch, opts: &QuadratureOptions) -> (f64, f64) {
     let (ci, ni) = corners_f64(pi);
     let (cj, nj) = corners_f64(pj);
+    if opts.contour {
+        let tol = opts.abs_tol * pi.area;
+        let (v, e) = super::contour::area_times_form_factor(&ci, ni, &cj, nj, tol);
+        return (v / pi.area, e / pi.area);
+    }
     let (integral, err) = integrate_over_polygon(&ci, opts, &|x| point_to_patch(x, ni, &cj, nj));
     let area = pi.area;
     (integral / area, err / area)

@@ -11,6 +11,7 @@ mod auto;
 mod build;
 mod bvh;
 mod compute;
+pub mod contour;
 mod counters;
 pub mod diagnostics;
 pub mod matrix;

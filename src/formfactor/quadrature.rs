@@ -22,6 +22,10 @@ pub struct QuadratureOptions {
     pub abs_tol: f64,
     /// Most triangles split per polygon.
     pub max_splits: u32,
+    /// Pair values by the double contour integral ([`super::contour`]) instead of cubature
+    /// of the point-to-polygon value (exact also for near-coincident patches; slower for
+    /// many small pairs).
+    pub contour: bool,
 }
 
 impl Default for QuadratureOptions {
@@ -30,6 +34,7 @@ impl Default for QuadratureOptions {
             rel_tol: 1e-7,
             abs_tol: 1e-10,
             max_splits: 4000,
+            contour: true,
         }
     }
 }
