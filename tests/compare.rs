@@ -54,6 +54,8 @@ fn compare_writes_files_whose_numbers_match_a_direct_computation() {
         &[
             "compare",
             scene_file.to_str().expect("utf8"),
+            "--method",
+            "area",
             "--samples",
             "256",
             "--resolution",

@@ -2,6 +2,7 @@
 
 mod support;
 
+mod accuracy;
 mod bake;
 mod cli;
 mod compare;
@@ -11,3 +12,4 @@ mod hemicube;
 mod render;
 mod scene_input;
 mod solve;
+mod stress;

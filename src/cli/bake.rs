@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
 
-use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix, Method};
+use radiosity::formfactor::{FormFactorMatrix, Method, QuadratureOptions};
 use radiosity::output::{patches::write_patch_results, write_exr, write_preview_png};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{
@@ -22,6 +22,15 @@ use super::args::{BakeArgs, CameraArgs, Layer};
 use super::formfactors::load_scene_sized;
 use super::{hemicube, progress};
 
+/// Analytic values by the double contour integral to 1e-8 absolute: far below the noise of the
+/// sampled pairs at bake's sample count.
+const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
+    rel_tol: 1e-4,
+    abs_tol: 1e-8,
+    max_splits: 256,
+    contour: true,
+};
+
 pub fn run(args: &BakeArgs) -> Result<()> {
     check_outputs(args)?;
     let est = &args.estimator;
@@ -34,18 +43,22 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
 
     let (matrix, ff_stats) = match est.method {
-        Method::Area => {
-            let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
-            let bar = progress::bar("form factors", scene.patches.len() as u64, args.quiet);
-            let out = compute(&scene, &estimator, &|| bar.inc(1));
-            bar.finish_and_clear();
-            out
-        }
         Method::Hemicube => hemicube::matrix(
             &scene,
             &hemicube_options.clone().unwrap_or_default(),
             args.quiet,
         )?,
+        _ => {
+            let pass = super::accuracy::run_pass(
+                &scene,
+                &tracer,
+                (est.method, est.samples, est.seed),
+                &est.accuracy,
+                BAKE_QUADRATURE,
+                args.quiet,
+            )?;
+            (pass.matrix, pass.stats)
+        }
     };
     let violations = row_sum_violations(&matrix, 4.0);
     for v in violations.iter().take(5) {
@@ -177,6 +190,10 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.rays_per_second() / 1e6,
         ff_stats.nonzero,
         ff_stats.culled
+    );
+    println!(
+        "             {} unoccluded pairs solved without rays",
+        ff_stats.unoccluded_without_rays
     );
     print_solve(args, &solution, solve_seconds);
     println!(

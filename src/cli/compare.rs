@@ -19,7 +19,9 @@ use radiosity::compare::{
     entry_errors, entry_pairs, radiosity_errors, row_sum_errors, write_entries_csv, EntryErrors,
     RadiosityErrors, RowSumErrors,
 };
-use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix};
+use radiosity::formfactor::{
+    build_estimator, compute, samples_per_pair, EstimatorSettings, FormFactorMatrix, Method,
+};
 use radiosity::output::{write_atomically, write_exr, write_preview_png};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions, Shading};
@@ -61,9 +63,13 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
 
-    let estimator = AreaSampling::new(&scene, &tracer, args.samples, args.seed);
+    if args.method == Method::Hemicube {
+        bail!("--method names the reference; the hemicube is the method compared against it");
+    }
+    let settings = EstimatorSettings::new(args.samples, args.seed);
+    let estimator = build_estimator(args.method, &scene, &tracer, &settings)?;
     let bar = progress::bar("monte carlo", scene.patches.len() as u64, args.quiet);
-    let (mc, mc_stats) = compute(&scene, &estimator, &|| bar.inc(1));
+    let (mc, mc_stats) = compute(&scene, estimator.as_ref(), &|| bar.inc(1));
     bar.finish_and_clear();
     let (hc, hc_stats) = hemicube::matrix(&scene, &options, args.quiet)?;
 
@@ -75,10 +81,10 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         scene: scene.name.clone(),
         patches: scene.patches.len(),
         monte_carlo: MethodRun {
-            method: "area".into(),
+            method: args.method.to_string(),
             settings: format!(
-                "{} point pairs per patch pair",
-                estimator.samples_per_pair()
+                "{} samples per patch pair",
+                samples_per_pair(args.method, args.samples)
             ),
             seconds: mc_stats.seconds,
             rays: mc_stats.rays,

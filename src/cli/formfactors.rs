@@ -2,13 +2,14 @@
 
 use anyhow::{Context, Result};
 
-use radiosity::formfactor::{compute, AreaSampling, FormFactorMatrix, FormFactorStats, Method};
+use radiosity::formfactor::{FormFactorMatrix, FormFactorStats, Method};
 use radiosity::output::json::{write_form_factors, RunInfo};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Scene};
 
+use super::accuracy::{print_accuracy, run_pass, Pass};
 use super::args::{FormFactorArgs, PatchSize, SceneArgs};
-use super::{hemicube, progress};
+use super::hemicube;
 
 /// Loads the scene named by `args`, printing its warnings to stderr.
 pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -40,23 +41,38 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
         _ => None,
     };
     let scene = load_scene(&args.scene)?;
-    let (matrix, stats, samples, samples_line) = match est.method {
-        Method::Area => {
-            let tracer = Tracer::new(&scene).context("building the Embree scene")?;
-            let estimator = AreaSampling::new(&scene, &tracer, est.samples, est.seed);
-            let bar = progress::bar("form factors", scene.patches.len() as u64, args.quiet);
-            let (m, s) = compute(&scene, &estimator, &|| bar.inc(1));
-            bar.finish_and_clear();
-            let samples = estimator.samples_per_pair();
-            (m, s, samples, area_samples_line(samples, est.samples))
-        }
+    let (pass, line) = match est.method {
         Method::Hemicube => {
             let o = hemicube_options.unwrap_or_default();
-            let (m, s) = hemicube::matrix(&scene, &o, args.quiet)?;
-            (m, s, o.samples, hemicube::describe(&o) + " (no rays)")
+            let (matrix, stats) = hemicube::matrix(&scene, &o, args.quiet)?;
+            let line = hemicube::describe(&o) + " (no rays)";
+            let pass = Pass {
+                matrix,
+                stats,
+                samples: o.samples,
+                reciprocity_sigmas: None,
+            };
+            (pass, line)
+        }
+        _ => {
+            let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+            let pass = run_pass(
+                &scene,
+                &tracer,
+                (est.method, est.samples, est.seed),
+                &est.accuracy,
+                radiosity::formfactor::QuadratureOptions::default(),
+                args.quiet,
+            )?;
+            let line = samples_line(pass.samples, est.samples);
+            (pass, line)
         }
     };
-    print_summary(&scene, &matrix, &stats, &samples_line);
+    let (matrix, stats, samples) = (&pass.matrix, &pass.stats, pass.samples);
+    print_summary(&scene, matrix, stats, &line);
+    if est.method != Method::Hemicube {
+        print_accuracy(&pass, &est.accuracy);
+    }
     if let Some(path) = &args.json {
         let run = RunInfo {
             scene: &scene.name,
@@ -64,16 +80,16 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
             samples,
             seed: est.seed,
         };
-        write_form_factors(path, &run, &scene, &matrix, &stats)
+        write_form_factors(path, &run, &scene, matrix, stats)
             .with_context(|| format!("writing {}", path.display()))?;
         println!("wrote        {}", path.display());
     }
     Ok(())
 }
 
-/// The `samples` line of the area method's summary.
-fn area_samples_line(samples: u32, asked: u32) -> String {
-    let note = if samples != asked {
+/// The `samples` line of a Monte Carlo method's summary (0 samples: `analytic`).
+fn samples_line(samples: u32, asked: u32) -> String {
+    let note = if samples != asked && samples != 0 {
         format!(" (asked {asked}; rounded up to whole replicates)")
     } else {
         String::new()

@@ -1,6 +1,7 @@
 //! Subcommands: parse arguments (clap), run the library, print summaries. Only this layer turns
 //! errors into messages (anyhow) and exit codes.
 
+mod accuracy;
 mod args;
 mod bake;
 mod bench;
@@ -9,6 +10,7 @@ mod formfactors;
 mod generate;
 mod hemicube;
 mod progress;
+mod stress;
 
 use anyhow::Result;
 use clap::Parser;
@@ -24,6 +26,7 @@ pub fn run() -> Result<()> {
         Command::Generate(a) => generate::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Compare(a) => compare::run(&a),
+        Command::Stress(a) => stress::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

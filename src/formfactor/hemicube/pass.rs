@@ -212,6 +212,7 @@ pub fn compute_hemicube(
         nonzero: matrix.nnz() as u64,
         rays: 0,
         seconds: start.elapsed().as_secs_f64(),
+        ..FormFactorStats::default()
     };
     Ok((matrix, stats))
 }
