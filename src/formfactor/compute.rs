@@ -131,6 +131,24 @@ pub fn compute(
     (matrix, stats)
 }
 
+/// Relative error of an estimate once stored as f32 and computed from f32 corners: one f32
+/// epsilon (half of it is the rounding of the stored value, the rest covers the corners'
+/// rounding, a few 1e-8 relative for the analytic values).
+const F32_RELATIVE_ERROR: f64 = f32::EPSILON as f64;
+
+/// The entry as stored: an f32 value whose error bar is never below its own rounding, so an
+/// exact (analytic) value does not claim 1e-15 after it has been rounded to 1e-7.
+fn stored_entry(j: usize, value: f64, stderr: f64) -> Entry {
+    let stored = value as f32;
+    let floor = (F32_RELATIVE_ERROR * value.abs()) as f32;
+    let stderr = stderr as f32;
+    Entry {
+        j: j as u32,
+        value: stored,
+        stderr: if stderr.is_nan() { stderr } else { stderr.max(floor) },
+    }
+}
+
 /// One row: the entries, the pairs culled and the rays cast.
 fn compute_row(scene: &Scene, estimator: &dyn Estimator, i: usize) -> (Vec<Entry>, u64, u64) {
     let pi = &scene.patches[i];
@@ -147,12 +165,25 @@ fn compute_row(scene: &Scene, estimator: &dyn Estimator, i: usize) -> (Vec<Entry
         let e = estimator.estimate(i, j);
         rays += e.rays;
         if e.value > 0.0 {
-            row.push(Entry {
-                j: j as u32,
-                value: e.value as f32,
-                stderr: e.stderr as f32,
-            });
+            row.push(stored_entry(j, e.value, e.stderr));
         }
     }
     (row, culled, rays)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stored_error_bar_covers_the_f32_rounding_of_its_value() {
+        // An analytic value with a quadrature error of 1e-15 loses ~1e-8 when stored as f32.
+        let exact = 0.199_824_407_9_f64;
+        let e = stored_entry(3, exact, 1e-15);
+        assert!(((e.value as f64) - exact).abs() <= e.stderr as f64);
+        assert!(e.stderr >= (f32::EPSILON as f64 * exact) as f32);
+        // A Monte Carlo error bar far above the rounding is kept as it is; NaN stays NaN.
+        assert_eq!(stored_entry(3, 0.2, 1e-3).stderr, 1e-3);
+        assert!(stored_entry(3, 0.2, f64::NAN).stderr.is_nan());
+    }
 }
