@@ -11,6 +11,7 @@ pub mod generate;
 pub mod output;
 pub mod raytrace;
 pub mod render;
+pub mod report;
 pub mod sampling;
 pub mod scene;
 pub mod solve;

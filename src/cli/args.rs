@@ -34,6 +34,8 @@ pub enum Command {
     Stress(StressArgs),
     /// Print the version and which Embree library the build linked.
     Version,
+    /// Error against run time of every method and solver: runs.csv, report.md and plots.
+    Report(ReportArgs),
 }
 
 /// Scene input shared by the commands that read a scene.
@@ -350,4 +352,31 @@ pub struct StressArgs {
     /// Also write stress.csv and stress.md into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+}
+
+// --- radiosity report ---
+#[derive(Args)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Output directory (created if missing): runs.csv, solver-history.csv, report.md, plots.
+    #[arg(long, value_name = "DIR", default_value = "report-out")]
+    pub out: PathBuf,
+    /// Seconds the whole sweep may spend on form factor passes (the reference is extra).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 60.0,
+        allow_negative_numbers = true
+    )]
+    pub budget: f64,
+    /// Seed of every random stream.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Samples per pair of the computed reference (auto), where no exact one is shipped.
+    #[arg(long, value_name = "N", default_value_t = 1 << 14)]
+    pub reference_samples: u32,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
 }

@@ -10,6 +10,7 @@ mod formfactors;
 mod generate;
 mod hemicube;
 mod progress;
+mod report;
 mod stress;
 
 use anyhow::Result;
@@ -27,6 +28,7 @@ pub fn run() -> Result<()> {
         Command::Bench(a) => bench::run(&a),
         Command::Compare(a) => compare::run(&a),
         Command::Stress(a) => stress::run(&a),
+        Command::Report(a) => report::run(&a),
         Command::Version => {
             println!("radiosity {}", env!("CARGO_PKG_VERSION"));
             println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

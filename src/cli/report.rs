@@ -1,0 +1,58 @@
+//! `radiosity report`: error against run time of every method and solver on one scene.
+
+use std::path::Path;
+
+use anyhow::{bail, Result};
+
+use radiosity::report::{self, ReportOptions};
+
+use super::args::ReportArgs;
+
+pub fn run(args: &ReportArgs) -> Result<()> {
+    let options = ReportOptions {
+        budget: args.budget,
+        patch_size: args.scene.patch_size,
+        seed: args.seed,
+        reference_samples: args.reference_samples,
+        fallback_dir: args.out.clone(),
+    };
+    options.validate()?;
+    check_out_dir(&args.out)?;
+    let quiet = args.quiet;
+    let rep = report::run(&args.scene.scene, &options, &mut |line| {
+        if !quiet {
+            println!("{line}");
+        }
+    })?;
+    if quiet {
+        println!("reference    {}", rep.reference.describe());
+    }
+    let command = command_line();
+    for path in report::write(&rep, &args.out, &command)? {
+        println!("wrote        {}", path.display());
+    }
+    Ok(())
+}
+
+/// Fails early (before any work) if `dir` is a file or cannot be created and written.
+fn check_out_dir(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("{}: --out must be a directory", dir.display());
+    }
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        bail!("cannot create --out directory {}: {e}", dir.display());
+    }
+    let probe = dir.join(".radiosity-write-test");
+    if let Err(e) = std::fs::write(&probe, b"") {
+        bail!("--out directory {} is not writable: {e}", dir.display());
+    }
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// The command as typed, program name shortened to `radiosity`.
+fn command_line() -> String {
+    let mut parts: Vec<String> = std::env::args().skip(1).collect();
+    parts.insert(0, "radiosity".into());
+    parts.join(" ")
+}

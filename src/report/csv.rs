@@ -1,0 +1,67 @@
+//! `runs.csv` and `solver-history.csv`: the report's numbers, one row per run or iteration.
+
+use std::io::{self, Write};
+
+use super::{Run, SolverHistory};
+
+/// Header of `runs.csv`.
+pub const RUNS_HEADER: &str = "method,parameter,value,points,seconds,rays,f_max,f_rms,\
+f_area_weighted,b_max_rel,b_area_weighted_rel,stderr_rms,error_rms,residual";
+
+/// Writes one row per run (empty cells where a value does not exist).
+pub fn write_runs(w: &mut dyn Write, runs: &[Run]) -> io::Result<()> {
+    writeln!(w, "{RUNS_HEADER}")?;
+    for r in runs {
+        let e = &r.errors;
+        let cells = [
+            e.f_max,
+            e.f_rms,
+            e.f_area_weighted,
+            e.b_max_rel,
+            e.b_area_weighted_rel,
+            e.stderr_rms,
+            e.error_rms,
+            r.residual,
+        ];
+        let cells: Vec<String> = cells.iter().map(|&x| opt(x)).collect();
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{}",
+            r.method,
+            r.parameter,
+            r.value,
+            if r.points > 0 {
+                r.points.to_string()
+            } else {
+                String::new()
+            },
+            r.seconds,
+            r.rays,
+            cells.join(",")
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes `solver,iteration,residual,seconds` for every recorded iteration.
+pub fn write_history(w: &mut dyn Write, solvers: &[SolverHistory]) -> io::Result<()> {
+    writeln!(w, "solver,iteration,residual,seconds")?;
+    for s in solvers {
+        for r in &s.history {
+            writeln!(
+                w,
+                "{},{},{},{}",
+                s.solver, r.iteration, r.residual, r.seconds
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn opt(x: f64) -> String {
+    if x.is_finite() {
+        x.to_string()
+    } else {
+        String::new()
+    }
+}

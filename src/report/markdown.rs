@@ -1,0 +1,184 @@
+//! `report.md`: the command, the reference, a table of every run, and findings written from
+//! the numbers (nothing in it is typed by hand).
+
+use std::fmt::Write;
+
+use super::{Report, Run};
+
+/// Error levels of the findings.
+pub const THRESHOLDS: [f64; 3] = [1e-2, 1e-3, 1e-4];
+
+/// The whole `report.md`.
+pub fn render(report: &Report, command: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Error against run time: {}\n", report.scene);
+    let _ = writeln!(s, "Made with:\n\n    {command}\n");
+    let _ = writeln!(s, "{} patches; budget {} s for the sweep; a run's time is the wall time of its form factor pass (solving for B is not counted). Reference: {}.\n", report.patches, report.budget, report.reference.describe());
+    let _ = writeln!(s, "Errors of F are per entry against the reference (max, RMS, area-weighted `Σ A_i |ΔF_ij| / Σ A_i`); errors of B are from Gauss–Seidel solves of both matrices, per patch and channel (largest relative error, and area-weighted relative `Σ A_i |ΔB_i| / Σ A_i B_i`). `stderr rms` is the run's own error bars, `error rms` its true errors over the same entries. Solver rows: `value` is iterations, `residual` the final true residual.\n");
+    let _ = writeln!(s, "## Findings\n\n{}\n", findings(report));
+    let _ = writeln!(s, "## Runs\n");
+    let _ = writeln!(s, "| method | parameter | points | seconds | rays | max \\|ΔF\\| | RMS \\|ΔF\\| | area-weighted \\|ΔF\\| | B max rel | B area-weighted rel | stderr rms | error rms | residual |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &report.runs {
+        let e = &r.errors;
+        let _ = writeln!(
+            s,
+            "| {} | {}={} | {} | {:.4} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.method,
+            r.parameter,
+            r.value,
+            if r.points > 0 {
+                r.points.to_string()
+            } else {
+                String::new()
+            },
+            r.seconds,
+            r.rays,
+            sci(e.f_max),
+            sci(e.f_rms),
+            sci(e.f_area_weighted),
+            sci(e.b_max_rel),
+            sci(e.b_area_weighted_rel),
+            sci(e.stderr_rms),
+            sci(e.error_rms),
+            sci(r.residual)
+        );
+    }
+    let _ = writeln!(s, "\n## Plots\n");
+    for (file, what) in [
+        (
+            "error-vs-time",
+            "RMS error of F against seconds, every method, with a 1/√t guide",
+        ),
+        (
+            "hemicube-vs-resolution",
+            "hemicube RMS error against resolution, per number of sample points",
+        ),
+        (
+            "solver-residual-vs-iteration",
+            "solver residual against iteration",
+        ),
+        (
+            "solver-residual-vs-seconds",
+            "solver residual against seconds",
+        ),
+        (
+            "calibration",
+            "reported RMS error bar (x) against true RMS error (y), with y = x",
+        ),
+    ] {
+        let _ = writeln!(
+            s,
+            "- {what}: [PNG]({file}.png), [SVG]({file}.svg)\n\n  ![{what}]({file}.png)\n"
+        );
+    }
+    s
+}
+
+fn sci(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2e}")
+    } else {
+        String::new()
+    }
+}
+
+/// Best run of each sweep series, keyed like the plots.
+fn series_name(r: &Run) -> String {
+    if r.points > 0 {
+        format!("hemicube S={}", r.points)
+    } else {
+        r.method.clone()
+    }
+}
+
+/// The paragraph of findings: who reaches each error level first, where the hemicube stops
+/// improving, and how honest the error bars are.
+pub fn findings(report: &Report) -> String {
+    let runs: Vec<&Run> = report
+        .runs
+        .iter()
+        .filter(|r| r.parameter != "iterations")
+        .collect();
+    let mut names: Vec<String> = Vec::new();
+    for r in &runs {
+        let n = series_name(r);
+        if !names.contains(&n) {
+            names.push(n);
+        }
+    }
+    let mut out = Vec::new();
+    for t in THRESHOLDS {
+        let mut reached: Vec<(String, f64)> = names
+            .iter()
+            .filter_map(|n| {
+                runs.iter()
+                    .filter(|r| series_name(r) == *n && r.errors.f_max <= t)
+                    .map(|r| r.seconds)
+                    .fold(None, |b: Option<f64>, x| Some(b.map_or(x, |b| b.min(x))))
+                    .map(|x| (n.clone(), x))
+            })
+            .collect();
+        reached.sort_by(|a, b| a.1.total_cmp(&b.1));
+        if reached.is_empty() {
+            out.push(format!(
+                "No method reaches {t:.0e} max |ΔF| within the budget."
+            ));
+        } else {
+            let list: Vec<String> = reached
+                .iter()
+                .map(|(n, x)| format!("{n} in {x:.3} s"))
+                .collect();
+            out.push(format!(
+                "Max |ΔF| ≤ {t:.0e} is reached first by {} (all: {}).",
+                reached[0].0,
+                list.join(", ")
+            ));
+        }
+    }
+    for n in names.iter().filter(|n| n.starts_with("hemicube")) {
+        let h: Vec<&&Run> = runs.iter().filter(|r| series_name(r) == *n).collect();
+        let stop = h
+            .windows(2)
+            .find(|w| w[1].errors.f_rms > 0.7 * w[0].errors.f_rms);
+        match (stop, h.last()) {
+            (Some(w), _) => out.push(format!(
+                "{n} stops improving beyond R = {} at RMS {:.2e} (R = {} gives {:.2e}); that is {:.0}× the reference's RMS error bar, so the floor is the hemicube's own error{}.",
+                w[0].value, w[0].errors.f_rms, w[1].value, w[1].errors.f_rms,
+                w[0].errors.f_rms / report.reference.rms_stderr.max(1e-300),
+                if n.ends_with("S=1") { " (one point per patch: the point-to-area assumption and visibility at one point)" } else { "" }
+            )),
+            (None, Some(last)) => out.push(format!("{n} still improves up to the largest resolution run, R = {} (RMS {:.2e}).", last.value, last.errors.f_rms)),
+            (None, None) => {}
+        }
+    }
+    for n in &names {
+        let ratios: Vec<f64> = runs
+            .iter()
+            .filter(|r| {
+                series_name(r) == *n && r.errors.stderr_rms > 0.0 && r.errors.error_rms.is_finite()
+            })
+            .map(|r| r.errors.error_rms / r.errors.stderr_rms)
+            .collect();
+        if !ratios.is_empty() {
+            let mut sorted = ratios.clone();
+            sorted.sort_by(f64::total_cmp);
+            out.push(format!(
+                "{n}: true/reported RMS error median {:.2} over {} runs.",
+                sorted[sorted.len() / 2],
+                sorted.len()
+            ));
+        }
+    }
+    for s in &report.solvers {
+        match (&s.failure, s.history.last()) {
+            (Some(f), _) => out.push(format!("{}: {f}.", s.solver)),
+            (None, Some(l)) => out.push(format!(
+                "{} converges in {} iterations, {:.4} s, residual {:.1e}.",
+                s.solver, l.iteration, l.seconds, l.residual
+            )),
+            (None, None) => out.push(format!("{} needed no iteration.", s.solver)),
+        }
+    }
+    out.join(" ")
+}

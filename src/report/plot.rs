@@ -1,0 +1,326 @@
+//! The report's plots, as PNG and SVG, drawn with `plotters` (no system fonts: the PNG's text
+//! uses a TTF bundled in the binary).
+//!
+//! Log axes are drawn as linear axes over `log10` of the values, labelled with the values
+//! themselves; points that are zero, negative or not finite cannot sit on a log axis and are
+//! left out.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Report, ReportError, Run};
+
+const SIZE: (u32, u32) = (900, 620);
+
+/// One curve of a chart.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Guides are drawn grey and without markers.
+    pub guide: bool,
+}
+
+/// A chart: title, axis labels, which axes are logarithmic, and its curves.
+pub struct Chart {
+    pub file: &'static str,
+    pub title: String,
+    pub x_label: &'static str,
+    pub y_label: &'static str,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+}
+
+/// Draws every plot of `report` into `dir`; returns the files written.
+///
+/// # Errors
+/// A plot that cannot be drawn or written.
+pub fn write_all(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    let mut out = Vec::new();
+    for chart in charts(report) {
+        out.extend(write_chart(&chart, dir)?);
+    }
+    Ok(out)
+}
+
+/// The charts of a report: error vs seconds, hemicube error vs resolution, solver residual
+/// vs iteration and vs seconds, reported vs true error.
+pub fn charts(report: &Report) -> Vec<Chart> {
+    let mut methods: Vec<(String, Vec<&Run>)> = Vec::new();
+    for r in report.runs.iter().filter(|r| r.parameter != "iterations") {
+        let name = if r.points > 0 {
+            format!("hemicube S={}", r.points)
+        } else {
+            r.method.clone()
+        };
+        match methods.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, v)) => v.push(r),
+            None => methods.push((name, vec![r])),
+        }
+    }
+    let series = |f: &dyn Fn(&Run) -> (f64, f64), keep: &dyn Fn(&str) -> bool| -> Vec<Series> {
+        methods
+            .iter()
+            .filter(|(n, _)| keep(n))
+            .map(|(n, runs)| Series {
+                name: n.clone(),
+                points: runs.iter().map(|r| f(r)).collect(),
+                guide: false,
+            })
+            .collect()
+    };
+    let mut time = series(&|r| (r.seconds, r.errors.f_rms), &|_| true);
+    time.push(sqrt_guide(&time));
+    let hemi = series(&|r| (r.value as f64, r.errors.f_rms), &|n| {
+        n.starts_with("hemicube")
+    });
+    let mut calib = series(&|r| (r.errors.stderr_rms, r.errors.error_rms), &|_| true);
+    let all: Vec<f64> = calib
+        .iter()
+        .flat_map(|s| s.points.iter().flat_map(|&(x, y)| [x, y]))
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let (lo, hi) = all
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    if hi > 0.0 {
+        calib.push(Series {
+            name: "y = x".into(),
+            points: vec![(lo, lo), (hi, hi)],
+            guide: true,
+        });
+    }
+    let solver = |f: &dyn Fn(&crate::solve::IterationRecord) -> f64| -> Vec<Series> {
+        report
+            .solvers
+            .iter()
+            .map(|s| Series {
+                name: s.solver.into(),
+                points: s.history.iter().map(|r| (f(r), r.residual)).collect(),
+                guide: false,
+            })
+            .collect()
+    };
+    let scene = &report.scene;
+    vec![
+        Chart {
+            file: "error-vs-time",
+            title: format!("RMS error of F vs time: {scene}"),
+            x_label: "seconds (form factor pass)",
+            y_label: "RMS |dF|",
+            log_x: true,
+            log_y: true,
+            series: time,
+        },
+        Chart {
+            file: "hemicube-vs-resolution",
+            title: format!("Hemicube RMS error vs resolution: {scene}"),
+            x_label: "resolution R",
+            y_label: "RMS |dF|",
+            log_x: true,
+            log_y: true,
+            series: hemi,
+        },
+        Chart {
+            file: "solver-residual-vs-iteration",
+            title: format!("Solver residual vs iteration: {scene}"),
+            x_label: "iteration",
+            y_label: "true residual (channel 0)",
+            log_x: false,
+            log_y: true,
+            series: solver(&|r| r.iteration as f64),
+        },
+        Chart {
+            file: "solver-residual-vs-seconds",
+            title: format!("Solver residual vs seconds: {scene}"),
+            x_label: "seconds",
+            y_label: "true residual (channel 0)",
+            log_x: true,
+            log_y: true,
+            series: solver(&|r| r.seconds),
+        },
+        Chart {
+            file: "calibration",
+            title: format!("Reported vs true error: {scene}"),
+            x_label: "reported RMS error bar",
+            y_label: "true RMS error",
+            log_x: true,
+            log_y: true,
+            series: calib,
+        },
+    ]
+}
+
+/// A `c/√t` line through the point of lowest error of all curves, across their time range.
+fn sqrt_guide(series: &[Series]) -> Series {
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|&(x, y)| x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite())
+        .collect();
+    let best = pts
+        .iter()
+        .copied()
+        .fold(None, |b: Option<(f64, f64)>, p| match b {
+            Some(q) if q.1 <= p.1 => Some(q),
+            _ => Some(p),
+        });
+    let (t0, t1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+        (a.min(p.0), b.max(p.0))
+    });
+    let points = match best {
+        Some((t, e)) => vec![(t0, e * (t / t0).sqrt()), (t1, e * (t / t1).sqrt())],
+        None => Vec::new(),
+    };
+    Series {
+        name: "1/sqrt(t) guide".into(),
+        points,
+        guide: true,
+    }
+}
+
+fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    // Both backends lay text out with the registered font.
+    register_font();
+    let svg_path = dir.join(format!("{}.svg", chart.file));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        draw(&root, chart).map_err(|e| fail(&svg_path, e))?;
+        root.present().map_err(|e| fail(&svg_path, e))?;
+    }
+    write(&svg_path, svg.as_bytes())?;
+    let png_path = dir.join(format!("{}.png", chart.file));
+    let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+        draw(&root, chart).map_err(|e| fail(&png_path, e))?;
+        root.present().map_err(|e| fail(&png_path, e))?;
+    }
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, SIZE.0, SIZE.1);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().map_err(|e| fail(&png_path, e))?;
+        w.write_image_data(&rgb).map_err(|e| fail(&png_path, e))?;
+    }
+    write(&png_path, &bytes)?;
+    Ok(vec![png_path, svg_path])
+}
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TTF shipped by the crate; failure would only lose the labels.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            epaint_default_fonts::UBUNTU_LIGHT,
+        );
+    });
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let tx = |v: f64| if chart.log_x { v.log10() } else { v };
+    let ty = |v: f64| if chart.log_y { v.log10() } else { v };
+    let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
+    let curves: Vec<(&Series, Vec<(f64, f64)>)> = chart
+        .series
+        .iter()
+        .map(|s| {
+            (
+                s,
+                s.points
+                    .iter()
+                    .filter(|p| ok(p.0, chart.log_x) && ok(p.1, chart.log_y))
+                    .map(|&(x, y)| (tx(x), ty(y)))
+                    .collect(),
+            )
+        })
+        .collect();
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (_, pts) in &curves {
+        for &(x, y) in pts {
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let pad = |a: f64, b: f64| {
+        let d = if b > a { 0.05 * (b - a) } else { 0.5 };
+        (a - d, b + d)
+    };
+    let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
+    let mut c = ChartBuilder::on(root)
+        .caption(&chart.title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let label = |log: bool| {
+        move |v: &f64| {
+            if log {
+                format!("{:.1e}", 10f64.powf(*v))
+            } else {
+                format!("{v:.0}")
+            }
+        }
+    };
+    c.configure_mesh()
+        .x_desc(chart.x_label)
+        .y_desc(chart.y_label)
+        .x_label_formatter(&label(chart.log_x))
+        .y_label_formatter(&label(chart.log_y))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()?;
+    for (k, (s, pts)) in curves.iter().enumerate() {
+        let color = if s.guide {
+            RGBColor(150, 150, 150)
+        } else {
+            {
+                let (r, g, b) = Palette99::pick(k).rgb();
+                RGBColor(r, g, b)
+            }
+        };
+        let style = color.stroke_width(2);
+        c.draw_series(LineSeries::new(pts.iter().copied(), style))?
+            .label(s.name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        if !s.guide {
+            c.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+        }
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    Ok(())
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+    crate::output::write_atomically(path, |w| std::io::Write::write_all(w, bytes))
+        .map_err(|e: std::io::Error| fail(path, e))
+}
+
+fn fail(path: &Path, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
