@@ -10,6 +10,7 @@ mod formfactors;
 mod generate;
 mod hemicube;
 mod render;
+mod report;
 mod scene_input;
 mod solve;
 mod stress;

@@ -35,7 +35,7 @@ pub fn write_runs(w: &mut dyn Write, runs: &[Run]) -> io::Result<()> {
             } else {
                 String::new()
             },
-            r.seconds,
+            format!("{:e}", r.seconds),
             r.rays,
             cells.join(",")
         )?;
@@ -60,7 +60,7 @@ pub fn write_history(w: &mut dyn Write, solvers: &[SolverHistory]) -> io::Result
 
 fn opt(x: f64) -> String {
     if x.is_finite() {
-        x.to_string()
+        format!("{x:e}")
     } else {
         String::new()
     }

@@ -108,32 +108,14 @@ pub fn findings(report: &Report) -> String {
         }
     }
     let mut out = Vec::new();
-    for t in THRESHOLDS {
-        let mut reached: Vec<(String, f64)> = names
-            .iter()
-            .filter_map(|n| {
-                runs.iter()
-                    .filter(|r| series_name(r) == *n && r.errors.f_max <= t)
-                    .map(|r| r.seconds)
-                    .fold(None, |b: Option<f64>, x| Some(b.map_or(x, |b| b.min(x))))
-                    .map(|x| (n.clone(), x))
-            })
-            .collect();
-        reached.sort_by(|a, b| a.1.total_cmp(&b.1));
-        if reached.is_empty() {
-            out.push(format!(
-                "No method reaches {t:.0e} max |ΔF| within the budget."
-            ));
-        } else {
-            let list: Vec<String> = reached
-                .iter()
-                .map(|(n, x)| format!("{n} in {x:.3} s"))
-                .collect();
-            out.push(format!(
-                "Max |ΔF| ≤ {t:.0e} is reached first by {} (all: {}).",
-                reached[0].0,
-                list.join(", ")
-            ));
+    let r = &report.reference;
+    let levels: [(&str, fn(&Run) -> f64, f64); 2] = [
+        ("max |ΔF|", |r| r.errors.f_max, r.max_stderr),
+        ("RMS |ΔF|", |r| r.errors.f_rms, r.rms_stderr),
+    ];
+    for (label, metric, bar) in levels {
+        for t in THRESHOLDS {
+            out.push(first_to_reach(&runs, &names, label, metric, t, bar));
         }
     }
     for n in names.iter().filter(|n| n.starts_with("hemicube")) {
@@ -181,4 +163,47 @@ pub fn findings(report: &Report) -> String {
         }
     }
     out.join(" ")
+}
+
+/// "`label` ≤ t is reached first by …", or that no run reached it (and whether the
+/// reference's own error bar `bar` allows resolving that level at all).
+fn first_to_reach(
+    runs: &[&Run],
+    names: &[String],
+    label: &str,
+    metric: fn(&Run) -> f64,
+    t: f64,
+    bar: f64,
+) -> String {
+    let mut reached: Vec<(String, f64)> = names
+        .iter()
+        .filter_map(|n| {
+            runs.iter()
+                .filter(|r| series_name(r) == *n && metric(r) <= t)
+                .map(|r| r.seconds)
+                .fold(None, |b: Option<f64>, x| Some(b.map_or(x, |b| b.min(x))))
+                .map(|x| (n.clone(), x))
+        })
+        .collect();
+    reached.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let caveat = if t < 3.0 * bar {
+        format!(
+            " (the reference's own {label} error bar is {bar:.1e}: this level is within its noise)"
+        )
+    } else {
+        String::new()
+    };
+    if reached.is_empty() {
+        format!("No method reaches {label} ≤ {t:.0e} within the budget{caveat}.")
+    } else {
+        let list: Vec<String> = reached
+            .iter()
+            .map(|(n, x)| format!("{n} in {x:.3} s"))
+            .collect();
+        format!(
+            "{label} ≤ {t:.0e} is reached first by {} (all: {}){caveat}.",
+            reached[0].0,
+            list.join(", ")
+        )
+    }
 }

@@ -1,0 +1,269 @@
+//! `radiosity report`: every file, runs.csv rows recomputed independently, the reference
+//! cache reused and invalidated, bad arguments.
+
+use std::fs;
+use std::path::Path;
+
+use radiosity::formfactor::hemicube::Weighting;
+use radiosity::formfactor::{build_estimator, compute, compute_hemicube, EstimatorSettings};
+use radiosity::formfactor::{FormFactorMatrix, HemicubeOptions, Method};
+use radiosity::raytrace::Tracer;
+use radiosity::report::{self, ReferenceSource, ReportOptions};
+
+use crate::support::{howell, load, run_cli, scene_path};
+
+const FILES: [&str; 13] = [
+    "runs.csv",
+    "solver-history.csv",
+    "report.md",
+    "error-vs-time.png",
+    "error-vs-time.svg",
+    "hemicube-vs-resolution.png",
+    "hemicube-vs-resolution.svg",
+    "solver-residual-vs-iteration.png",
+    "solver-residual-vs-iteration.svg",
+    "solver-residual-vs-seconds.png",
+    "solver-residual-vs-seconds.svg",
+    "calibration.png",
+    "calibration.svg",
+];
+
+/// The runs.csv row of `method` with `value` (and hemicube `points`), as named columns.
+fn row(csv: &str, method: &str, value: &str, points: &str) -> Vec<(String, String)> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let line = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|c| c[0] == method && c[2] == value && c[3] == points)
+        .unwrap_or_else(|| panic!("no row {method} {value} {points} in\n{csv}"));
+    header
+        .iter()
+        .zip(line)
+        .map(|(h, c)| (h.to_string(), c.to_string()))
+        .collect()
+}
+
+fn cell(row: &[(String, String)], name: &str) -> f64 {
+    let c = &row.iter().find(|(h, _)| h == name).expect("column").1;
+    c.parse()
+        .unwrap_or_else(|_| panic!("{name} = {c:?} is not a number"))
+}
+
+/// max and RMS |ΔF| of a 2-patch matrix against the exact value (stored as f32, as the report does).
+fn errors(f: &FormFactorMatrix, exact: f64) -> (f64, f64) {
+    let t = f64::from(exact as f32);
+    let d = [f.get(0, 1), f.get(1, 0)].map(|v| (f64::from(v) - t).abs());
+    (d[0].max(d[1]), ((d[0] * d[0] + d[1] * d[1]) / 2.0).sqrt())
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()) + 1e-18
+}
+
+#[test]
+fn tiny_scene_writes_every_file_and_two_rows_recompute() {
+    let out = tempfile::tempdir().expect("temp dir");
+    let dir = out.path().join("rep");
+    let scene = scene_path("parallel-squares");
+    let o = run_cli(
+        &[
+            "report",
+            scene.to_str().unwrap(),
+            "--budget",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("reference    exact"));
+    for f in FILES {
+        let meta = fs::metadata(dir.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(meta.len() > 100, "{f} is nearly empty");
+    }
+    let csv = fs::read_to_string(dir.join("runs.csv")).expect("runs.csv");
+    for method in [
+        "area",
+        "solid-angle",
+        "projected",
+        "hemicube",
+        "jacobi",
+        "gauss-seidel",
+        "cg",
+        "southwell",
+    ] {
+        assert!(
+            csv.lines().any(|l| l.starts_with(&format!("{method},"))),
+            "no {method} row"
+        );
+    }
+    let md = fs::read_to_string(dir.join("report.md")).expect("report.md");
+    assert!(md.contains("## Findings") && md.contains("error-vs-time.png"));
+
+    // Recompute two rows independently: projected at 256 samples, hemicube R = 16 with 4 points.
+    let exact = howell::parallel_rectangles(1.0, 1.0, 1.0);
+    let sc = load("parallel-squares");
+    let tracer = Tracer::new(&sc).expect("embree");
+    let est = build_estimator(
+        Method::Projected,
+        &sc,
+        &tracer,
+        &EstimatorSettings::new(256, 0),
+    )
+    .expect("estimator");
+    let (f, _) = compute(&sc, est.as_ref(), &|| {});
+    let r = row(&csv, "projected", "256", "");
+    let (max, rms) = errors(&f, exact);
+    assert!(
+        close(cell(&r, "f_max"), max),
+        "projected f_max {} vs {max}",
+        cell(&r, "f_max")
+    );
+    assert!(
+        close(cell(&r, "f_rms"), rms),
+        "projected f_rms {} vs {rms}",
+        cell(&r, "f_rms")
+    );
+    // Equal areas: the area-weighted error is the mean of the two rows' errors.
+    let aw = (f64::from(f.get(0, 1)) - f64::from(exact as f32)).abs() / 2.0
+        + (f64::from(f.get(1, 0)) - f64::from(exact as f32)).abs() / 2.0;
+    assert!(close(cell(&r, "f_area_weighted"), aw));
+
+    let h = HemicubeOptions {
+        resolution: 16,
+        samples: 4,
+        weighting: Weighting::Delta,
+        rotate: false,
+        seed: 0,
+    };
+    let (f, _) = compute_hemicube(&sc, &h, &|| {}).expect("hemicube");
+    let r = row(&csv, "hemicube", "16", "4");
+    let (max, rms) = errors(&f, exact);
+    assert!(
+        close(cell(&r, "f_max"), max),
+        "hemicube f_max {} vs {max}",
+        cell(&r, "f_max")
+    );
+    assert!(
+        close(cell(&r, "f_rms"), rms),
+        "hemicube f_rms {} vs {rms}",
+        cell(&r, "f_rms")
+    );
+}
+
+fn options(fallback: &Path) -> ReportOptions {
+    ReportOptions {
+        budget: 0.2,
+        patch_size: None,
+        seed: 0,
+        reference_samples: 64,
+        fallback_dir: fallback.to_path_buf(),
+    }
+}
+
+#[test]
+fn reference_cache_is_reused_and_invalidated_by_a_scene_change() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    for ext in ["obj", "mtl"] {
+        fs::copy(
+            scene_path("unit-box").with_extension(ext),
+            tmp.path().join(format!("unit-box.{ext}")),
+        )
+        .expect("copy");
+    }
+    let obj = tmp.path().join("unit-box.obj");
+    let o = options(&tmp.path().join("out"));
+    let first = report::run(&obj, &o, &mut |_| {}).expect("first report");
+    let ReferenceSource::Computed { path } = first.reference.source.clone() else {
+        panic!("first run should compute: {:?}", first.reference.source);
+    };
+    assert_eq!(path.parent(), Some(tmp.path()), "cache beside the scene");
+    let mtime = fs::metadata(&path)
+        .and_then(|m| m.modified())
+        .expect("mtime");
+
+    let second = report::run(&obj, &o, &mut |_| {}).expect("second report");
+    assert_eq!(
+        second.reference.source,
+        ReferenceSource::Cached { path: path.clone() }
+    );
+    assert_eq!(
+        fs::metadata(&path)
+            .and_then(|m| m.modified())
+            .expect("mtime"),
+        mtime
+    );
+    assert_eq!(second.reference.hash, first.reference.hash);
+
+    let mtl = tmp.path().join("unit-box.mtl");
+    let text = fs::read_to_string(&mtl).expect("mtl");
+    fs::write(&mtl, text.replacen("Kd 0.5", "Kd 0.4", 1)).expect("edit mtl");
+    let third = report::run(&obj, &o, &mut |_| {}).expect("third report");
+    let ReferenceSource::Computed { path: new } = third.reference.source.clone() else {
+        panic!(
+            "a changed scene must recompute: {:?}",
+            third.reference.source
+        );
+    };
+    assert_ne!(new, path);
+    assert_ne!(third.reference.hash, first.reference.hash);
+
+    // A different setting (the seed) is a different reference too.
+    let other = report::run(
+        &obj,
+        &ReportOptions {
+            seed: 1,
+            ..o.clone()
+        },
+        &mut |_| {},
+    )
+    .expect("seed 1");
+    assert!(matches!(
+        other.reference.source,
+        ReferenceSource::Computed { .. }
+    ));
+}
+
+#[test]
+fn bad_budget_and_out_dir_are_clear_errors_with_nothing_written() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let scene = scene_path("parallel-squares");
+    for budget in ["0", "-1", "nan"] {
+        let dir = tmp.path().join(format!("b{budget}"));
+        let o = run_cli(
+            &[
+                "report",
+                scene.to_str().unwrap(),
+                "--budget",
+                budget,
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            &[],
+        );
+        assert!(!o.status.success());
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("budget"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(!dir.exists(), "nothing written for --budget {budget}");
+    }
+    let file = tmp.path().join("a-file");
+    fs::write(&file, b"x").expect("write");
+    let o = run_cli(
+        &[
+            "report",
+            scene.to_str().unwrap(),
+            "--budget",
+            "1",
+            "--out",
+            file.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("directory"));
+}
