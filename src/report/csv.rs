@@ -26,7 +26,7 @@ pub fn write_runs(w: &mut dyn Write, runs: &[Run]) -> io::Result<()> {
         let cells: Vec<String> = cells.iter().map(|&x| opt(x)).collect();
         writeln!(
             w,
-            "{},{},{},{},{},{},{}",
+            "{},{},{},{},{:e},{},{}",
             r.method,
             r.parameter,
             r.value,
@@ -35,7 +35,7 @@ pub fn write_runs(w: &mut dyn Write, runs: &[Run]) -> io::Result<()> {
             } else {
                 String::new()
             },
-            format!("{:e}", r.seconds),
+            r.seconds,
             r.rays,
             cells.join(",")
         )?;

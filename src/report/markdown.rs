@@ -5,6 +5,9 @@ use std::fmt::Write;
 
 use super::{Report, Run};
 
+/// A findings metric: its label, how to read it from a run, the reference's error bar of it.
+type Level = (&'static str, fn(&Run) -> f64, f64);
+
 /// Error levels of the findings.
 pub const THRESHOLDS: [f64; 3] = [1e-2, 1e-3, 1e-4];
 
@@ -12,7 +15,11 @@ pub const THRESHOLDS: [f64; 3] = [1e-2, 1e-3, 1e-4];
 pub fn render(report: &Report, command: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Error against run time: {}\n", report.scene);
-    let _ = writeln!(s, "Made with:\n\n    {command}\n");
+    let _ = writeln!(
+        s,
+        "Made with:\n\n    {command}\n\nMachine: {}.\n",
+        machine()
+    );
     let _ = writeln!(s, "{} patches; budget {} s for the sweep; a run's time is the wall time of its form factor pass (solving for B is not counted). Reference: {}.\n", report.patches, report.budget, report.reference.describe());
     let _ = writeln!(s, "Errors of F are per entry against the reference (max, RMS, area-weighted `Σ A_i |ΔF_ij| / Σ A_i`); errors of B are from Gauss–Seidel solves of both matrices, per patch and channel (largest relative error, and area-weighted relative `Σ A_i |ΔB_i| / Σ A_i B_i`). `stderr rms` is the run's own error bars, `error rms` its true errors over the same entries. Solver rows: `value` is iterations, `residual` the final true residual.\n");
     let _ = writeln!(s, "## Findings\n\n{}\n", findings(report));
@@ -109,7 +116,7 @@ pub fn findings(report: &Report) -> String {
     }
     let mut out = Vec::new();
     let r = &report.reference;
-    let levels: [(&str, fn(&Run) -> f64, f64); 2] = [
+    let levels: [Level; 2] = [
         ("max |ΔF|", |r| r.errors.f_max, r.max_stderr),
         ("RMS |ΔF|", |r| r.errors.f_rms, r.rms_stderr),
     ];
@@ -124,13 +131,26 @@ pub fn findings(report: &Report) -> String {
             .windows(2)
             .find(|w| w[1].errors.f_rms > 0.7 * w[0].errors.f_rms);
         match (stop, h.last()) {
-            (Some(w), _) => out.push(format!(
-                "{n} stops improving beyond R = {} at RMS {:.2e} (R = {} gives {:.2e}); that is {:.0}× the reference's RMS error bar, so the floor is the hemicube's own error{}.",
-                w[0].value, w[0].errors.f_rms, w[1].value, w[1].errors.f_rms,
-                w[0].errors.f_rms / report.reference.rms_stderr.max(1e-300),
-                if n.ends_with("S=1") { " (one point per patch: the point-to-area assumption and visibility at one point)" } else { "" }
+            (Some(w), _) => {
+                let bar = report.reference.rms_stderr;
+                let against = if bar > 0.0 {
+                    format!(
+                        "{:.0}× the reference's RMS error bar",
+                        w[0].errors.f_rms / bar
+                    )
+                } else {
+                    "against an exact reference".to_string()
+                };
+                out.push(format!(
+                    "{n} stops improving beyond R = {} at RMS {:.2e} (R = {} gives {:.2e}); that is {against}, so the floor is the hemicube's own error{}.",
+                    w[0].value, w[0].errors.f_rms, w[1].value, w[1].errors.f_rms,
+                    if n.ends_with("S=1") { " (one point per patch: the point-to-area assumption and visibility at one point)" } else { "" }
+                ))
+            }
+            (None, Some(last)) => out.push(format!(
+                "{n} still improves up to the largest resolution run, R = {} (RMS {:.2e}).",
+                last.value, last.errors.f_rms
             )),
-            (None, Some(last)) => out.push(format!("{n} still improves up to the largest resolution run, R = {} (RMS {:.2e}).", last.value, last.errors.f_rms)),
             (None, None) => {}
         }
     }
@@ -156,8 +176,11 @@ pub fn findings(report: &Report) -> String {
         match (&s.failure, s.history.last()) {
             (Some(f), _) => out.push(format!("{}: {f}.", s.solver)),
             (None, Some(l)) => out.push(format!(
-                "{} converges in {} iterations, {:.4} s, residual {:.1e}.",
-                s.solver, l.iteration, l.seconds, l.residual
+                "{} converges in {} iterations, {}, residual {:.1e}.",
+                s.solver,
+                l.iteration,
+                secs(l.seconds),
+                l.residual
             )),
             (None, None) => out.push(format!("{} needed no iteration.", s.solver)),
         }
@@ -198,7 +221,7 @@ fn first_to_reach(
     } else {
         let list: Vec<String> = reached
             .iter()
-            .map(|(n, x)| format!("{n} in {x:.3} s"))
+            .map(|(n, x)| format!("{n} in {}", secs(*x)))
             .collect();
         format!(
             "{label} ≤ {t:.0e} is reached first by {} (all: {}){caveat}.",
@@ -206,4 +229,32 @@ fn first_to_reach(
             list.join(", ")
         )
     }
+}
+
+/// Seconds with three significant digits.
+fn secs(x: f64) -> String {
+    if x >= 0.1 {
+        format!("{x:.3} s")
+    } else {
+        format!("{x:.2e} s")
+    }
+}
+
+/// Cores and CPU model of this machine (the model from `/proc/cpuinfo` where there is one).
+pub fn machine() -> String {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    format!(
+        "{cores} cores, {model}, {} {}",
+        std::env::consts::OS,
+        std::env::consts::ARCH
+    )
 }
