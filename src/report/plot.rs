@@ -205,6 +205,9 @@ fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         let mut enc = png::Encoder::new(&mut bytes, SIZE.0, SIZE.1);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // Flat plot colours compress well with per-row filter choice.
+        enc.set_compression(png::Compression::Best);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         let mut w = enc.write_header().map_err(|e| fail(&png_path, e))?;
         w.write_image_data(&rgb).map_err(|e| fail(&png_path, e))?;
     }
