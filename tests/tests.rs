@@ -9,6 +9,7 @@ mod compare;
 mod formfactors;
 mod generate;
 mod hemicube;
+mod perf;
 mod render;
 mod scene_input;
 mod solve;

@@ -8,8 +8,9 @@ use radiosity::formfactor::diagnostics::{
     average_reciprocal, closure, reciprocity_violation, Reciprocity,
 };
 use radiosity::formfactor::{
-    build_estimator, compute, samples_per_pair, EstimatorSettings, FormFactorMatrix,
-    FormFactorStats, Method, QuadratureOptions, SampleBudget, TargetError,
+    build_estimator, build_estimator_without_tracer, compute_rows, samples_per_pair,
+    EstimatorSettings, FormFactorMatrix, FormFactorStats, Method, QuadratureOptions, SampleBudget,
+    TargetError,
 };
 use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;
@@ -43,23 +44,34 @@ pub struct Pass {
     pub reciprocity_sigmas: Option<f64>,
 }
 
-/// Checks the settings, then runs `method` over all pairs (with a progress bar).
+/// Checks the settings, then runs `method` over all pairs (with a progress bar); without a
+/// tracer only the methods [`radiosity::formfactor::needs_tracer`] exempts can run.
 pub fn run_pass(
     scene: &Scene,
-    tracer: &Tracer,
+    tracer: Option<&Tracer>,
     (method, samples, seed): (Method, u32, u64),
     acc: &AccuracyArgs,
     quadrature: QuadratureOptions,
+    skip: Option<&[bool]>,
     quiet: bool,
 ) -> Result<Pass> {
+    // Averaging A_i F_ij with A_j F_ji needs every row.
+    let skip = skip.filter(|_| acc.reciprocity == Reciprocity::Keep);
     let mut settings = settings(method, samples, seed, acc)?;
     settings.quadrature = quadrature;
-    let estimator = build_estimator(method, scene, tracer, &settings)?;
+    let estimator = match tracer {
+        Some(t) => build_estimator(method, scene, t, &settings)?,
+        None => build_estimator_without_tracer(method, scene, &settings)?,
+    };
     let bar = progress::bar("form factors", scene.patches.len() as u64, quiet);
-    let (mut matrix, stats) = compute(scene, estimator.as_ref(), &|| bar.inc(1));
+    let (mut matrix, stats) = compute_rows(scene, estimator.as_ref(), skip, &|| bar.inc(1));
     bar.finish_and_clear();
     let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    let reciprocity_sigmas = reciprocity_violation(&matrix, &area).map(|v| v.sigmas);
+    // A skipped row would read as a violation of every pair in it.
+    let reciprocity_sigmas = match stats.rows_skipped {
+        0 => reciprocity_violation(&matrix, &area).map(|v| v.sigmas),
+        _ => None,
+    };
     if acc.reciprocity == Reciprocity::Average {
         matrix = average_reciprocal(&matrix, &area);
     }
@@ -106,6 +118,9 @@ pub fn settings(
 /// Summary lines on shaft culling, target error, reciprocity and closure.
 pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
     let s = &pass.stats;
+    if !s.embree_scene {
+        println!("embree       no scene built: no pair that passes culling can be occluded");
+    }
     println!(
         "shafts       {} unoccluded pairs solved without rays",
         s.unoccluded_without_rays

@@ -42,6 +42,12 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
 
+    // Rows of black patches are not needed to solve for B (b_i = e_i): left out.
+    let black: Vec<bool> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .collect();
     let (matrix, ff_stats) = match est.method {
         Method::Hemicube => hemicube::matrix(
             &scene,
@@ -51,10 +57,11 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         _ => {
             let pass = super::accuracy::run_pass(
                 &scene,
-                &tracer,
+                Some(&tracer),
                 (est.method, est.samples, est.seed),
                 &est.accuracy,
                 BAKE_QUADRATURE,
+                Some(&black),
                 args.quiet,
             )?;
             (pass.matrix, pass.stats)
@@ -192,8 +199,8 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.culled
     );
     println!(
-        "             {} unoccluded pairs solved without rays",
-        ff_stats.unoccluded_without_rays
+        "             {} unoccluded pairs solved without rays, {} rows skipped (black)",
+        ff_stats.unoccluded_without_rays, ff_stats.rows_skipped
     );
     print_solve(args, &solution, solve_seconds);
     println!(

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 
-use radiosity::formfactor::{FormFactorMatrix, FormFactorStats, Method};
+use radiosity::formfactor::{needs_tracer, FormFactorMatrix, FormFactorStats, Method};
 use radiosity::output::json::{write_form_factors, RunInfo};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Scene};
@@ -55,13 +55,17 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
             (pass, line)
         }
         _ => {
-            let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+            let tracer = match needs_tracer(est.method, &scene) {
+                true => Some(Tracer::new(&scene).context("building the Embree scene")?),
+                false => None,
+            };
             let pass = run_pass(
                 &scene,
-                &tracer,
+                tracer.as_ref(),
                 (est.method, est.samples, est.seed),
                 &est.accuracy,
                 radiosity::formfactor::QuadratureOptions::default(),
+                None,
                 args.quiet,
             )?;
             let line = samples_line(pass.samples, est.samples);

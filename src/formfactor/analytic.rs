@@ -156,6 +156,10 @@ impl Estimator for Analytic<'_> {
     fn counters(&self) -> Counters {
         self.cells.get()
     }
+
+    fn traces_rays(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 
 use super::adaptive::SampleBudget;
 use super::analytic::Analytic;
-use super::auto::Auto;
+use super::auto::{all_shafts_empty, Auto};
 use super::projected::Projected;
 use super::quadrature::QuadratureOptions;
 use super::solid_angle::SolidAngle;
@@ -37,6 +37,8 @@ pub enum EstimatorError {
     MinAboveMax { min: u32, max: u32 },
     #[error("method {0} has no adaptive refinement (--target-error)")]
     NoTarget(Method),
+    #[error("method {0} casts rays and needs an Embree scene")]
+    NeedsTracer(Method),
     #[error("method {0} is not built by build_estimator")]
     Unsupported(Method),
 }
@@ -52,18 +54,8 @@ pub fn build_estimator<'a>(
     tracer: &'a Tracer,
     s: &EstimatorSettings,
 ) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
+    check(method, s)?;
     let b = s.budget;
-    if b.target.is_some() {
-        if b.min_samples > b.max_samples {
-            return Err(EstimatorError::MinAboveMax {
-                min: b.min_samples,
-                max: b.max_samples,
-            });
-        }
-        if matches!(method, Method::Area | Method::Analytic) {
-            return Err(EstimatorError::NoTarget(method));
-        }
-    }
     Ok(match method {
         Method::Area => Box::new(AreaSampling::new(scene, tracer, b.samples, s.seed)),
         Method::SolidAngle => Box::new(SolidAngle::new(scene, tracer, b, s.seed)),
@@ -76,6 +68,51 @@ pub fn build_estimator<'a>(
         )),
         #[allow(unreachable_patterns)]
         other => return Err(EstimatorError::Unsupported(other)),
+    })
+}
+
+/// The settings checks every estimator shares.
+fn check(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
+    let b = s.budget;
+    if b.target.is_some() {
+        if b.min_samples > b.max_samples {
+            return Err(EstimatorError::MinAboveMax {
+                min: b.min_samples,
+                max: b.max_samples,
+            });
+        }
+        if matches!(method, Method::Area | Method::Analytic) {
+            return Err(EstimatorError::NoTarget(method));
+        }
+    }
+    Ok(())
+}
+
+/// Whether `method` needs an Embree scene on `scene`: not for `analytic`, nor for `auto` when
+/// every pair that passes culling has an empty shaft ([`all_shafts_empty`]), nor for the
+/// hemicube (its own rasteriser).
+pub fn needs_tracer(method: Method, scene: &Scene) -> bool {
+    match method {
+        Method::Analytic | Method::Hemicube => false,
+        Method::Auto => !all_shafts_empty(scene),
+        _ => true,
+    }
+}
+
+/// Builds the estimator for a method that [`needs_tracer`] says needs no Embree scene.
+///
+/// # Errors
+/// As [`build_estimator`], and [`EstimatorError::NeedsTracer`] for a method that casts rays.
+pub fn build_estimator_without_tracer<'a>(
+    method: Method,
+    scene: &'a Scene,
+    s: &EstimatorSettings,
+) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
+    check(method, s)?;
+    Ok(match method {
+        Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
+        Method::Auto => Box::new(Auto::without_rays(scene, s.quadrature)),
+        other => return Err(EstimatorError::NeedsTracer(other)),
     })
 }
 

@@ -54,6 +54,10 @@ pub struct FormFactorStats {
     pub target_met: u64,
     /// Largest error bar of any pair estimated.
     pub largest_stderr_left: f64,
+    /// Rows left out because the caller does not need them (`bake`: black patches).
+    pub rows_skipped: u64,
+    /// Whether the pass had an Embree scene (false: nothing could occlude, none was built).
+    pub embree_scene: bool,
 }
 
 impl FormFactorStats {
@@ -100,13 +104,39 @@ pub fn compute(
     estimator: &dyn Estimator,
     row_done: &(dyn Fn() + Sync),
 ) -> (FormFactorMatrix, FormFactorStats) {
+    compute_rows(scene, estimator, None, row_done)
+}
+
+/// [`compute`] over the rows `i` with `skip[i]` false only; skipped rows are left empty and
+/// counted as `rows_skipped`. The rows computed are exactly those [`compute`] gives.
+///
+/// A patch with reflectance 0 in every channel needs no row to solve for B (`b_i = e_i`),
+/// which is what `bake` uses this for (DESIGN.md §4).
+///
+/// # Panics
+/// If `skip` is given and its length is not the number of patches.
+#[track_caller]
+pub fn compute_rows(
+    scene: &Scene,
+    estimator: &dyn Estimator,
+    skip: Option<&[bool]>,
+    row_done: &(dyn Fn() + Sync),
+) -> (FormFactorMatrix, FormFactorStats) {
     let start = Instant::now();
     let n = scene.patches.len();
+    if let Some(s) = skip {
+        assert_eq!(s.len(), n, "one skip flag per patch");
+    }
+    let skipped = |i: usize| skip.is_some_and(|s| s[i]);
     let culled = AtomicU64::new(0);
     let rays = AtomicU64::new(0);
     let rows: Vec<Vec<Entry>> = (0..n)
         .into_par_iter()
         .map(|i| {
+            if skipped(i) {
+                row_done();
+                return Vec::new();
+            }
             let (row, row_culled, row_rays) = compute_row(scene, estimator, i);
             culled.fetch_add(row_culled, Ordering::Relaxed);
             rays.fetch_add(row_rays, Ordering::Relaxed);
@@ -122,6 +152,8 @@ pub fn compute(
         target_pairs: c.target_pairs,
         target_met: c.target_met,
         largest_stderr_left: c.largest_stderr_left,
+        embree_scene: estimator.traces_rays(),
+        rows_skipped: (0..n).filter(|&i| skipped(i)).count() as u64,
         pairs: (n as u64) * (n as u64).saturating_sub(1),
         culled: culled.into_inner(),
         nonzero: matrix.nnz() as u64,

@@ -24,9 +24,14 @@ pub mod solid_angle;
 
 pub use adaptive::{SampleBudget, TargetError};
 pub use analytic::Analytic;
-pub use auto::Auto;
-pub use build::{build_estimator, samples_per_pair, EstimatorError, EstimatorSettings};
-pub use compute::{compute, cull, FormFactorOptions, FormFactorStats, PairCull, DEFAULT_SAMPLES};
+pub use auto::{all_shafts_empty, Auto};
+pub use build::{
+    build_estimator, build_estimator_without_tracer, needs_tracer, samples_per_pair,
+    EstimatorError, EstimatorSettings,
+};
+pub use compute::{
+    compute, compute_rows, cull, FormFactorOptions, FormFactorStats, PairCull, DEFAULT_SAMPLES,
+};
 pub use counters::Counters;
 pub use hemicube::{compute_hemicube, HemicubeOptions};
 pub use matrix::{Entry, FormFactorMatrix};
@@ -56,6 +61,16 @@ pub trait Estimator: Sync {
     /// What the estimator counted over all pairs it estimated so far (none by default).
     fn counters(&self) -> Counters {
         Counters::default()
+    }
+    /// Appends the occlusion segments [`Estimator::estimate`] casts for (i, j) with a fixed
+    /// budget, in order, for replaying exactly those rays through raw Embree (`bench`);
+    /// false if the estimator cannot regenerate them.
+    fn segments(&self, _i: usize, _j: usize, _out: &mut Vec<crate::raytrace::Segment>) -> bool {
+        false
+    }
+    /// Whether the estimator holds an Embree scene to cast rays with (true by default).
+    fn traces_rays(&self) -> bool {
+        true
     }
 }
 

@@ -116,6 +116,11 @@ impl Estimator for AreaSampling<'_> {
             rays,
         }
     }
+
+    fn segments(&self, i: usize, j: usize, out: &mut Vec<crate::raytrace::Segment>) -> bool {
+        AreaSampling::segments(self, i, j, out);
+        true
+    }
 }
 
 /// Mean of independent replicate estimates and the standard error of that mean

@@ -23,12 +23,12 @@
 
 use glam::DVec3;
 
-use super::adaptive::{replicated, SampleBudget};
+use super::adaptive::{replicated, SampleBudget, REPLICATES};
 use super::analytic::{contour, corners_f64, with_clipped};
 use super::counters::CounterCells;
-use super::solid_angle::{visible_along, SphericalPolygon};
+use super::solid_angle::{segment_along, SphericalPolygon};
 use super::{Counters, Estimate, Estimator};
-use crate::raytrace::Tracer;
+use crate::raytrace::{Segment, Tracer, VisibilityBatch};
 use crate::sampling::{hash64, sobol2, stream_seed, PolygonSampler};
 use crate::scene::Scene;
 
@@ -122,31 +122,37 @@ impl<'a> Projected<'a> {
         last
     }
 
-    /// `Fx · V` for sample `k` of the replicate stream `seed`, and the rays cast (0 or 1).
-    fn sample(&self, i: usize, j: usize, seed: u32, r: u32, k: u32) -> (f64, u64) {
+    /// `Fx` and the occlusion segment of sample `k` of the replicate stream `seed` (`None`
+    /// when the sample is 0 without a ray): the sample's value is `Fx · V(segment)`.
+    fn sample(&self, i: usize, j: usize, seed: u32, r: u32, k: u32) -> Option<(f64, Segment)> {
         let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
         let x = self.samplers[i].sample(sobol2(k, 0, seed));
         let (xd, ni) = (x.as_dvec3(), pi.normal.as_dvec3());
         let (cj, nj) = &self.corners[j];
         if (xd - cj[0]).dot(*nj) <= 0.0 {
-            return (0.0, 0);
+            return None;
         }
         with_clipped(cj, xd, ni, |poly| {
             let fx = contour(xd, ni, poly);
-            let Some(sp) = SphericalPolygon::new(xd, poly) else {
-                return (0.0, 0);
-            };
+            let sp = SphericalPolygon::new(xd, poly)?;
             if fx <= 0.0 {
-                return (0.0, 0);
+                return None;
             }
             let key = hash64(i as u64, j as u64, r as u64, k as u64);
             let w = self.cosine_direction(&sp, ni, max_cosine(xd, ni, poly), key);
-            match visible_along(self.tracer, x, pi.normal, w, cj[0], pj.normal) {
-                Some(true) => (fx, 1),
-                Some(false) => (0.0, 1),
-                None => (0.0, 0),
-            }
+            let s = segment_along(self.tracer, x, pi.normal, w, cj[0], pj.normal)?;
+            Some((fx, s))
         })
+    }
+
+    /// Appends the occlusion segments [`Estimator::estimate`] casts for pair (i, j) with a
+    /// fixed budget (no target error), in the same order and from the same seeds.
+    pub fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) {
+        let per = self.budget.samples_per_pair() / REPLICATES;
+        for r in 0..REPLICATES {
+            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
+            out.extend((0..per).filter_map(|k| self.sample(i, j, seed, r, k).map(|(_, s)| s)));
+        }
     }
 }
 
@@ -158,11 +164,22 @@ impl Estimator for Projected<'_> {
     fn estimate(&self, i: usize, j: usize) -> Estimate {
         replicated(&self.budget, &self.cells, &mut |r, k0, k1| {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            (k0..k1).fold((0.0, 0), |(s, n), k| {
-                let (v, m) = self.sample(i, j, seed, r, k);
-                (s + v, n + m)
-            })
+            // Unoccluded samples add Fx in index order, as a plain loop would.
+            let mut sum = [0.0];
+            let mut batch = VisibilityBatch::new(self.tracer);
+            for k in k0..k1 {
+                if let Some((fx, s)) = self.sample(i, j, seed, r, k) {
+                    batch.push_segment(s, fx, 0, &mut sum);
+                }
+            }
+            let rays = batch.finish(&mut sum);
+            (sum[0], rays)
         })
+    }
+
+    fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) -> bool {
+        Projected::segments(self, i, j, out);
+        true
     }
 
     fn counters(&self) -> Counters {

@@ -16,7 +16,7 @@ use super::adaptive::{replicated, SampleBudget};
 use super::analytic::{corners_f64, with_clipped};
 use super::counters::CounterCells;
 use super::{Counters, Estimate, Estimator};
-use crate::raytrace::Tracer;
+use crate::raytrace::{Segment, Tracer};
 use crate::sampling::spherical::{sample_spherical_triangle, solid_angle};
 use crate::sampling::{sobol4, stream_seed, PolygonSampler};
 use crate::scene::Scene;
@@ -80,6 +80,20 @@ pub(crate) fn hit_plane(x: DVec3, w: DVec3, p: DVec3, n: DVec3) -> Option<DVec3>
     (den < 0.0 && t > 0.0 && t.is_finite()).then(|| x + w * t)
 }
 
+/// The occlusion segment from `x` on `i` toward the point of `j`'s plane along `w` (`None`
+/// if `w` does not reach `j`'s front).
+pub(crate) fn segment_along(
+    tracer: &Tracer,
+    x: Vec3,
+    ni: Vec3,
+    w: DVec3,
+    pj: DVec3,
+    nj: Vec3,
+) -> Option<Segment> {
+    let y = hit_plane(x.as_dvec3(), w, pj, nj.as_dvec3())?;
+    Some(tracer.segment(x, ni, y.as_vec3(), nj))
+}
+
 /// Casts the occlusion ray from `x` on `i` toward the point of `j`'s plane along `w`:
 /// `Some(visible)`, or `None` if `w` does not reach `j`'s front.
 pub(crate) fn visible_along(
@@ -90,8 +104,12 @@ pub(crate) fn visible_along(
     pj: DVec3,
     nj: Vec3,
 ) -> Option<bool> {
-    let y = hit_plane(x.as_dvec3(), w, pj, nj.as_dvec3())?;
-    Some(!tracer.occluded(x, ni, y.as_vec3(), nj))
+    let s = segment_along(tracer, x, ni, w, pj, nj)?;
+    Some(
+        !tracer
+            .ray_scene()
+            .occluded(s.origin, s.dir, s.tnear, s.tfar),
+    )
 }
 
 /// The solid-angle estimator over one scene.

@@ -53,7 +53,13 @@ impl<'t> VisibilityBatch<'t> {
         slot: usize,
         sums: &mut [f64],
     ) {
-        self.segments[self.len] = self.tracer.segment(x, nx, y, ny);
+        self.push_segment(self.tracer.segment(x, nx, y, ny), weight, slot, sums);
+    }
+
+    /// Queues a segment made by [`Tracer::segment`]; as [`VisibilityBatch::push`].
+    #[inline]
+    pub fn push_segment(&mut self, segment: Segment, weight: f64, slot: usize, sums: &mut [f64]) {
+        self.segments[self.len] = segment;
         self.weights[self.len] = weight;
         self.slots[self.len] = slot as u16;
         self.len += 1;
