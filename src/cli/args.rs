@@ -284,6 +284,9 @@ pub struct BenchArgs {
     pub samples: u32,
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
+    /// Estimator whose rays are timed: area, projected or auto.
+    #[arg(long, value_name = "M", default_value = "area")]
+    pub method: radiosity::formfactor::Method,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,

@@ -3,16 +3,18 @@
 //! Raw Embree is timed on exactly the occlusion segments the form factor pass casts,
 //! regenerated from the same seeds into a buffer (untimed) and then queried with nothing else
 //! in the loop, once with `rtcOccluded1` and once with `rtcOccluded16` packets, on the same
-//! rayon threads as the engine. The engine figure is the whole form factor pass (culling,
+//! rayon threads as the engine; `--method` picks the estimator (area, projected or the
+//! default `auto`, whose empty-shaft pairs cast no rays). The engine figure is the whole form factor pass (culling,
 //! sampling, kernel, rays) divided into its rays.
 
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 
 use radiosity::formfactor::{
-    compute, compute_hemicube, cull, AreaSampling, FormFactorMatrix, HemicubeOptions, PairCull,
+    build_estimator, compute, compute_hemicube, cull, samples_per_pair, Estimator,
+    EstimatorSettings, FormFactorMatrix, HemicubeOptions, Method, PairCull,
 };
 use radiosity::raytrace::{Segment, Tracer};
 use radiosity::scene::Scene;
@@ -40,9 +42,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     println!("threads      {threads}");
     println!("embree build {build_seconds:.3} s");
 
-    let est = AreaSampling::new(&scene, &tracer, args.samples, args.seed);
+    if !matches!(args.method, Method::Area | Method::Projected | Method::Auto) {
+        bail!("bench times area, projected or auto (not {})", args.method);
+    }
+    let settings = EstimatorSettings::new(args.samples, args.seed);
+    let est = build_estimator(args.method, &scene, &tracer, &settings)?;
+    println!(
+        "method       {} ({} samples per pair)",
+        args.method,
+        samples_per_pair(args.method, args.samples)
+    );
+    let est = est.as_ref();
     let bar = progress::bar("engine", scene.patches.len() as u64, args.quiet);
-    let (matrix, stats) = compute(&scene, &est, &|| bar.inc(1));
+    let (matrix, stats) = compute(&scene, est, &|| bar.inc(1));
     bar.finish_and_clear();
     let engine_rate = stats.rays_per_second();
     println!(
@@ -54,8 +66,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         stats.pairs,
         stats.culled
     );
+    if stats.unoccluded_without_rays > 0 {
+        println!(
+            "             {} pairs with an empty shaft solved without rays (not in the ray rate)",
+            stats.unoccluded_without_rays
+        );
+    }
 
-    let raw = replay(&scene, &est, args.quiet);
+    let raw = replay(&scene, &tracer, est, args.quiet);
     println!(
         "raw embree   {} rays: rtcOccluded1 {:.3} Mrays/s ({:.3} s), rtcOccluded16 {:.3} Mrays/s ({:.3} s)",
         raw.rays,
@@ -91,14 +109,14 @@ struct Replay {
 }
 
 /// Regenerates the pass's segments batch by batch and times raw Embree on them.
-fn replay(scene: &Scene, est: &AreaSampling, quiet: bool) -> Replay {
+fn replay(scene: &Scene, tracer: &Tracer, est: &dyn Estimator, quiet: bool) -> Replay {
     let n = scene.patches.len();
     let mut out = Replay {
         rays: 0,
         single_seconds: 0.0,
         packet_seconds: 0.0,
     };
-    let tracer_rays = est.tracer().ray_scene();
+    let tracer_rays = tracer.ray_scene();
     let bar = progress::bar("raw embree", n as u64, quiet);
     let mut row = 0;
     while row < n {
