@@ -155,3 +155,27 @@ fn a_target_error_stops_pairs_early_within_the_error_bars() {
         assert!((a.value as f64 - exact).abs() <= 3.0 * a.stderr as f64);
     }
 }
+
+#[test]
+fn every_estimator_regenerates_exactly_the_rays_it_casts() {
+    // bench replays these segments through raw Embree; they must be the pass's own rays.
+    let scene = load("blocked-squares");
+    let tracer = Tracer::new(&scene).expect("embree");
+    for method in [Method::Area, Method::Projected, Method::Auto] {
+        let s = EstimatorSettings::new(256, 5);
+        let est = build_estimator(method, &scene, &tracer, &s).expect("estimator");
+        let (_, stats) = compute(&scene, est.as_ref(), &|| {});
+        let mut segs = Vec::new();
+        let n = scene.patches.len();
+        for i in 0..n {
+            for j in (0..n).filter(|&j| j != i) {
+                let (pi, pj) = (&scene.patches[i], &scene.patches[j]);
+                if radiosity::formfactor::cull(pi, pj) == radiosity::formfactor::PairCull::Keep {
+                    assert!(est.segments(i, j, &mut segs));
+                }
+            }
+        }
+        assert!(stats.rays > 0, "{method}");
+        assert_eq!(segs.len() as u64, stats.rays, "{method}");
+    }
+}
