@@ -177,7 +177,11 @@ fn stored_entry(j: usize, value: f64, stderr: f64) -> Entry {
     Entry {
         j: j as u32,
         value: stored,
-        stderr: if stderr.is_nan() { stderr } else { stderr.max(floor) },
+        stderr: if stderr.is_nan() {
+            stderr
+        } else {
+            stderr.max(floor)
+        },
     }
 }
 
