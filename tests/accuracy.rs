@@ -101,7 +101,15 @@ fn unequal_touching_and_opposed_pairs_keep_calibrated_bars() {
 fn touching_squares_converge_at_the_monte_carlo_rate_not_n_to_the_minus_third() {
     let exact = howell::perpendicular_rectangles(1.0, 1.0, 1.0);
     let scene = scenes::perpendicular(1.0, 1.0, 1.0);
-    for m in [Method::SolidAngle, Method::Projected] {
+    // `projected` uses the exact unoccluded value as a control variate, so on this
+    // unoccluded pair it is exact at any sample count: its bar is the geometry's f32 floor.
+    let (v, s) = estimate(&scene, Method::Projected, 64, 1, (0, 1));
+    assert!(
+        (v - exact).abs() < 3.0 * s && s < 1e-7,
+        "projected: {v} ± {s:.1e}"
+    );
+    {
+        let m = Method::SolidAngle;
         let (_, s_small) = estimate(&scene, m, 1024, 1, (0, 1));
         let (v, s_big) = estimate(&scene, m, 16384, 1, (0, 1));
         // 16× the samples: at least 3× smaller bar (4× for N^-1/2; N^-1/3 would give 2.5×).

@@ -108,10 +108,13 @@ impl SampleBudget {
 }
 
 /// Runs the replicates of one pair. `sum(r, k0, k1)` returns the sum of the per-sample values
-/// of replicate `r` over sample indices `k0..k1`, and the rays it cast.
+/// of replicate `r` over sample indices `k0..k1`, and the rays it cast. `floor` is an error
+/// the samples cannot reduce (a control variate's quadrature and geometry error): it is
+/// combined with the replicates' error bar before the target is checked.
 pub(crate) fn replicated(
     budget: &SampleBudget,
     cells: &CounterCells,
+    floor: f64,
     sum: &mut dyn FnMut(u32, u32, u32) -> (f64, u64),
 ) -> Estimate {
     let (mut per, most) = match budget.target {
@@ -133,7 +136,7 @@ pub(crate) fn replicated(
         done = per;
         let means = sums.map(|s| s / per as f64);
         let (value, se) = mean_and_stderr(&means);
-        let stderr = se * T_FACTOR;
+        let stderr = (se * T_FACTOR).hypot(floor);
         let Some(target) = budget.target else {
             cells.stderr(stderr);
             return Estimate {
@@ -181,7 +184,7 @@ mod tests {
         // Values alternating ±1 around 0.5 per index, offset per replicate: the spread of the
         // replicate means falls like 1/n.
         let mut calls = 0;
-        let e = replicated(&budget, &cells, &mut |r, k0, k1| {
+        let e = replicated(&budget, &cells, 0.0, &mut |r, k0, k1| {
             calls += 1;
             let s: f64 = (k0..k1)
                 .map(|k| 0.5 + if (k + r) % 2 == 0 { 0.5 } else { -0.5 })

@@ -97,18 +97,36 @@ pub(crate) fn corners_f64(p: &Patch) -> (Vec<DVec3>, DVec3) {
     )
 }
 
-/// The exact unoccluded form factor of a pair: `F_ij = 1/A_i ∫_{A_i} F_dx→j dA_x`.
+/// The exact unoccluded form factor of a pair: `F_ij = 1/A_i ∫_{A_i} F_dx→j dA_x`, and its
+/// error bar: the quadrature's error estimate combined with [`geometry_error`].
 pub fn unoccluded_form_factor(pi: &Patch, pj: &Patch, opts: &QuadratureOptions) -> (f64, f64) {
     let (ci, ni) = corners_f64(pi);
     let (cj, nj) = corners_f64(pj);
-    if opts.contour {
+    let (value, quadrature) = if opts.contour {
         let tol = opts.abs_tol * pi.area;
         let (v, e) = super::contour::area_times_form_factor(&ci, ni, &cj, nj, tol);
-        return (v / pi.area, e / pi.area);
-    }
-    let (integral, err) = integrate_over_polygon(&ci, opts, &|x| point_to_patch(x, ni, &cj, nj));
-    let area = pi.area;
-    (integral / area, err / area)
+        (v / pi.area, e / pi.area)
+    } else {
+        let (integral, err) =
+            integrate_over_polygon(&ci, opts, &|x| point_to_patch(x, ni, &cj, nj));
+        (integral / pi.area, err / pi.area)
+    };
+    (value, quadrature.hypot(geometry_error(pi, pj, value)))
+}
+
+/// How far `value` can be from the form factor of the patches the file describes, because
+/// their corners were rounded to f32: each coordinate moves by up to half an f32 ulp of the
+/// largest coordinate, which is that much relative to the smaller patch's size, and a form
+/// factor moves by about as much relative (it scales with the patches' extents). One f32
+/// epsilon relative to the size covers it.
+pub fn geometry_error(pi: &Patch, pj: &Patch, value: f64) -> f64 {
+    let coord = pi
+        .vertices
+        .iter()
+        .chain(&pj.vertices)
+        .fold(0.0f32, |m, v| m.max(v.abs().max_element())) as f64;
+    let size = pi.area.min(pj.area).sqrt().max(f64::MIN_POSITIVE);
+    f32::EPSILON as f64 * (coord / size).max(1.0) * value.abs()
 }
 
 /// `--method analytic`: every pair as if nothing could occlude it (exact for scenes where

@@ -59,7 +59,9 @@ pub fn build_estimator<'a>(
     Ok(match method {
         Method::Area => Box::new(AreaSampling::new(scene, tracer, b.samples, s.seed)),
         Method::SolidAngle => Box::new(SolidAngle::new(scene, tracer, b, s.seed)),
-        Method::Projected => Box::new(Projected::new(scene, tracer, b, s.seed)),
+        Method::Projected => {
+            Box::new(Projected::new(scene, tracer, b, s.seed).with_control_variate(s.quadrature))
+        }
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Auto => Box::new(Auto::new(
             scene,

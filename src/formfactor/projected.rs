@@ -24,8 +24,9 @@
 use glam::DVec3;
 
 use super::adaptive::{replicated, SampleBudget, REPLICATES};
-use super::analytic::{contour, corners_f64, with_clipped};
+use super::analytic::{contour, corners_f64, unoccluded_form_factor, with_clipped};
 use super::counters::CounterCells;
+use super::quadrature::QuadratureOptions;
 use super::solid_angle::{segment_along, SphericalPolygon};
 use super::{Counters, Estimate, Estimator};
 use crate::raytrace::{Segment, Tracer, VisibilityBatch};
@@ -44,6 +45,20 @@ pub struct Projected<'a> {
     budget: SampleBudget,
     seed: u64,
     cells: CounterCells,
+    /// With a control variate: the exact unoccluded `F⁰_ij` to this accuracy (see
+    /// [`Projected::with_control_variate`]).
+    control: Option<QuadratureOptions>,
+}
+
+/// What one sample point gave.
+enum Sampled {
+    /// `x` does not see `j` (`Fx = 0`).
+    Unseen,
+    /// `Fx > 0` and a visibility segment along the sampled direction.
+    Ray(f64, Segment),
+    /// `Fx > 0` but no usable direction (degenerate polygon or grazing hit): counted as
+    /// occluded, as before.
+    Blocked(f64),
 }
 
 /// Largest `n·ω` over the spherical polygon of `poly` seen from `x`.
@@ -102,7 +117,23 @@ impl<'a> Projected<'a> {
             budget,
             seed,
             cells: CounterCells::default(),
+            control: None,
         }
+    }
+
+    /// The same estimator with the exact unoccluded value as a control variate.
+    ///
+    /// `F_ij = F⁰_ij − (1/A_i) ∫ F_dx→j (1 − V̄(x)) dA_x`, where `F⁰_ij` is the unoccluded form
+    /// factor (double contour integral, exact to `quadrature`) and `V̄(x)` the visible fraction
+    /// of `F_dx→j`. Each sample then returns `F⁰ − Fx + Fx·V`: its mean is the occluded
+    /// `F_ij` (because the mean of `Fx` over uniform `x` is `F⁰`), and only the occluded part
+    /// carries variance. An unoccluded pair is exact, however narrow the band near an edge
+    /// where `Fx` drops (plates 10⁻⁶ apart), which the plain estimator's points never reach.
+    /// The quadrature's (and f32 geometry's) error is combined with the error bar before a
+    /// target error is checked. Costs one contour integral per pair.
+    pub fn with_control_variate(mut self, quadrature: QuadratureOptions) -> Self {
+        self.control = Some(quadrature);
+        self
     }
 
     /// A direction with density `∝ cos θ_x` on `sp` (rejection), for sample `key`.
@@ -124,24 +155,28 @@ impl<'a> Projected<'a> {
 
     /// `Fx` and the occlusion segment of sample `k` of the replicate stream `seed` (`None`
     /// when the sample is 0 without a ray): the sample's value is `Fx · V(segment)`.
-    fn sample(&self, i: usize, j: usize, seed: u32, r: u32, k: u32) -> Option<(f64, Segment)> {
+    fn sample(&self, i: usize, j: usize, seed: u32, r: u32, k: u32) -> Sampled {
         let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
         let x = self.samplers[i].sample(sobol2(k, 0, seed));
         let (xd, ni) = (x.as_dvec3(), pi.normal.as_dvec3());
         let (cj, nj) = &self.corners[j];
         if (xd - cj[0]).dot(*nj) <= 0.0 {
-            return None;
+            return Sampled::Unseen;
         }
         with_clipped(cj, xd, ni, |poly| {
             let fx = contour(xd, ni, poly);
-            let sp = SphericalPolygon::new(xd, poly)?;
             if fx <= 0.0 {
-                return None;
+                return Sampled::Unseen;
             }
+            let Some(sp) = SphericalPolygon::new(xd, poly) else {
+                return Sampled::Blocked(fx);
+            };
             let key = hash64(i as u64, j as u64, r as u64, k as u64);
             let w = self.cosine_direction(&sp, ni, max_cosine(xd, ni, poly), key);
-            let s = segment_along(self.tracer, x, pi.normal, w, cj[0], pj.normal)?;
-            Some((fx, s))
+            match segment_along(self.tracer, x, pi.normal, w, cj[0], pj.normal) {
+                Some(s) => Sampled::Ray(fx, s),
+                None => Sampled::Blocked(fx),
+            }
         })
     }
 
@@ -151,7 +186,12 @@ impl<'a> Projected<'a> {
         let per = self.budget.samples_per_pair() / REPLICATES;
         for r in 0..REPLICATES {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            out.extend((0..per).filter_map(|k| self.sample(i, j, seed, r, k).map(|(_, s)| s)));
+            out.extend(
+                (0..per).filter_map(|k| match self.sample(i, j, seed, r, k) {
+                    Sampled::Ray(_, s) => Some(s),
+                    _ => None,
+                }),
+            );
         }
     }
 }
@@ -162,14 +202,25 @@ impl Estimator for Projected<'_> {
     }
 
     fn estimate(&self, i: usize, j: usize) -> Estimate {
-        replicated(&self.budget, &self.cells, &mut |r, k0, k1| {
+        let control = self.control.map(|q| {
+            let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
+            unoccluded_form_factor(pi, pj, &q)
+        });
+        let (f0, floor) = control.unwrap_or((0.0, 0.0));
+        replicated(&self.budget, &self.cells, floor, &mut |r, k0, k1| {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            // Unoccluded samples add Fx in index order, as a plain loop would.
-            let mut sum = [0.0];
+            // Unoccluded samples add Fx in index order, as a plain loop would; with the
+            // control variate every sample also adds F⁰ − Fx.
+            let mut sum = [f0 * (k1 - k0) as f64];
             let mut batch = VisibilityBatch::new(self.tracer);
             for k in k0..k1 {
-                if let Some((fx, s)) = self.sample(i, j, seed, r, k) {
-                    batch.push_segment(s, fx, 0, &mut sum);
+                match self.sample(i, j, seed, r, k) {
+                    Sampled::Ray(fx, s) => {
+                        sum[0] -= if control.is_some() { fx } else { 0.0 };
+                        batch.push_segment(s, fx, 0, &mut sum);
+                    }
+                    Sampled::Blocked(fx) if control.is_some() => sum[0] -= fx,
+                    _ => {}
                 }
             }
             let rays = batch.finish(&mut sum);
