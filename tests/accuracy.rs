@@ -8,7 +8,7 @@ use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;
 use radiosity::stress::scenes;
 
-use crate::support::{howell, load};
+use crate::support::{howell, load, method_form_factors};
 
 /// `(value, stderr)` of `F_ij` by `method` at `samples` and `seed` (f64, not the f32 matrix).
 fn estimate(
@@ -124,15 +124,7 @@ fn touching_squares_converge_at_the_monte_carlo_rate_not_n_to_the_minus_third() 
 #[test]
 fn auto_is_exact_for_an_empty_box_and_casts_no_rays() {
     let scene = load("unit-box");
-    let tracer = Tracer::new(&scene).expect("embree");
-    let est = build_estimator(
-        Method::Auto,
-        &scene,
-        &tracer,
-        &EstimatorSettings::new(64, 0),
-    )
-    .expect("auto");
-    let (m, stats) = compute(&scene, est.as_ref(), &|| {});
+    let (m, stats) = method_form_factors(&scene, Method::Auto, 64, 0);
     assert_eq!(stats.rays, 0);
     assert_eq!(stats.unoccluded_without_rays, 30);
     let (opposed, adjacent) = (
@@ -165,15 +157,7 @@ fn auto_is_exact_for_an_empty_box_and_casts_no_rays() {
 #[test]
 fn a_blocker_in_the_shaft_sends_auto_to_rays_and_gives_zero() {
     let scene = load("blocked-squares");
-    let tracer = Tracer::new(&scene).expect("embree");
-    let est = build_estimator(
-        Method::Auto,
-        &scene,
-        &tracer,
-        &EstimatorSettings::new(256, 0),
-    )
-    .expect("auto");
-    let (m, stats) = compute(&scene, est.as_ref(), &|| {});
+    let (m, stats) = method_form_factors(&scene, Method::Auto, 256, 0);
     assert!(stats.rays > 0);
     assert_eq!(m.get(0, 2), 0.0);
     assert_eq!(m.get(2, 0), 0.0);
@@ -218,15 +202,7 @@ fn a_target_error_is_met_and_counted() {
 #[test]
 fn reciprocity_averaging_is_reciprocal_and_within_the_original_bars() {
     let scene = scenes::perpendicular(1.0, 0.3, 1.0);
-    let tracer = Tracer::new(&scene).expect("embree");
-    let est = build_estimator(
-        Method::SolidAngle,
-        &scene,
-        &tracer,
-        &EstimatorSettings::new(1024, 2),
-    )
-    .expect("solid-angle");
-    let (m, _) = compute(&scene, est.as_ref(), &|| {});
+    let (m, _) = method_form_factors(&scene, Method::SolidAngle, 1024, 2);
     let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
     let v = diagnostics::reciprocity_violation(&m, &area).expect("pairs");
     assert!(v.sigmas < 4.0, "{v:?}");

@@ -12,23 +12,6 @@ use rayon::prelude::*;
 use super::{Entry, Estimator, FormFactorMatrix};
 use crate::scene::{Patch, Scene};
 
-/// Settings of a form factor pass.
-#[derive(Clone, Debug)]
-pub struct FormFactorOptions {
-    /// Point pairs per patch pair (Monte Carlo).
-    pub samples: u32,
-    pub seed: u64,
-}
-
-impl Default for FormFactorOptions {
-    fn default() -> Self {
-        FormFactorOptions {
-            samples: DEFAULT_SAMPLES,
-            seed: 0,
-        }
-    }
-}
-
 /// Point pairs per patch pair when none is given: the error bar of the opposed unit squares
 /// (F = 0.19982) comes out near 3e-4 (measured), below the 1e-3 a user expects by default.
 pub const DEFAULT_SAMPLES: u32 = 4096;

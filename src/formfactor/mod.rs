@@ -29,9 +29,7 @@ pub use build::{
     build_estimator, build_estimator_without_tracer, needs_tracer, samples_per_pair,
     EstimatorError, EstimatorSettings,
 };
-pub use compute::{
-    compute, compute_rows, cull, FormFactorOptions, FormFactorStats, PairCull, DEFAULT_SAMPLES,
-};
+pub use compute::{compute, compute_rows, cull, FormFactorStats, PairCull, DEFAULT_SAMPLES};
 pub use counters::Counters;
 pub use hemicube::{compute_hemicube, HemicubeOptions};
 pub use matrix::{Entry, FormFactorMatrix};

@@ -33,6 +33,20 @@ pub fn area_form_factors(
     compute(scene, &est, &|| {})
 }
 
+/// Form factors of `scene` by `method` at `samples` per pair (fixed budget).
+pub fn method_form_factors(
+    scene: &Scene,
+    method: radiosity::formfactor::Method,
+    samples: u32,
+    seed: u64,
+) -> (FormFactorMatrix, FormFactorStats) {
+    let tracer = Tracer::new(scene).expect("embree scene");
+    let settings = radiosity::formfactor::EstimatorSettings::new(samples, seed);
+    let est = radiosity::formfactor::build_estimator(method, scene, &tracer, &settings)
+        .expect("estimator");
+    compute(scene, est.as_ref(), &|| {})
+}
+
 /// Runs the built `radiosity` binary with `args` and extra environment.
 pub fn run_cli(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_radiosity"));
