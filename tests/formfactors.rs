@@ -40,6 +40,26 @@ fn opposed_parallel_squares_match_howell_within_four_standard_errors() {
 }
 
 #[test]
+fn area_points_keep_their_four_dimensional_stratification() {
+    // Each patch's half of the 4-D Sobol points is made once and paired with every other
+    // patch's half; the pairs must still form one 4-D net. On the smooth opposed-squares
+    // kernel a net's error falls like N^-1 or faster, so 16× the samples shrink the error
+    // bar by 16 or more; independent or randomly paired points would shrink it by √16 = 4.
+    // The threshold 8 sits between the two, with room for the error bars' own ±25 % noise.
+    let scene = load("parallel-squares");
+    let bar = |n| {
+        let (m, _) = area_form_factors(&scene, n, 2);
+        m.entry(0, 1).expect("nonzero").stderr as f64
+    };
+    let (coarse, fine) = (bar(1024), bar(16384));
+    assert!(
+        coarse / fine > 8.0,
+        "error bar {coarse:.2e} at 1024 samples, {fine:.2e} at 16384: ratio {:.1}",
+        coarse / fine
+    );
+}
+
+#[test]
 fn perpendicular_squares_sharing_an_edge_match_howell_within_the_singular_tail() {
     let exact = howell::perpendicular_rectangles(1.0, 1.0, 1.0);
     let n = 1 << 16;

@@ -2,7 +2,7 @@
 
 use radiosity::formfactor::{
     all_shafts_empty, build_estimator, build_estimator_without_tracer, compute, compute_rows,
-    needs_tracer, EstimatorSettings, Method, SampleBudget, TargetError,
+    needs_tracer, AreaSampling, EstimatorSettings, Method, SampleBudget, TargetError,
 };
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions};
@@ -177,5 +177,29 @@ fn every_estimator_regenerates_exactly_the_rays_it_casts() {
         }
         assert!(stats.rays > 0, "{method}");
         assert_eq!(segs.len() as u64, stats.rays, "{method}");
+    }
+}
+
+#[test]
+fn area_points_made_per_pair_give_the_cached_results_bit_for_bit() {
+    // Beyond the cache limit each pair makes its points itself; the points, and so every
+    // entry and error bar, must be exactly those of the precomputed sets.
+    let scene = scene::load(
+        &scene_path("cornell-box"),
+        &LoadOptions {
+            patch_size: Some(150.0),
+        },
+    )
+    .expect("cornell box");
+    let tracer = Tracer::new(&scene).expect("embree");
+    let cached = AreaSampling::new(&scene, &tracer, 64, 3);
+    let per_pair = AreaSampling::with_cache_limit(&scene, &tracer, 64, 3, 0);
+    assert!(cached.points_cached() && !per_pair.points_cached());
+    let (a, sa) = compute(&scene, &cached, &|| {});
+    let (b, sb) = compute(&scene, &per_pair, &|| {});
+    assert!(sa.rays > 0 && sa.rays == sb.rays);
+    assert_eq!(a.nnz(), b.nnz());
+    for i in 0..scene.patches.len() {
+        assert_eq!(a.row(i), b.row(i), "row {i}");
     }
 }

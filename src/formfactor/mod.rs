@@ -17,6 +17,7 @@ pub mod diagnostics;
 pub mod hemicube;
 pub mod matrix;
 mod montecarlo;
+pub mod point_sets;
 pub mod projected;
 pub mod quadrature;
 pub mod shaft;

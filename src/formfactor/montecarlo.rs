@@ -10,22 +10,25 @@
 //! Trap (DESIGN.md §3): for patches that touch along an edge and are not coplanar, the
 //! kernel's second moment diverges near the edge; the estimate converges slowly and its error
 //! bar understates the error.
+//!
+//! Each patch's halves of the points are computed once per pass ([`PointSets`]), so the
+//! per-ray work is a subtraction, the kernel and the write into the packet.
 
 use glam::Vec3;
 
+use super::point_sets::{PointSets, Role, CACHE_BYTES};
 use super::{Estimate, Estimator};
-use crate::raytrace::{Tracer, VisibilityBatch};
-use crate::sampling::{sobol4, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
+use crate::raytrace::{Segment, Tracer, VisibilityBatch};
+use crate::sampling::MAX_STREAM_SAMPLES;
 use crate::scene::Scene;
 
 /// The area-to-area estimator over one scene.
 pub struct AreaSampling<'a> {
     scene: &'a Scene,
     tracer: &'a Tracer,
-    samplers: Vec<PolygonSampler>,
+    points: PointSets<'a>,
     replicates: u32,
     per_replicate: u32,
-    seed: u64,
 }
 
 /// Most replicates per pair: enough for a stable spread, few enough to keep each replicate's
@@ -38,20 +41,27 @@ impl<'a> AreaSampling<'a> {
     /// The pairs are split into `min(16, samples)` replicates of `⌈samples / R⌉` points
     /// each (at most 2¹⁶), so the count actually used is [`AreaSampling::samples_per_pair`].
     pub fn new(scene: &'a Scene, tracer: &'a Tracer, samples: u32, seed: u64) -> Self {
+        Self::with_cache_limit(scene, tracer, samples, seed, CACHE_BYTES)
+    }
+
+    /// [`AreaSampling::new`] with the precomputed point sets limited to `cache_bytes`
+    /// (beyond it each pair makes its points itself: slower, same results).
+    pub fn with_cache_limit(
+        scene: &'a Scene,
+        tracer: &'a Tracer,
+        samples: u32,
+        seed: u64,
+        cache_bytes: usize,
+    ) -> Self {
         let samples = samples.max(1);
         let replicates = REPLICATES.min(samples);
         let per_replicate = samples.div_ceil(replicates).min(MAX_STREAM_SAMPLES);
         AreaSampling {
             scene,
             tracer,
-            samplers: scene
-                .patches
-                .iter()
-                .map(|p| PolygonSampler::new(&p.vertices))
-                .collect(),
+            points: PointSets::new(scene, tracer, replicates, per_replicate, seed, cache_bytes),
             replicates,
             per_replicate,
-            seed,
         }
     }
 
@@ -65,35 +75,47 @@ impl<'a> AreaSampling<'a> {
         self.replicates * self.per_replicate
     }
 
-    /// Kernel sums per replicate (before the `A_j / M` factor) and the rays cast, tracing
-    /// the pair's rays in packets of 16.
-    fn replicate_sums(&self, i: usize, j: usize, sums: &mut [f64]) -> u64 {
-        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
-        let (si, sj) = (&self.samplers[i], &self.samplers[j]);
-        let mut batch = VisibilityBatch::new(self.tracer);
-        for r in 0..self.replicates {
-            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            for k in 0..self.per_replicate {
-                let u = sobol4(k, seed);
-                let x = si.sample([u[0], u[1]]);
-                let y = sj.sample([u[2], u[3]]);
-                if let Some(g) = kernel(x, pi.normal, y, pj.normal) {
-                    batch.push(x, pi.normal, y, pj.normal, g, r as usize, sums);
+    /// Whether every patch's points were precomputed (see [`PointSets`]).
+    pub fn points_cached(&self) -> bool {
+        self.points.is_cached()
+    }
+
+    /// Calls `cast(replicate, origin, dir, kernel)` for every point pair of (i, j) whose
+    /// points face each other, in order: the occlusion segment `origin + t·dir`, `0 < t < 1`,
+    /// with both ends pushed off their surfaces as [`Tracer::segment`] does, and the kernel
+    /// `cos θ_x cos θ_y / r²` (the `1/π` is applied to the sums).
+    #[inline(always)]
+    fn for_each_ray(&self, i: usize, j: usize, mut cast: impl FnMut(usize, Vec3, Vec3, f64)) {
+        let (ni, nj) = (self.scene.patches[i].normal, self.scene.patches[j].normal);
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        let xs = self.points.get(i, Role::Source, &mut xs);
+        let ys = self.points.get(j, Role::Target, &mut ys);
+        let m = self.per_replicate as usize;
+        for (r, (xr, yr)) in xs.chunks_exact(m).zip(ys.chunks_exact(m)).enumerate() {
+            for (x, y) in xr.iter().zip(yr) {
+                let d = y.p - x.p;
+                let cx = d.dot(ni);
+                let cy = -d.dot(nj);
+                let r2 = d.length_squared();
+                if cx > 0.0 && cy > 0.0 && r2 > 0.0 {
+                    let g = (cx as f64 * cy as f64) / (r2 as f64 * r2 as f64);
+                    let o = x.p + ni * x.offset.min(0.25 * cx);
+                    let t = y.p + nj * y.offset.min(0.25 * cy);
+                    cast(r, o, t - o, g);
                 }
             }
         }
+    }
+
+    /// Kernel sums per replicate (before the `A_j / (π M)` factor) and the rays cast, tracing
+    /// the pair's rays in packets of 16.
+    fn replicate_sums(&self, i: usize, j: usize, sums: &mut [f64]) -> u64 {
+        let mut batch = VisibilityBatch::new(self.tracer);
+        self.for_each_ray(i, j, |r, o, dir, g| {
+            batch.push_ray(o, dir, 0.0, 1.0, g, r, sums)
+        });
         batch.finish(sums)
     }
-}
-
-/// `cos θ_x cos θ_y / (π r²)` for points facing each other, `None` otherwise.
-#[inline]
-pub(crate) fn kernel(x: Vec3, nx: Vec3, y: Vec3, ny: Vec3) -> Option<f64> {
-    let d = (y - x).as_dvec3();
-    let r2 = d.length_squared();
-    let cx = d.dot(nx.as_dvec3());
-    let cy = -d.dot(ny.as_dvec3());
-    (cx > 0.0 && cy > 0.0 && r2 > 0.0).then(|| cx * cy / (std::f64::consts::PI * r2 * r2))
 }
 
 impl Estimator for AreaSampling<'_> {
@@ -105,7 +127,7 @@ impl Estimator for AreaSampling<'_> {
         let mut sums = [0.0f64; REPLICATES as usize];
         let sums = &mut sums[..self.replicates as usize];
         let rays = self.replicate_sums(i, j, sums);
-        let scale = self.scene.patches[j].area / self.per_replicate as f64;
+        let scale = self.scene.patches[j].area / (std::f64::consts::PI * self.per_replicate as f64);
         for s in sums.iter_mut() {
             *s *= scale;
         }
@@ -117,7 +139,7 @@ impl Estimator for AreaSampling<'_> {
         }
     }
 
-    fn segments(&self, i: usize, j: usize, out: &mut Vec<crate::raytrace::Segment>) -> bool {
+    fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) -> bool {
         AreaSampling::segments(self, i, j, out);
         true
     }
@@ -137,20 +159,15 @@ pub(crate) fn mean_and_stderr(x: &[f64]) -> (f64, f64) {
 
 impl AreaSampling<'_> {
     /// Appends the occlusion segments that [`Estimator::estimate`] casts for pair (i, j), in
-    /// the same order and from the same seeds, for benchmarking Embree on exactly those rays.
-    pub fn segments(&self, i: usize, j: usize, out: &mut Vec<crate::raytrace::Segment>) {
-        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
-        let (si, sj) = (&self.samplers[i], &self.samplers[j]);
-        for r in 0..self.replicates {
-            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            for k in 0..self.per_replicate {
-                let u = sobol4(k, seed);
-                let x = si.sample([u[0], u[1]]);
-                let y = sj.sample([u[2], u[3]]);
-                if kernel(x, pi.normal, y, pj.normal).is_some() {
-                    out.push(self.tracer.segment(x, pi.normal, y, pj.normal));
-                }
-            }
-        }
+    /// the same order and from the same points, for benchmarking Embree on exactly those rays.
+    pub fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) {
+        self.for_each_ray(i, j, |_, origin, dir, _| {
+            out.push(Segment {
+                origin,
+                dir,
+                tnear: 0.0,
+                tfar: 1.0,
+            })
+        });
     }
 }

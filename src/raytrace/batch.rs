@@ -1,40 +1,31 @@
 //! Occlusion rays in packets of 16: weighted visibility sums without per-ray call overhead.
 //!
-//! Estimators push (segment, weight, slot) triples; every 16 the batch casts one
-//! `rtcOccluded16` packet and adds the weights of the unoccluded segments into `sums[slot]`.
-//! Rays of one patch pair are coherent, and `bench` measures packets about twice as fast as
-//! single rays on the form factor pass's own rays (README, Performance).
+//! Estimators push (ray, weight, slot) triples; every 16 the batch casts one `rtcOccluded16`
+//! packet and adds the weights of the unoccluded rays into `sums[slot]`. Rays are written
+//! straight into the packet's structure of arrays, so a cast copies nothing. Rays of one
+//! patch pair are coherent, and `bench` measures packets about twice as fast as single rays
+//! on the form factor pass's own rays (README, Performance).
 
 use glam::Vec3;
 
-use super::{Segment, Tracer};
-
-const WIDTH: usize = 16;
+use super::{Packet16, Segment, Tracer, PACKET_WIDTH};
 
 /// A packet of pending occlusion rays with the weight each adds when unoccluded.
 pub struct VisibilityBatch<'t> {
     tracer: &'t Tracer,
-    segments: [Segment; WIDTH],
-    weights: [f64; WIDTH],
-    slots: [u16; WIDTH],
-    len: usize,
+    packet: Packet16,
+    weights: [f64; PACKET_WIDTH],
+    slots: [u16; PACKET_WIDTH],
     rays: u64,
 }
 
 impl<'t> VisibilityBatch<'t> {
     pub fn new(tracer: &'t Tracer) -> Self {
-        let empty = Segment {
-            origin: Vec3::ZERO,
-            dir: Vec3::Z,
-            tnear: 0.0,
-            tfar: 0.0,
-        };
         VisibilityBatch {
             tracer,
-            segments: [empty; WIDTH],
-            weights: [0.0; WIDTH],
-            slots: [0; WIDTH],
-            len: 0,
+            packet: Packet16::new(),
+            weights: [0.0; PACKET_WIDTH],
+            slots: [0; PACKET_WIDTH],
             rays: 0,
         }
     }
@@ -58,31 +49,45 @@ impl<'t> VisibilityBatch<'t> {
 
     /// Queues a segment made by [`Tracer::segment`]; as [`VisibilityBatch::push`].
     #[inline]
-    pub fn push_segment(&mut self, segment: Segment, weight: f64, slot: usize, sums: &mut [f64]) {
-        self.segments[self.len] = segment;
-        self.weights[self.len] = weight;
-        self.slots[self.len] = slot as u16;
-        self.len += 1;
-        if self.len == WIDTH {
+    pub fn push_segment(&mut self, s: Segment, weight: f64, slot: usize, sums: &mut [f64]) {
+        self.push_ray(s.origin, s.dir, s.tnear, s.tfar, weight, slot, sums);
+    }
+
+    /// Queues the ray `origin + t·dir`, `tnear < t < tfar`; as [`VisibilityBatch::push`].
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_ray(
+        &mut self,
+        origin: Vec3,
+        dir: Vec3,
+        tnear: f32,
+        tfar: f32,
+        weight: f64,
+        slot: usize,
+        sums: &mut [f64],
+    ) {
+        let k = self.packet.len();
+        self.weights[k] = weight;
+        self.slots[k] = slot as u16;
+        self.packet.push(origin, dir, tnear, tfar);
+        if self.packet.is_full() {
             self.flush(sums);
         }
     }
 
     fn flush(&mut self, sums: &mut [f64]) {
-        if self.len == 0 {
+        let len = self.packet.len();
+        if len == 0 {
             return;
         }
-        let mut blocked = [false; WIDTH];
-        self.tracer
-            .ray_scene()
-            .occluded16(&self.segments[..self.len], &mut blocked);
-        for k in 0..self.len {
-            if !blocked[k] {
+        let blocked = self.tracer.ray_scene().occluded_packet(&mut self.packet);
+        for k in 0..len {
+            if blocked & (1 << k) == 0 {
                 sums[self.slots[k] as usize] += self.weights[k];
             }
         }
-        self.rays += self.len as u64;
-        self.len = 0;
+        self.rays += len as u64;
+        self.packet.clear();
     }
 
     /// Casts what is left and returns the number of rays cast since creation.

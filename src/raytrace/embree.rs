@@ -96,6 +96,91 @@ pub struct Segment {
     pub tfar: f32,
 }
 
+/// Rays in one `rtcOccluded16` packet.
+pub const PACKET_WIDTH: usize = 16;
+
+/// Up to 16 occlusion rays laid out the way `rtcOccluded16` reads them (structure of
+/// arrays), filled in place so a cast copies nothing.
+#[derive(Clone)]
+pub struct Packet16 {
+    rays: sys::RTCRay16,
+    valid: [i32; PACKET_WIDTH],
+    len: usize,
+}
+
+impl Default for Packet16 {
+    fn default() -> Self {
+        Packet16::new()
+    }
+}
+
+impl Packet16 {
+    /// An empty packet.
+    pub fn new() -> Packet16 {
+        Packet16 {
+            rays: sys::RTCRay16 {
+                org_x: [0.0; 16],
+                org_y: [0.0; 16],
+                org_z: [0.0; 16],
+                tnear: [0.0; 16],
+                dir_x: [0.0; 16],
+                dir_y: [0.0; 16],
+                dir_z: [1.0; 16],
+                time: [0.0; 16],
+                tfar: [0.0; 16],
+                mask: [u32::MAX; 16],
+                id: [0; 16],
+                flags: [0; 16],
+            },
+            valid: [0; PACKET_WIDTH],
+            len: 0,
+        }
+    }
+
+    /// Rays pushed since the last clear.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    #[inline]
+    pub fn is_full(&self) -> bool {
+        self.len == PACKET_WIDTH
+    }
+
+    /// Adds the segment `origin + t·dir`, `tnear < t < tfar`.
+    ///
+    /// # Panics
+    /// If the packet is full.
+    #[inline]
+    pub fn push(&mut self, origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) {
+        let k = self.len;
+        let r = &mut self.rays;
+        r.org_x[k] = origin.x;
+        r.org_y[k] = origin.y;
+        r.org_z[k] = origin.z;
+        r.dir_x[k] = dir.x;
+        r.dir_y[k] = dir.y;
+        r.dir_z[k] = dir.z;
+        r.tnear[k] = tnear;
+        r.tfar[k] = tfar;
+        self.valid[k] = -1;
+        self.len = k + 1;
+    }
+
+    /// Empties the packet.
+    #[inline]
+    pub fn clear(&mut self) {
+        self.valid = [0; PACKET_WIDTH];
+        self.len = 0;
+    }
+}
+
 /// A committed Embree triangle scene, shared read-only by all threads.
 pub struct RayScene {
     device: sys::RTCDevice,
@@ -248,39 +333,41 @@ impl RayScene {
     /// If `segments` holds more than 16 entries or `out` is shorter than `segments`.
     #[track_caller]
     pub fn occluded16(&self, segments: &[Segment], out: &mut [bool]) {
-        assert!(segments.len() <= 16 && out.len() >= segments.len());
-        let mut valid = [0i32; 16];
-        let mut packet = sys::RTCRay16 {
-            org_x: [0.0; 16],
-            org_y: [0.0; 16],
-            org_z: [0.0; 16],
-            tnear: [0.0; 16],
-            dir_x: [0.0; 16],
-            dir_y: [0.0; 16],
-            dir_z: [1.0; 16],
-            time: [0.0; 16],
-            tfar: [0.0; 16],
-            mask: [u32::MAX; 16],
-            id: [0; 16],
-            flags: [0; 16],
-        };
-        for (k, s) in segments.iter().enumerate() {
-            valid[k] = -1;
-            packet.org_x[k] = s.origin.x;
-            packet.org_y[k] = s.origin.y;
-            packet.org_z[k] = s.origin.z;
-            packet.dir_x[k] = s.dir.x;
-            packet.dir_y[k] = s.dir.y;
-            packet.dir_z[k] = s.dir.z;
-            packet.tnear[k] = s.tnear;
-            packet.tfar[k] = s.tfar;
+        assert!(segments.len() <= PACKET_WIDTH && out.len() >= segments.len());
+        let mut packet = Packet16::new();
+        for s in segments {
+            packet.push(s.origin, s.dir, s.tnear, s.tfar);
         }
-        // SAFETY: `valid` has 16 ints and `packet` is a 64-byte aligned RTCRay16 (bindgen's
-        // `align(64)`), both exclusively borrowed; the scene is committed.
-        unsafe { sys::rtcOccluded16(valid.as_ptr(), self.scene, &mut packet, ptr::null_mut()) };
+        let blocked = self.occluded_packet(&mut packet);
         for (k, o) in out.iter_mut().take(segments.len()).enumerate() {
-            *o = packet.tfar[k] == f32::NEG_INFINITY;
+            *o = blocked & (1 << k) != 0;
         }
+    }
+
+    /// Casts `packet` with `rtcOccluded16` and returns the blocked lanes as a bit mask (bit
+    /// `k` for the `k`-th ray pushed). The packet's rays are spent: [`Packet16::clear`] it
+    /// before pushing new ones.
+    #[inline]
+    pub fn occluded_packet(&self, packet: &mut Packet16) -> u16 {
+        if packet.len == 0 {
+            return 0;
+        }
+        // SAFETY: `valid` has 16 ints (-1 for the `len` pushed lanes, 0 after them) and `rays`
+        // is a 64-byte aligned RTCRay16 (bindgen's `align(64)`), both exclusively borrowed;
+        // the scene is committed; null arguments select Embree's defaults.
+        unsafe {
+            sys::rtcOccluded16(
+                packet.valid.as_ptr(),
+                self.scene,
+                &mut packet.rays,
+                ptr::null_mut(),
+            )
+        };
+        let mut blocked = 0u16;
+        for k in 0..packet.len {
+            blocked |= u16::from(packet.rays.tfar[k] == f32::NEG_INFINITY) << k;
+        }
+        blocked
     }
 
     /// The closest triangle on `origin + t·dir` for `tnear < t < tfar`, if any.

@@ -12,7 +12,7 @@ pub mod embree;
 use glam::Vec3;
 
 pub use batch::VisibilityBatch;
-pub use embree::{EmbreeError, Hit, RayScene, Segment};
+pub use embree::{EmbreeError, Hit, Packet16, RayScene, Segment, PACKET_WIDTH};
 
 use crate::scene::Scene;
 
