@@ -1,8 +1,10 @@
 //! The accuracy estimators against closed forms: touching patches, calibrated error bars
 //! over many seeds, shaft culling, target error and reciprocity averaging.
 
+use glam::Vec3;
 use radiosity::formfactor::{
-    build_estimator, compute, diagnostics, EstimatorSettings, Method, SampleBudget, TargetError,
+    build_estimator, compute, diagnostics, Estimator, EstimatorSettings, Method, Projected,
+    SampleBudget, TargetError,
 };
 use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;
@@ -213,4 +215,95 @@ fn reciprocity_averaging_is_reciprocal_and_within_the_original_bars() {
     let e = a.entry(0, 1).expect("entry");
     assert!(e.stderr < m.entry(0, 1).expect("entry").stderr);
     assert!((e.value as f64 - exact).abs() < 3.0 * e.stderr as f64);
+}
+
+/// Fraction of 200 seeds whose plain projected estimate (no control variate: the sampler
+/// `auto` uses where a shaft holds geometry) of `F_ij` lies within 3 error bars of `exact`.
+fn plain_projected_coverage(scene: &Scene, samples: u32, ij: (usize, usize), exact: f64) -> f64 {
+    let tracer = Tracer::new(scene).expect("embree");
+    let mut inside = 0;
+    for seed in 0..200 {
+        let est = Projected::new(scene, &tracer, SampleBudget::fixed(samples), seed);
+        let e = est.estimate(ij.0, ij.1);
+        assert!(
+            e.stderr > 0.0,
+            "seed {seed}: F{ij:?} = {} with no error bar",
+            e.value
+        );
+        inside += ((e.value - exact).abs() <= 3.0 * e.stderr) as u32;
+    }
+    inside as f64 / 200.0
+}
+
+#[test]
+fn plain_projected_bars_hold_for_touching_and_grazing_pairs() {
+    // Touching squares against Howell C-14.
+    let exact = howell::perpendicular_rectangles(1.0, 1.0, 1.0);
+    let scene = scenes::perpendicular(1.0, 1.0, 1.0);
+    for ij in [(0, 1), (1, 0)] {
+        let c = plain_projected_coverage(&scene, 256, ij, exact);
+        assert!(c >= 0.99, "touching F{ij:?}: coverage {c}");
+    }
+    // A wall whose plane cuts the floor: only the floor's last 5 % (x > 0.95) sees the wall's
+    // front. Points drawn on all of the floor would miss that strip in about 4 % of seeds at
+    // 64 samples and report exactly 0 with no error bar; drawn on the strip, every seed's bar
+    // holds. The exact value is the double contour integral (`analytic`, no sampling).
+    let graze = Scene::from_patches(
+        "graze",
+        vec!["floor".into(), "wall".into()],
+        vec![
+            scenes::rect(Vec3::ZERO, Vec3::X, Vec3::Y, 0.5, 0.0),
+            scenes::rect(Vec3::new(0.95, 0.0, 0.5), Vec3::Y, Vec3::Z, 0.5, 0.0),
+        ],
+    );
+    let exact = estimate(&graze, Method::Analytic, 0, 0, (0, 1)).0;
+    assert!(exact > 1e-4 && exact < 1e-3, "{exact}");
+    for ij in [(0, 1), (1, 0)] {
+        let c = plain_projected_coverage(&graze, 64, ij, exact);
+        assert!(c >= 0.99, "grazing F{ij:?}: coverage {c}");
+    }
+}
+
+#[test]
+fn auto_samples_far_occluded_pairs_by_area_with_calibrated_bars() {
+    // Unit squares 5 apart with a 0.3 × 0.3 blocker halfway: the pair's shaft holds geometry
+    // and the squares are far apart for their size (5 ≥ 2 (0.71 + 0.71)), so `auto` gives it
+    // to the area estimator; the blocker's pairs have empty shafts (analytic). The reference
+    // is projected sampling with its control variate at 2¹⁶ samples, a different estimator.
+    let mut patches = scenes::parallel(1.0, 1.0, 5.0).patches;
+    patches.push(scenes::rect(
+        Vec3::new(0.35, 0.35, 2.5),
+        Vec3::new(0.0, 0.3, 0.0),
+        Vec3::new(0.3, 0.0, 0.0),
+        0.5,
+        0.0,
+    ));
+    let scene = Scene::from_patches(
+        "blocked",
+        vec!["p0".into(), "p1".into(), "p2".into()],
+        patches,
+    );
+    let tracer = Tracer::new(&scene).expect("embree");
+    let (reference, ref_bar) = estimate(&scene, Method::Projected, 1 << 16, 99, (0, 1));
+    let unblocked = howell::parallel_rectangles(1.0, 1.0, 5.0);
+    assert!(
+        reference < 0.9 * unblocked,
+        "the blocker must matter: {reference} vs {unblocked}"
+    );
+    let (mut inside, seeds) = (0, 200);
+    for seed in 0..seeds {
+        let s = EstimatorSettings::new(64, seed);
+        let est = build_estimator(Method::Auto, &scene, &tracer, &s).expect("auto");
+        let (_, stats) = compute(&scene, est.as_ref(), &|| {});
+        assert_eq!(
+            stats.area_sampled, 2,
+            "(0, 1) and (1, 0) go to area sampling"
+        );
+        let e = est.estimate(0, 1);
+        assert!(e.stderr > 0.0);
+        let bar = (e.stderr.powi(2) + ref_bar.powi(2)).sqrt();
+        inside += ((e.value - reference).abs() <= 3.0 * bar) as u32;
+    }
+    let c = inside as f64 / seeds as f64;
+    assert!(c >= 0.99, "coverage {c}");
 }

@@ -125,6 +125,12 @@ pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
         "shafts       {} unoccluded pairs solved without rays",
         s.unoccluded_without_rays
     );
+    if s.area_sampled > 0 {
+        println!(
+            "             {} pairs with geometry in the shaft, far apart for their size: area sampling",
+            s.area_sampled
+        );
+    }
     if s.assumed_unoccluded > 0 {
         println!(
             "warning      {} pairs have geometry in their shaft but were treated as unoccluded (analytic): use --method auto",

@@ -1,21 +1,29 @@
-//! `--method auto`: the exact value where no occluder can intervene, projected sampling
-//! elsewhere.
+//! `--method auto`: the exact value where no occluder can intervene, sampling elsewhere.
 //!
 //! Each pair's shaft ([`super::shaft`]) is tested first. An empty shaft means `V = 1` on the
 //! whole pair, so the analytic value (Lambert's contour formula integrated over `i`) is the
-//! answer, at no ray; it is counted as "unoccluded pairs solved without rays". Every other
-//! pair goes to [`Projected`]. When [`all_shafts_empty`] holds (an empty convex room), the
-//! pass needs no Embree scene at all: [`Auto::without_rays`] is built without a tracer.
+//! answer, at no ray; it is counted as "unoccluded pairs solved without rays". A pair with
+//! geometry in its shaft goes to [`Projected`] when its patches are close for their size,
+//! where the area kernel `cos θ cos θ' / r²` is unbounded (touching patches, DESIGN.md §3)
+//! and the exact per-point value pays for itself. When they are [`well_separated`] the
+//! kernel is bounded, and the area estimator ([`AreaSampling`], about 25 ns per sample
+//! against about 1 µs for a projected sample) gives a calibrated error bar at a fraction of
+//! the cost; those pairs are counted as `area_sampled`. With a target error every such pair
+//! goes to [`Projected`], the estimator that refines.
+//!
+//! When [`all_shafts_empty`] holds (an empty convex room), the pass needs no Embree scene at
+//! all: [`Auto::without_rays`] is built without a tracer.
 
 use rayon::prelude::*;
 
+use super::adaptive::T_FACTOR;
 use super::analytic::unoccluded_form_factor;
 use super::counters::CounterCells;
 use super::projected::Projected;
 use super::quadrature::QuadratureOptions;
 use super::shaft::Shafts;
-use super::{cull, Counters, Estimate, Estimator, PairCull};
-use crate::scene::Scene;
+use super::{cull, AreaSampling, Counters, Estimate, Estimator, PairCull};
+use crate::scene::{Patch, Scene};
 
 /// Analytic for empty shafts, [`Projected`] for the rest.
 pub struct Auto<'a> {
@@ -24,18 +32,63 @@ pub struct Auto<'a> {
     quadrature: QuadratureOptions,
     /// `None` when built by [`Auto::without_rays`].
     projected: Option<Projected<'a>>,
+    /// For well-separated pairs with geometry in the shaft; `None` with a target error.
+    area: Option<AreaSampling<'a>>,
+    /// Bounding-sphere radius of each patch about its centroid.
+    radii: Vec<f32>,
     cells: CounterCells,
 }
 
+/// Whether two patches are far apart for their size and each wholly in front of the other:
+/// the gap between their bounding spheres is at least the sum of the radii
+/// (`d ≥ 2 (r_i + r_j)` between centroids), and no corner of either is behind the other's
+/// plane.
+///
+/// Then every distance between a point of one and a point of the other is within a factor 3
+/// of every other, so the area kernel varies by at most 81× in `1/r⁴` and its variance is
+/// finite: the replicates' spread is a sound error bar (unlike for touching patches). A pair
+/// whose planes cross the other patch goes to projected sampling, which draws its points
+/// only where they see the other patch.
+pub fn well_separated(pi: &Patch, ri: f32, pj: &Patch, rj: f32) -> bool {
+    let d = pi.centroid.distance(pj.centroid);
+    let in_front = |a: &Patch, b: &Patch| b.vertices.iter().all(|&v| a.plane_distance(v) >= 0.0);
+    d >= 2.0 * (ri + rj) && in_front(pi, pj) && in_front(pj, pi)
+}
+
+/// Bounding-sphere radius of `p` about its centroid.
+fn radius(p: &Patch) -> f32 {
+    p.vertices
+        .iter()
+        .map(|v| v.distance(p.centroid))
+        .fold(0.0, f32::max)
+}
+
 impl<'a> Auto<'a> {
-    pub fn new(scene: &'a Scene, quadrature: QuadratureOptions, projected: Projected<'a>) -> Self {
+    /// `auto` casting rays with `projected` and, for well-separated pairs, `area` (`None`
+    /// sends every pair with geometry in its shaft to `projected`).
+    pub fn new(
+        scene: &'a Scene,
+        quadrature: QuadratureOptions,
+        projected: Projected<'a>,
+        area: Option<AreaSampling<'a>>,
+    ) -> Self {
         Auto {
             scene,
             shafts: Shafts::new(scene),
             quadrature,
             projected: Some(projected),
+            area,
+            radii: scene.patches.iter().map(radius).collect(),
             cells: CounterCells::default(),
         }
+    }
+
+    /// The area estimator if pair (i, j) goes to it.
+    fn area_for(&self, i: usize, j: usize) -> Option<&AreaSampling<'a>> {
+        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
+        self.area
+            .as_ref()
+            .filter(|_| well_separated(pi, self.radii[i], pj, self.radii[j]))
     }
 
     /// `auto` with no tracer, for scenes where [`all_shafts_empty`] holds. A pair whose shaft
@@ -47,6 +100,8 @@ impl<'a> Auto<'a> {
             shafts: Shafts::new(scene),
             quadrature,
             projected: None,
+            area: None,
+            radii: Vec::new(),
             cells: CounterCells::default(),
         }
     }
@@ -74,6 +129,14 @@ impl Estimator for Auto<'_> {
 
     fn estimate(&self, i: usize, j: usize) -> Estimate {
         if !self.shafts.is_empty(i, j) {
+            if let Some(area) = self.area_for(i, j) {
+                // Student-t calibrated like the other estimators' bars (adaptive.rs).
+                let mut e = area.estimate(i, j);
+                e.stderr *= T_FACTOR;
+                self.cells.area();
+                self.cells.stderr(e.stderr);
+                return e;
+            }
             match &self.projected {
                 Some(p) => return p.estimate(i, j),
                 None => self.cells.assumed(),
@@ -101,19 +164,22 @@ impl Estimator for Auto<'_> {
         Counters {
             unoccluded_without_rays: a.unoccluded_without_rays,
             assumed_unoccluded: a.assumed_unoccluded,
+            area_sampled: a.area_sampled,
             largest_stderr_left: a.largest_stderr_left.max(p.largest_stderr_left),
             ..p
         }
     }
 
     fn segments(&self, i: usize, j: usize, out: &mut Vec<crate::raytrace::Segment>) -> bool {
-        match &self.projected {
-            Some(p) if !self.shafts.is_empty(i, j) => {
-                p.segments(i, j, out);
-                true
-            }
-            _ => true,
+        if self.projected.is_none() || self.shafts.is_empty(i, j) {
+            return true;
         }
+        match (self.area_for(i, j), &self.projected) {
+            (Some(a), _) => a.segments(i, j, out),
+            (None, Some(p)) => p.segments(i, j, out),
+            (None, None) => {}
+        }
+        true
     }
 
     fn traces_rays(&self) -> bool {

@@ -67,6 +67,10 @@ pub fn build_estimator<'a>(
             scene,
             s.quadrature,
             Projected::new(scene, tracer, b, s.seed),
+            // Area sampling cannot refine toward a target: then projected takes every pair.
+            b.target
+                .is_none()
+                .then(|| AreaSampling::new(scene, tracer, b.samples, s.seed)),
         )),
         #[allow(unreachable_patterns)]
         other => return Err(EstimatorError::Unsupported(other)),

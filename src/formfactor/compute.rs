@@ -32,6 +32,8 @@ pub struct FormFactorStats {
     pub unoccluded_without_rays: u64,
     /// `analytic` only: pairs with geometry in their shaft, still treated as unoccluded.
     pub assumed_unoccluded: u64,
+    /// `auto`: pairs with geometry in their shaft far enough apart for area sampling.
+    pub area_sampled: u64,
     /// Pairs refined toward `--target-error`, and how many met it.
     pub target_pairs: u64,
     pub target_met: u64,
@@ -132,6 +134,7 @@ pub fn compute_rows(
     let stats = FormFactorStats {
         unoccluded_without_rays: c.unoccluded_without_rays,
         assumed_unoccluded: c.assumed_unoccluded,
+        area_sampled: c.area_sampled,
         target_pairs: c.target_pairs,
         target_met: c.target_met,
         largest_stderr_left: c.largest_stderr_left,

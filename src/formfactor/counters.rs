@@ -10,6 +10,9 @@ pub struct Counters {
     /// `--method analytic` only: pairs whose shaft holds other geometry but were still
     /// treated as unoccluded (their value may be too large).
     pub assumed_unoccluded: u64,
+    /// `auto` only: pairs with geometry in their shaft but far apart for their size, given
+    /// to the area estimator (bounded kernel) instead of projected sampling.
+    pub area_sampled: u64,
     /// Pairs refined toward a target error.
     pub target_pairs: u64,
     /// Of those, pairs whose error bar met it.
@@ -24,6 +27,7 @@ pub struct Counters {
 pub(crate) struct CounterCells {
     unoccluded: AtomicU64,
     assumed: AtomicU64,
+    area: AtomicU64,
     target_pairs: AtomicU64,
     target_met: AtomicU64,
     largest: AtomicU64,
@@ -35,6 +39,9 @@ impl CounterCells {
     }
     pub fn assumed(&self) {
         self.assumed.fetch_add(1, Ordering::Relaxed);
+    }
+    pub fn area(&self) {
+        self.area.fetch_add(1, Ordering::Relaxed);
     }
     pub fn target(&self, met: bool) {
         self.target_pairs.fetch_add(1, Ordering::Relaxed);
@@ -52,6 +59,7 @@ impl CounterCells {
         Counters {
             unoccluded_without_rays: self.unoccluded.load(Ordering::Relaxed),
             assumed_unoccluded: self.assumed.load(Ordering::Relaxed),
+            area_sampled: self.area.load(Ordering::Relaxed),
             target_pairs: self.target_pairs.load(Ordering::Relaxed),
             target_met: self.target_met.load(Ordering::Relaxed),
             largest_stderr_left: f64::from_bits(self.largest.load(Ordering::Relaxed)),

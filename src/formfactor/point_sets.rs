@@ -17,7 +17,7 @@
 use glam::Vec3;
 
 use crate::raytrace::Tracer;
-use crate::sampling::{sobol2_shared, stream_seed, PolygonSampler};
+use crate::sampling::{hash64, sobol2_shared, stream_seed, PolygonSampler};
 use crate::scene::Scene;
 
 /// Default largest memory the precomputed sets may take; beyond it points are made per pair.
@@ -70,7 +70,9 @@ impl<'a> PointSets<'a> {
             tracer,
             replicates,
             per_replicate,
-            seed,
+            // A domain of its own, so no stream here is also a pair stream of another
+            // estimator (`stream_seed(seed, i, j, r)`) run with the same seed.
+            seed: hash64(seed, u64::from(u32::from_be_bytes(*b"area")), 0, 0),
             cached: [Vec::new(), Vec::new()],
         };
         let per_patch = sets.len();

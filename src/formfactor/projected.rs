@@ -20,6 +20,14 @@
 //! An unoccluded pair is exact for every `x` (`V = 1`): only the outer integral over `i` and
 //! visibility contribute variance, and the integrand is bounded by 1, also for touching
 //! patches.
+//!
+//! **Only where `i` sees `j`.** When part of `i` lies behind `j`'s plane (grazing pairs,
+//! patches whose planes cross), those points have `Fx = 0`. The points are then drawn on the
+//! part of `i` in front of `j`'s plane ([`Source`]) and every value is scaled by that part's
+//! share of `A_i`, which keeps the mean (`Fx` is 0 elsewhere) and spends no sample on zeros.
+//! Without it a pair where `j` is seen from 5 % of `i` gets no sample there with probability
+//! 0.95⁶⁴ = 4 % at 64 samples: a value of exactly 0 with no error bar, while the pair the
+//! other way round is exact to 1 %.
 
 use glam::DVec3;
 
@@ -59,6 +67,41 @@ enum Sampled {
     /// `Fx > 0` but no usable direction (degenerate polygon or grazing hit): counted as
     /// occluded, as before.
     Blocked(f64),
+}
+
+/// Where a pair's sample points are drawn on `i`: all of it, or the part in front of `j`'s
+/// plane with that part's share of `A_i`.
+enum Source<'s> {
+    Whole(&'s PolygonSampler),
+    Front(PolygonSampler, f64),
+}
+
+impl Source<'_> {
+    #[inline]
+    fn sample(&self, u: [f32; 2]) -> glam::Vec3 {
+        match self {
+            Source::Whole(s) => s.sample(u),
+            Source::Front(s, _) => s.sample(u),
+        }
+    }
+
+    /// The factor every value is scaled by.
+    #[inline]
+    fn share(&self) -> f64 {
+        match self {
+            Source::Whole(_) => 1.0,
+            Source::Front(_, f) => *f,
+        }
+    }
+}
+
+/// Area of a planar polygon.
+fn polygon_area(poly: &[DVec3]) -> f64 {
+    let o = poly[0];
+    (1..poly.len().saturating_sub(1))
+        .map(|k| (poly[k] - o).cross(poly[k + 1] - o).length())
+        .sum::<f64>()
+        / 2.0
 }
 
 /// Largest `n·ω` over the spherical polygon of `poly` seen from `x`.
@@ -153,18 +196,48 @@ impl<'a> Projected<'a> {
         last
     }
 
-    /// `Fx` and the occlusion segment of sample `k` of the replicate stream `seed` (`None`
-    /// when the sample is 0 without a ray): the sample's value is `Fx · V(segment)`.
-    fn sample(&self, i: usize, j: usize, seed: u32, r: u32, k: u32) -> Sampled {
+    /// Where pair (i, j) draws its points: the part of `i` in front of `j`'s plane when a
+    /// corner of `i` is behind it by more than rounding, else all of `i`.
+    fn source(&self, i: usize, j: usize) -> Source<'_> {
+        let whole = Source::Whole(&self.samplers[i]);
+        let (ci, _) = &self.corners[i];
+        let (cj, nj) = &self.corners[j];
+        let size = ci
+            .iter()
+            .chain(cj)
+            .map(|c| c.abs().max_element())
+            .fold(0.0, f64::max);
+        let tol = 1e-6 * size;
+        if ci.iter().all(|c| (*c - cj[0]).dot(*nj) >= -tol) {
+            return whole;
+        }
+        let area_i = self.scene.patches[i].area;
+        with_clipped(ci, cj[0], *nj, |front| {
+            let share = if front.is_empty() {
+                0.0
+            } else {
+                polygon_area(front) / area_i
+            };
+            if !(share > 0.0 && share.is_finite()) {
+                return whole;
+            }
+            let corners: Vec<glam::Vec3> = front.iter().map(|c| c.as_vec3()).collect();
+            Source::Front(PolygonSampler::new(&corners), share.min(1.0))
+        })
+    }
+
+    /// `Fx` (scaled by the source's share of `A_i`) and the occlusion segment of sample `k`
+    /// of the replicate stream `seed`: the sample's value is `Fx · V(segment)`.
+    fn sample(&self, src: &Source, i: usize, j: usize, seed: u32, r: u32, k: u32) -> Sampled {
         let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
-        let x = self.samplers[i].sample(sobol2(k, 0, seed));
+        let x = src.sample(sobol2(k, 0, seed));
         let (xd, ni) = (x.as_dvec3(), pi.normal.as_dvec3());
         let (cj, nj) = &self.corners[j];
         if (xd - cj[0]).dot(*nj) <= 0.0 {
             return Sampled::Unseen;
         }
         with_clipped(cj, xd, ni, |poly| {
-            let fx = contour(xd, ni, poly);
+            let fx = contour(xd, ni, poly) * src.share();
             if fx <= 0.0 {
                 return Sampled::Unseen;
             }
@@ -184,10 +257,11 @@ impl<'a> Projected<'a> {
     /// fixed budget (no target error), in the same order and from the same seeds.
     pub fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) {
         let per = self.budget.samples_per_pair() / REPLICATES;
+        let src = self.source(i, j);
         for r in 0..REPLICATES {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
             out.extend(
-                (0..per).filter_map(|k| match self.sample(i, j, seed, r, k) {
+                (0..per).filter_map(|k| match self.sample(&src, i, j, seed, r, k) {
                     Sampled::Ray(_, s) => Some(s),
                     _ => None,
                 }),
@@ -207,6 +281,7 @@ impl Estimator for Projected<'_> {
             unoccluded_form_factor(pi, pj, &q)
         });
         let (f0, floor) = control.unwrap_or((0.0, 0.0));
+        let src = self.source(i, j);
         replicated(&self.budget, &self.cells, floor, &mut |r, k0, k1| {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
             // Unoccluded samples add Fx in index order, as a plain loop would; with the
@@ -214,7 +289,7 @@ impl Estimator for Projected<'_> {
             let mut sum = [f0 * (k1 - k0) as f64];
             let mut batch = VisibilityBatch::new(self.tracer);
             for k in k0..k1 {
-                match self.sample(i, j, seed, r, k) {
+                match self.sample(&src, i, j, seed, r, k) {
                     Sampled::Ray(fx, s) => {
                         sum[0] -= if control.is_some() { fx } else { 0.0 };
                         batch.push_segment(s, fx, 0, &mut sum);
