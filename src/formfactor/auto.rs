@@ -3,9 +3,12 @@
 //! Each pair's shaft ([`super::shaft`]) is tested first. An empty shaft means `V = 1` on the
 //! whole pair, so the analytic value (Lambert's contour formula integrated over `i`) is the
 //! answer, at no ray; it is counted as "unoccluded pairs solved without rays". A pair with
-//! geometry in its shaft goes to [`Projected`] when its patches are close for their size,
-//! where the area kernel `cos θ cos θ' / r²` is unbounded (touching patches, DESIGN.md §3)
-//! and the exact per-point value pays for itself. When they are [`well_separated`] the
+//! geometry in its shaft goes to [`Projected`] with its control variate (the exact
+//! unoccluded value, so only the occluded part is sampled) when its patches are close for
+//! their size, where the area kernel `cos θ cos θ' / r²` is unbounded (touching patches,
+//! DESIGN.md §3) and the exact per-point value pays for itself. Without the control variate a
+//! facade standing on a ground patch it overlaps by 0.15 % of the ground's width was 5 error
+//! bars off (the integrand over the facade peaks at its foot); with it, that pair is exact. When they are [`well_separated`] the
 //! kernel is bounded, and the area estimator ([`AreaSampling`], about 25 ns per sample
 //! against about 1 µs for a projected sample) gives a calibrated error bar at a fraction of
 //! the cost; those pairs are counted as `area_sampled`. With a target error every such pair

@@ -174,6 +174,10 @@ impl<'a> Projected<'a> {
     /// where `Fx` drops (plates 10⁻⁶ apart), which the plain estimator's points never reach.
     /// The quadrature's (and f32 geometry's) error is combined with the error bar before a
     /// target error is checked. Costs one contour integral per pair.
+    ///
+    /// A pair none of whose rays gets through is reported as 0, the plain estimate: the
+    /// control variate's `F⁰ − mean(Fx)` vanishes only on average and would leak light through
+    /// closed walls at the level of its noise.
     pub fn with_control_variate(mut self, quadrature: QuadratureOptions) -> Self {
         self.control = Some(quadrature);
         self
@@ -282,25 +286,45 @@ impl Estimator for Projected<'_> {
         });
         let (f0, floor) = control.unwrap_or((0.0, 0.0));
         let src = self.source(i, j);
-        replicated(&self.budget, &self.cells, floor, &mut |r, k0, k1| {
+        let (mut any_visible, mut samples) = (false, 0u64);
+        let e = replicated(&self.budget, &self.cells, floor, &mut |r, k0, k1| {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            // Unoccluded samples add Fx in index order, as a plain loop would; with the
-            // control variate every sample also adds F⁰ − Fx.
-            let mut sum = [f0 * (k1 - k0) as f64];
+            // `visible` sums Fx over the unblocked rays (the plain estimator); with the
+            // control variate every sample also adds F⁰ − Fx, summed in `control_part`.
+            let mut visible = [0.0];
+            let mut control_part = f0 * (k1 - k0) as f64;
             let mut batch = VisibilityBatch::new(self.tracer);
             for k in k0..k1 {
                 match self.sample(&src, i, j, seed, r, k) {
                     Sampled::Ray(fx, s) => {
-                        sum[0] -= if control.is_some() { fx } else { 0.0 };
-                        batch.push_segment(s, fx, 0, &mut sum);
+                        control_part -= fx;
+                        batch.push_segment(s, fx, 0, &mut visible);
                     }
-                    Sampled::Blocked(fx) if control.is_some() => sum[0] -= fx,
-                    _ => {}
+                    Sampled::Blocked(fx) => control_part -= fx,
+                    Sampled::Unseen => {}
                 }
             }
-            let rays = batch.finish(&mut sum);
-            (sum[0], rays)
-        })
+            let rays = batch.finish(&mut visible);
+            any_visible |= visible[0] > 0.0;
+            samples += u64::from(k1 - k0);
+            let value = match control {
+                Some(_) => control_part + visible[0],
+                None => visible[0],
+            };
+            (value, rays)
+        });
+        if control.is_some() && !any_visible {
+            // Every ray was blocked: the plain estimate, exactly 0. The control variate's
+            // F⁰ − mean(Fx) is 0 only on average, and would leak light through a closed
+            // wall at the level of its sampling noise (a 10⁻⁶ box beside a 10⁶ one). The
+            // bar: with none of n rays through, the visible share is below 5.9/n at 99.7 %.
+            return Estimate {
+                value: 0.0,
+                stderr: f0 * 5.9 / (3.0 * samples.max(1) as f64),
+                rays: e.rays,
+            };
+        }
+        e
     }
 
     fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) -> bool {
