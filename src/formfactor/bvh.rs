@@ -108,12 +108,18 @@ impl Bvh {
     }
 
     /// True if `hit` returns true for an item in a leaf whose path `keep` accepts throughout
-    /// (stops at the first).
-    pub fn any(&self, keep: &dyn Fn(&Aabb) -> bool, hit: &mut dyn FnMut(usize) -> bool) -> bool {
+    /// (stops at the first). `stack` is scratch space for the traversal.
+    pub fn any(
+        &self,
+        stack: &mut Vec<usize>,
+        keep: &dyn Fn(&Aabb) -> bool,
+        hit: &mut dyn FnMut(usize) -> bool,
+    ) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
-        let mut stack = vec![0usize];
+        stack.clear();
+        stack.push(0);
         while let Some(k) = stack.pop() {
             let n = &self.nodes[k];
             if !keep(&n.bounds) {

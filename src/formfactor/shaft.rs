@@ -10,6 +10,8 @@
 //! The test is conservative: "empty" is exact, "maybe occupied" may be a false alarm, which
 //! only costs rays.
 
+use std::cell::RefCell;
+
 use glam::DVec3;
 
 use super::bvh::{Aabb, Bvh};
@@ -46,12 +48,30 @@ impl<'a> Shafts<'a> {
 
     /// True if no patch other than `i` and `j` can intersect the shaft between them.
     pub fn is_empty(&self, i: usize, j: usize) -> bool {
+        SCRATCH.with(|s| {
+            let (faces, stack) = &mut *s.borrow_mut();
+            self.is_empty_with(i, j, faces, stack)
+        })
+    }
+
+    /// [`Shafts::is_empty`] with the face list and traversal stack supplied (reused across
+    /// pairs: the test runs for every unculled pair, and allocating per pair made the
+    /// threads queue on the allocator's lock).
+    fn is_empty_with(
+        &self,
+        i: usize,
+        j: usize,
+        faces: &mut Vec<Face>,
+        stack: &mut Vec<usize>,
+    ) -> bool {
         let (ci, cj) = (&self.corners[i], &self.corners[j]);
         let tol = 1e-6 * size(ci, cj);
-        let faces = hull_faces(ci, cj, tol);
+        hull_faces(ci, cj, tol, faces);
+        let faces = &faces[..];
         let hull = Aabb::of(ci).union(&Aabb::of(cj));
         let scene = self.scene;
         let blocked = self.bvh.any(
+            stack,
             &|b: &Aabb| b.overlaps(&hull, tol) && !faces.iter().any(|f| box_outside(b, f, tol)),
             &mut |k: usize| {
                 k != i
@@ -61,7 +81,7 @@ impl<'a> Shafts<'a> {
                         scene.patches[k].normal.as_dvec3(),
                         ci,
                         cj,
-                        &faces,
+                        faces,
                         tol,
                     )
             },
@@ -76,9 +96,15 @@ fn size(a: &[DVec3], b: &[DVec3]) -> f64 {
     (bb.hi - bb.lo).length()
 }
 
-/// The supporting planes of the convex hull of two convex polygons (outward normals).
-fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64) -> Vec<Face> {
-    let mut faces = Vec::new();
+thread_local! {
+    /// Per-thread face list and BVH stack for [`Shafts::is_empty`].
+    static SCRATCH: RefCell<(Vec<Face>, Vec<usize>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// The supporting planes of the convex hull of two convex polygons (outward normals), written
+/// into `faces` (cleared first).
+fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64, faces: &mut Vec<Face>) {
+    faces.clear();
     let all = || a.iter().chain(b.iter());
     let mut try_plane = |n: DVec3, p: DVec3| {
         let len = n.length();
@@ -107,7 +133,6 @@ fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64) -> Vec<Face> {
             }
         }
     }
-    faces
 }
 
 /// True if the whole box lies outside (or on) the face.
