@@ -203,3 +203,50 @@ fn area_points_made_per_pair_give_the_cached_results_bit_for_bit() {
         assert_eq!(a.row(i), b.row(i), "row {i}");
     }
 }
+
+#[test]
+fn the_bake_says_how_many_black_rows_it_left_out() {
+    // The Cornell light is black (ρ = 0): bake computes no row for its patches and says so.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cornell = scene_path("cornell-box");
+    let out = dir.path().join("c.exr");
+    let o = crate::support::run_cli(
+        &[
+            "bake",
+            cornell.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--patch-size",
+            "150",
+            "--samples",
+            "16",
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "1",
+            "--quiet",
+        ],
+        &[],
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    let scene = scene::load(
+        &cornell,
+        &LoadOptions {
+            patch_size: Some(150.0),
+        },
+    )
+    .expect("cornell");
+    let black = scene
+        .patches
+        .iter()
+        .filter(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .count();
+    assert!(black > 0);
+    assert!(
+        text.contains(&format!(", {black} rows skipped (black)")),
+        "{black} black patches: {text}"
+    );
+}

@@ -199,8 +199,8 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.culled
     );
     println!(
-        "             {} unoccluded pairs solved without rays, {} rows skipped (black)",
-        ff_stats.unoccluded_without_rays, ff_stats.rows_skipped
+        "             {} unoccluded pairs solved without rays, {} far pairs by area sampling, {} rows skipped (black)",
+        ff_stats.unoccluded_without_rays, ff_stats.area_sampled, ff_stats.rows_skipped
     );
     print_solve(args, &solution, solve_seconds);
     println!(

@@ -2,10 +2,11 @@
 //!
 //! Raw Embree is timed on exactly the occlusion segments the form factor pass casts,
 //! regenerated from the same seeds into a buffer (untimed) and then queried with nothing else
-//! in the loop, once with `rtcOccluded1` and once with `rtcOccluded16` packets, on the same
-//! rayon threads as the engine; `--method` picks the estimator (area, projected or the
-//! default `auto`, whose empty-shaft pairs cast no rays). The engine figure is the whole form factor pass (culling,
-//! sampling, kernel, rays) divided into its rays.
+//! in the loop: as single rays (`rtcOccluded1`) and as packets of 4, 8 and 16
+//! (`rtcOccludedN`, the packets filled before the clock starts), on the same rayon threads as
+//! the engine. `--method` picks the estimator (default `area`; `projected`, or `auto`, whose
+//! empty-shaft pairs cast no rays). The engine figure is the whole form factor pass (culling,
+//! sampling, kernel, rays) divided into its rays; the ratio is against the fastest raw variant.
 
 use std::time::Instant;
 
@@ -16,7 +17,7 @@ use radiosity::formfactor::{
     build_estimator, compute, compute_hemicube, cull, samples_per_pair, Estimator,
     EstimatorSettings, FormFactorMatrix, HemicubeOptions, Method, PairCull,
 };
-use radiosity::raytrace::{Packet16, Segment, Tracer, PACKET_WIDTH};
+use radiosity::raytrace::{Packet16, Packet4, Packet8, RayPacket, RayScene, Segment, Tracer};
 use radiosity::scene::Scene;
 use radiosity::solve::{GaussSeidel, Jacobi, SolveParams, Solver, Start, System};
 
@@ -75,13 +76,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
 
     let raw = replay(&scene, &tracer, est, args.quiet);
+    let rate = |seconds: f64| raw.rays as f64 / seconds / 1e6;
+    let packets: Vec<String> = PACKET_WIDTHS
+        .iter()
+        .zip(raw.packet_seconds)
+        .map(|(w, s)| format!("rtcOccluded{w} {:.3} ({s:.3} s)", rate(s)))
+        .collect();
     println!(
-        "raw embree   {} rays: rtcOccluded1 {:.3} Mrays/s ({:.3} s), rtcOccluded16 {:.3} Mrays/s ({:.3} s)",
+        "raw embree   {} rays, Mrays/s: rtcOccluded1 {:.3} ({:.3} s), {}",
         raw.rays,
-        raw.rays as f64 / raw.single_seconds / 1e6,
+        rate(raw.single_seconds),
         raw.single_seconds,
-        raw.rays as f64 / raw.packet_seconds / 1e6,
-        raw.packet_seconds
+        packets.join(", ")
     );
     if raw.rays != stats.rays {
         println!(
@@ -89,7 +95,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             raw.rays, stats.rays
         );
     }
-    let raw_rate = raw.rays as f64 / raw.single_seconds.min(raw.packet_seconds);
+    let fastest = raw
+        .packet_seconds
+        .iter()
+        .fold(raw.single_seconds, |m, &s| m.min(s));
+    let raw_rate = raw.rays as f64 / fastest;
     hemicube_rate(&scene, args.quiet)?;
     solver_rates(&scene, &matrix);
     let nnz = matrix.nnz().max(1);
@@ -106,8 +116,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 struct Replay {
     rays: u64,
     single_seconds: f64,
-    packet_seconds: f64,
+    /// Seconds for packets of 4, 8 and 16.
+    packet_seconds: [f64; 3],
 }
+
+/// Widths of the packets timed, in the order of [`Replay::packet_seconds`].
+const PACKET_WIDTHS: [usize; 3] = [4, 8, 16];
 
 /// Regenerates the pass's segments batch by batch and times raw Embree on them.
 fn replay(scene: &Scene, tracer: &Tracer, est: &dyn Estimator, quiet: bool) -> Replay {
@@ -115,7 +129,7 @@ fn replay(scene: &Scene, tracer: &Tracer, est: &dyn Estimator, quiet: bool) -> R
     let mut out = Replay {
         rays: 0,
         single_seconds: 0.0,
-        packet_seconds: 0.0,
+        packet_seconds: [0.0; 3],
     };
     let tracer_rays = tracer.ray_scene();
     let bar = progress::bar("raw embree", n as u64, quiet);
@@ -143,32 +157,45 @@ fn replay(scene: &Scene, tracer: &Tracer, est: &dyn Estimator, quiet: bool) -> R
             })
             .sum();
         out.single_seconds += t.elapsed().as_secs_f64();
-        // Packets are filled before the clock starts: the timed loop is rtcOccluded16 alone.
-        let mut packets: Vec<Packet16> = batch
-            .chunks(PACKET_WIDTH)
-            .map(|c| {
-                let mut p = Packet16::new();
-                for s in c {
-                    p.push(s.origin, s.dir, s.tnear, s.tfar);
-                }
-                p
-            })
-            .collect();
-        let t = Instant::now();
-        let hits16: usize = packets
-            .par_chunks_mut(256)
-            .map(|c| {
-                c.iter_mut()
-                    .map(|p| tracer_rays.occluded_packet(p).count_ones() as usize)
-                    .sum::<usize>()
-            })
-            .sum();
-        out.packet_seconds += t.elapsed().as_secs_f64();
-        debug_assert_eq!(hits, hits16);
-        std::hint::black_box((hits, hits16));
+        let timed = [
+            time_packets::<Packet4>(tracer_rays, &batch),
+            time_packets::<Packet8>(tracer_rays, &batch),
+            time_packets::<Packet16>(tracer_rays, &batch),
+        ];
+        for (k, (seconds, packet_hits)) in timed.into_iter().enumerate() {
+            out.packet_seconds[k] += seconds;
+            debug_assert_eq!(hits, packet_hits);
+            std::hint::black_box(packet_hits);
+        }
+        std::hint::black_box(hits);
     }
     bar.finish_and_clear();
     out
+}
+
+/// Seconds `rtcOccludedN` takes over `segments` in packets of `P::WIDTH`, and the blocked
+/// count. The packets are filled before the clock starts: the timed loop is Embree alone.
+fn time_packets<P: RayPacket>(rays: &RayScene, segments: &[Segment]) -> (f64, usize) {
+    let mut packets: Vec<P> = segments
+        .chunks(P::WIDTH)
+        .map(|c| {
+            let mut p = P::empty();
+            for s in c {
+                p.push(s.origin, s.dir, s.tnear, s.tfar);
+            }
+            p
+        })
+        .collect();
+    let t = Instant::now();
+    let blocked = packets
+        .par_chunks_mut(256)
+        .map(|c| {
+            c.iter_mut()
+                .map(|p| rays.occluded_packet(p).count_ones() as usize)
+                .sum::<usize>()
+        })
+        .sum();
+    (t.elapsed().as_secs_f64(), blocked)
 }
 
 /// Hemicube rows (patches) per second at R = 128, one hemicube per patch.

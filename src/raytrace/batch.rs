@@ -8,7 +8,7 @@
 
 use glam::Vec3;
 
-use super::{Packet16, Segment, Tracer, PACKET_WIDTH};
+use super::{Packet16, RayPacket, Segment, Tracer, PACKET_WIDTH};
 
 /// A packet of pending occlusion rays with the weight each adds when unoccluded.
 pub struct VisibilityBatch<'t> {

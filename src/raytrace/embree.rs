@@ -96,90 +96,159 @@ pub struct Segment {
     pub tfar: f32,
 }
 
-/// Rays in one `rtcOccluded16` packet.
+/// Rays in the packet the engine casts (`rtcOccluded16`, the fastest measured; `bench`
+/// times 4 and 8 too).
 pub const PACKET_WIDTH: usize = 16;
 
-/// Up to 16 occlusion rays laid out the way `rtcOccluded16` reads them (structure of
+/// A packet's valid mask: -1 for a lane to trace, 0 to skip. Embree reads it with aligned
+/// vector loads, so it is aligned for the widest packet.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct ValidMask<const W: usize>([i32; W]);
+
+/// Up to `WIDTH` occlusion rays laid out the way `rtcOccludedN` reads them (structure of
 /// arrays), filled in place so a cast copies nothing.
-#[derive(Clone)]
-pub struct Packet16 {
-    rays: sys::RTCRay16,
-    valid: [i32; PACKET_WIDTH],
-    len: usize,
-}
-
-impl Default for Packet16 {
-    fn default() -> Self {
-        Packet16::new()
-    }
-}
-
-impl Packet16 {
+pub trait RayPacket: Clone + Send {
+    /// Lanes in the packet (4, 8 or 16).
+    const WIDTH: usize;
     /// An empty packet.
-    pub fn new() -> Packet16 {
-        Packet16 {
-            rays: sys::RTCRay16 {
-                org_x: [0.0; 16],
-                org_y: [0.0; 16],
-                org_z: [0.0; 16],
-                tnear: [0.0; 16],
-                dir_x: [0.0; 16],
-                dir_y: [0.0; 16],
-                dir_z: [1.0; 16],
-                time: [0.0; 16],
-                tfar: [0.0; 16],
-                mask: [u32::MAX; 16],
-                id: [0; 16],
-                flags: [0; 16],
-            },
-            valid: [0; PACKET_WIDTH],
-            len: 0,
-        }
-    }
-
+    fn empty() -> Self;
     /// Rays pushed since the last clear.
-    #[inline]
-    pub fn len(&self) -> usize {
-        self.len
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
     }
-
-    #[inline]
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
+    fn is_full(&self) -> bool {
+        self.len() == Self::WIDTH
     }
-
-    #[inline]
-    pub fn is_full(&self) -> bool {
-        self.len == PACKET_WIDTH
-    }
-
     /// Adds the segment `origin + t·dir`, `tnear < t < tfar`.
     ///
     /// # Panics
     /// If the packet is full.
-    #[inline]
-    pub fn push(&mut self, origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) {
-        let k = self.len;
-        let r = &mut self.rays;
-        r.org_x[k] = origin.x;
-        r.org_y[k] = origin.y;
-        r.org_z[k] = origin.z;
-        r.dir_x[k] = dir.x;
-        r.dir_y[k] = dir.y;
-        r.dir_z[k] = dir.z;
-        r.tnear[k] = tnear;
-        r.tfar[k] = tfar;
-        self.valid[k] = -1;
-        self.len = k + 1;
-    }
-
+    fn push(&mut self, origin: Vec3, dir: Vec3, tnear: f32, tfar: f32);
     /// Empties the packet.
-    #[inline]
-    pub fn clear(&mut self) {
-        self.valid = [0; PACKET_WIDTH];
-        self.len = 0;
-    }
+    fn clear(&mut self);
+    /// Casts the packet on `scene` and returns the blocked lanes as a bit mask (see
+    /// [`RayScene::occluded_packet`]).
+    fn cast(&mut self, scene: &RayScene) -> u16;
 }
+
+macro_rules! ray_packet {
+    ($(#[$doc:meta])* $name:ident, $ray:ident, $width:literal, $occluded:ident) => {
+        $(#[$doc])*
+        #[derive(Clone)]
+        pub struct $name {
+            rays: sys::$ray,
+            valid: ValidMask<$width>,
+            len: usize,
+        }
+
+        // SAFETY: the packet is plain data (floats and ints), owned by value.
+        unsafe impl Send for $name {}
+
+        impl Default for $name {
+            fn default() -> Self {
+                <$name as RayPacket>::empty()
+            }
+        }
+
+        impl $name {
+            /// An empty packet.
+            pub fn new() -> Self {
+                <$name as RayPacket>::empty()
+            }
+        }
+
+        impl RayPacket for $name {
+            const WIDTH: usize = $width;
+
+            fn empty() -> Self {
+                $name {
+                    rays: sys::$ray {
+                        org_x: [0.0; $width],
+                        org_y: [0.0; $width],
+                        org_z: [0.0; $width],
+                        tnear: [0.0; $width],
+                        dir_x: [0.0; $width],
+                        dir_y: [0.0; $width],
+                        dir_z: [1.0; $width],
+                        time: [0.0; $width],
+                        tfar: [0.0; $width],
+                        mask: [u32::MAX; $width],
+                        id: [0; $width],
+                        flags: [0; $width],
+                    },
+                    valid: ValidMask([0; $width]),
+                    len: 0,
+                }
+            }
+
+            #[inline]
+            fn len(&self) -> usize {
+                self.len
+            }
+
+            #[inline]
+            fn push(&mut self, origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) {
+                let k = self.len;
+                let r = &mut self.rays;
+                r.org_x[k] = origin.x;
+                r.org_y[k] = origin.y;
+                r.org_z[k] = origin.z;
+                r.dir_x[k] = dir.x;
+                r.dir_y[k] = dir.y;
+                r.dir_z[k] = dir.z;
+                r.tnear[k] = tnear;
+                r.tfar[k] = tfar;
+                self.valid.0[k] = -1;
+                self.len = k + 1;
+            }
+
+            #[inline]
+            fn clear(&mut self) {
+                self.valid = ValidMask([0; $width]);
+                self.len = 0;
+            }
+
+            #[inline]
+            fn cast(&mut self, scene: &RayScene) -> u16 {
+                if self.len == 0 {
+                    return 0;
+                }
+                // SAFETY: `valid` holds WIDTH ints (-1 for the `len` pushed lanes, 0 after
+                // them), 64-byte aligned; `rays` is the bindgen packet type, aligned as the
+                // header asks; both are exclusively borrowed; a `RayScene` is always
+                // committed; null arguments select Embree's defaults.
+                unsafe {
+                    sys::$occluded(
+                        self.valid.0.as_ptr(),
+                        scene.scene,
+                        &mut self.rays,
+                        ptr::null_mut(),
+                    )
+                };
+                let mut blocked = 0u16;
+                for k in 0..self.len {
+                    blocked |= u16::from(self.rays.tfar[k] == f32::NEG_INFINITY) << k;
+                }
+                blocked
+            }
+        }
+    };
+}
+
+ray_packet!(
+    /// Up to 4 rays for `rtcOccluded4`.
+    Packet4, RTCRay4, 4, rtcOccluded4
+);
+ray_packet!(
+    /// Up to 8 rays for `rtcOccluded8`.
+    Packet8, RTCRay8, 8, rtcOccluded8
+);
+ray_packet!(
+    /// Up to 16 rays for `rtcOccluded16`: the packet the engine casts.
+    Packet16, RTCRay16, 16, rtcOccluded16
+);
 
 /// A committed Embree triangle scene, shared read-only by all threads.
 pub struct RayScene {
@@ -344,30 +413,12 @@ impl RayScene {
         }
     }
 
-    /// Casts `packet` with `rtcOccluded16` and returns the blocked lanes as a bit mask (bit
-    /// `k` for the `k`-th ray pushed). The packet's rays are spent: [`Packet16::clear`] it
-    /// before pushing new ones.
+    /// Casts `packet` (`rtcOccluded4/8/16` by its width) and returns the blocked lanes as a
+    /// bit mask (bit `k` for the `k`-th ray pushed). The packet's rays are spent:
+    /// [`RayPacket::clear`] it before pushing new ones.
     #[inline]
-    pub fn occluded_packet(&self, packet: &mut Packet16) -> u16 {
-        if packet.len == 0 {
-            return 0;
-        }
-        // SAFETY: `valid` has 16 ints (-1 for the `len` pushed lanes, 0 after them) and `rays`
-        // is a 64-byte aligned RTCRay16 (bindgen's `align(64)`), both exclusively borrowed;
-        // the scene is committed; null arguments select Embree's defaults.
-        unsafe {
-            sys::rtcOccluded16(
-                packet.valid.as_ptr(),
-                self.scene,
-                &mut packet.rays,
-                ptr::null_mut(),
-            )
-        };
-        let mut blocked = 0u16;
-        for k in 0..packet.len {
-            blocked |= u16::from(packet.rays.tfar[k] == f32::NEG_INFINITY) << k;
-        }
-        blocked
+    pub fn occluded_packet<P: RayPacket>(&self, packet: &mut P) -> u16 {
+        packet.cast(self)
     }
 
     /// The closest triangle on `origin + t·dir` for `tnear < t < tfar`, if any.
@@ -492,6 +543,44 @@ mod tests {
                 "ray {k}"
             );
         }
+    }
+
+    /// The blocked mask of `segs` cast in packets of `P::WIDTH`, one bit per segment.
+    fn packet_mask<P: RayPacket>(s: &RayScene, segs: &[Segment]) -> Vec<bool> {
+        let mut out = Vec::new();
+        let mut p = P::empty();
+        for chunk in segs.chunks(P::WIDTH) {
+            p.clear();
+            for g in chunk {
+                p.push(g.origin, g.dir, g.tnear, g.tfar);
+            }
+            let blocked = s.occluded_packet(&mut p);
+            out.extend((0..chunk.len()).map(|k| blocked & (1 << k) != 0));
+        }
+        out
+    }
+
+    #[test]
+    fn packets_of_4_8_and_16_match_single_rays_and_reuse_cleanly() {
+        // 37 rays: full packets and a partial last one, reused after `clear` (a stale lane of
+        // a longer earlier packet must not be traced again).
+        let s = quad_scene();
+        let segs: Vec<Segment> = (0..37)
+            .map(|k| Segment {
+                origin: Vec3::new(k as f32 * 0.05 - 0.3, 0.5, 0.0),
+                dir: Vec3::Z,
+                tnear: 0.0,
+                tfar: if k % 3 == 0 { 0.5 } else { 2.0 },
+            })
+            .collect();
+        let single: Vec<bool> = segs
+            .iter()
+            .map(|g| s.occluded(g.origin, g.dir, g.tnear, g.tfar))
+            .collect();
+        assert!(single.iter().any(|&b| b) && single.iter().any(|&b| !b));
+        assert_eq!(packet_mask::<Packet4>(&s, &segs), single);
+        assert_eq!(packet_mask::<Packet8>(&s, &segs), single);
+        assert_eq!(packet_mask::<Packet16>(&s, &segs), single);
     }
 
     #[test]

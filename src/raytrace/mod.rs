@@ -12,7 +12,9 @@ pub mod embree;
 use glam::Vec3;
 
 pub use batch::VisibilityBatch;
-pub use embree::{EmbreeError, Hit, Packet16, RayScene, Segment, PACKET_WIDTH};
+pub use embree::{
+    EmbreeError, Hit, Packet16, Packet4, Packet8, RayPacket, RayScene, Segment, PACKET_WIDTH,
+};
 
 use crate::scene::Scene;
 
