@@ -1,6 +1,6 @@
 //! Criterion benches of the engine's kernels with fixed seeds: the ray kernel (single rays
-//! against 16-ray packets), one form factor pair per estimator, one hemicube and one solver
-//! iteration, all on the Cornell box.
+//! against packets of 4, 8 and 16), one form factor pair per estimator, one hemicube and one
+//! solver iteration, all on the Cornell box.
 //!
 //! `cargo bench --bench kernels -- --warm-up-time 1 --measurement-time 3`. Figures and the
 //! machine they came from: `docs/performance.md`.
@@ -12,7 +12,7 @@ use radiosity::formfactor::hemicube::HemicubePass;
 use radiosity::formfactor::{
     build_estimator, compute, cull, EstimatorSettings, HemicubeOptions, Method, PairCull,
 };
-use radiosity::raytrace::{Segment, Tracer};
+use radiosity::raytrace::{Packet16, Packet4, Packet8, RayPacket, RayScene, Segment, Tracer};
 use radiosity::scene::{self, LoadOptions, Scene};
 use radiosity::solve::{GaussSeidel, Jacobi, SolveParams, Solver, Start, System};
 
@@ -60,18 +60,33 @@ fn rays(c: &mut Criterion) {
                 .count()
         })
     });
-    g.bench_function("rtcOccluded16", |b| {
-        let mut flags = [false; 16];
+    bench_packets::<Packet4>(&mut g, "rtcOccluded4", rs, &segs);
+    bench_packets::<Packet8>(&mut g, "rtcOccluded8", rs, &segs);
+    bench_packets::<Packet16>(&mut g, "rtcOccluded16", rs, &segs);
+    g.finish();
+}
+
+/// `segs` cast in packets of `P::WIDTH`, each filled in the timed loop (as the engine does).
+fn bench_packets<P: RayPacket>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    rs: &RayScene,
+    segs: &[Segment],
+) {
+    g.bench_function(name, |b| {
+        let mut p = P::empty();
         b.iter(|| {
-            segs.chunks(16)
-                .map(|p| {
-                    rs.occluded16(p, &mut flags);
-                    flags[..p.len()].iter().filter(|&&f| f).count()
+            segs.chunks(P::WIDTH)
+                .map(|c| {
+                    p.clear();
+                    for s in c {
+                        p.push(s.origin, s.dir, s.tnear, s.tfar);
+                    }
+                    rs.occluded_packet(&mut p).count_ones()
                 })
-                .sum::<usize>()
+                .sum::<u32>()
         })
     });
-    g.finish();
 }
 
 fn estimators(c: &mut Criterion) {
@@ -84,6 +99,7 @@ fn estimators(c: &mut Criterion) {
     for (method, samples) in [
         (Method::Area, 64),
         (Method::Projected, 64),
+        (Method::Auto, 64),
         (Method::Analytic, 0),
     ] {
         let s = EstimatorSettings::new(samples, 0);

@@ -307,3 +307,53 @@ fn auto_samples_far_occluded_pairs_by_area_with_calibrated_bars() {
     let c = inside as f64 / seeds as f64;
     assert!(c >= 0.99, "coverage {c}");
 }
+
+#[test]
+fn a_pair_whose_rays_all_miss_a_small_blocker_keeps_an_honest_bar() {
+    // Unit squares 1 apart and a 0.08 × 0.08 blocker halfway, which hides about 2.6 % of the
+    // pair: at 64 samples some seeds cast no ray at it, and the control variate then returns
+    // the unoccluded F⁰ with no spread at all. Their bar must still cover the blocked share
+    // (the bound on what 64 samples can miss, F⁰ · 5.9 / (3 · 64)), or those seeds would
+    // claim 1e-9 while being 2.6 % off. Reference: the same estimator at 2¹⁶ samples.
+    let mut patches = scenes::parallel(1.0, 1.0, 1.0).patches;
+    patches.push(scenes::rect(
+        Vec3::new(0.46, 0.46, 0.5),
+        Vec3::new(0.0, 0.08, 0.0),
+        Vec3::new(0.08, 0.0, 0.0),
+        0.5,
+        0.0,
+    ));
+    let scene = Scene::from_patches(
+        "speck",
+        vec!["p0".into(), "p1".into(), "p2".into()],
+        patches,
+    );
+    let unoccluded = estimate(&scene, Method::Analytic, 0, 0, (0, 1)).0;
+    let (reference, ref_bar) = estimate(&scene, Method::Projected, 1 << 16, 7, (0, 1));
+    assert!(reference < 0.99 * unoccluded && reference > 0.95 * unoccluded);
+    let tracer = Tracer::new(&scene).expect("embree");
+    let (mut inside, mut all_through) = (0, 0);
+    for seed in 0..200 {
+        let s = EstimatorSettings::new(64, seed);
+        let est = build_estimator(Method::Projected, &scene, &tracer, &s).expect("projected");
+        let e = est.estimate(0, 1);
+        if (e.value - unoccluded).abs() < 1e-12 {
+            all_through += 1;
+            assert!(
+                e.stderr >= 0.999 * unoccluded * 5.9 / (3.0 * 64.0),
+                "seed {seed}: {e:?}"
+            );
+        }
+        let bar = (e.stderr.powi(2) + ref_bar.powi(2)).sqrt();
+        inside += ((e.value - reference).abs() <= 3.0 * bar) as u32;
+    }
+    assert!(
+        all_through >= 5,
+        "the case must occur: {all_through} of 200 seeds"
+    );
+    let c = inside as f64 / 200.0;
+    assert!(
+        c >= 0.99,
+        "coverage {c} ({all_through} seeds with every ray through)"
+    );
+}

@@ -66,7 +66,9 @@ pub fn build_estimator<'a>(
         Method::Auto => Box::new(Auto::new(
             scene,
             s.quadrature,
-            Projected::new(scene, tracer, b, s.seed).with_control_variate(s.quadrature),
+            Projected::new(scene, tracer, b, s.seed)
+                .with_control_variate(s.quadrature)
+                .for_occupied_shafts(),
             // Area sampling cannot refine toward a target: then projected takes every pair.
             b.target
                 .is_none()

@@ -35,6 +35,7 @@ use super::adaptive::{replicated, SampleBudget, REPLICATES};
 use super::analytic::{contour, corners_f64, unoccluded_form_factor, with_clipped};
 use super::counters::CounterCells;
 use super::quadrature::QuadratureOptions;
+use super::shaft::Shafts;
 use super::solid_angle::{segment_along, SphericalPolygon};
 use super::{Counters, Estimate, Estimator};
 use crate::raytrace::{Segment, Tracer, VisibilityBatch};
@@ -56,6 +57,10 @@ pub struct Projected<'a> {
     /// With a control variate: the exact unoccluded `F⁰_ij` to this accuracy (see
     /// [`Projected::with_control_variate`]).
     control: Option<QuadratureOptions>,
+    /// Shaft tests for pairs all of whose rays got through: only a pair with geometry in its
+    /// shaft gets the bar of what its samples may have missed. `None` when every pair this
+    /// estimator is given has geometry in its shaft (`auto`).
+    shafts: Option<Shafts<'a>>,
 }
 
 /// What one sample point gave.
@@ -161,6 +166,7 @@ impl<'a> Projected<'a> {
             seed,
             cells: CounterCells::default(),
             control: None,
+            shafts: Some(Shafts::new(scene)),
         }
     }
 
@@ -177,9 +183,19 @@ impl<'a> Projected<'a> {
     ///
     /// A pair none of whose rays gets through is reported as 0, the plain estimate: the
     /// control variate's `F⁰ − mean(Fx)` vanishes only on average and would leak light through
-    /// closed walls at the level of its noise.
+    /// closed walls at the level of its noise. A pair all of whose rays get through is `F⁰`
+    /// with no spread; its error bar is then the bound on what `n` samples can miss, `F⁰ ·
+    /// 5.9 / (3n)` (a blocked share below `5.9/n` at 99.7 %), and the same bound is the bar of
+    /// the all-blocked zero.
     pub fn with_control_variate(mut self, quadrature: QuadratureOptions) -> Self {
         self.control = Some(quadrature);
+        self
+    }
+
+    /// The same estimator for a caller that only gives it pairs whose shaft holds geometry
+    /// (`auto`): the shaft test for pairs with every ray through is skipped.
+    pub fn for_occupied_shafts(mut self) -> Self {
+        self.shafts = None;
         self
     }
 
@@ -286,7 +302,7 @@ impl Estimator for Projected<'_> {
         });
         let (f0, floor) = control.unwrap_or((0.0, 0.0));
         let src = self.source(i, j);
-        let (mut any_visible, mut samples) = (false, 0u64);
+        let (mut any_visible, mut any_blocked, mut samples) = (false, false, 0u64);
         let e = replicated(&self.budget, &self.cells, floor, &mut |r, k0, k1| {
             let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
             // `visible` sums Fx over the unblocked rays (the plain estimator); with the
@@ -300,12 +316,16 @@ impl Estimator for Projected<'_> {
                         control_part -= fx;
                         batch.push_segment(s, fx, 0, &mut visible);
                     }
-                    Sampled::Blocked(fx) => control_part -= fx,
+                    Sampled::Blocked(fx) => {
+                        control_part -= fx;
+                        any_blocked = true;
+                    }
                     Sampled::Unseen => {}
                 }
             }
             let rays = batch.finish(&mut visible);
             any_visible |= visible[0] > 0.0;
+            any_blocked |= batch.visible() < rays;
             samples += u64::from(k1 - k0);
             let value = match control {
                 Some(_) => control_part + visible[0],
@@ -313,15 +333,31 @@ impl Estimator for Projected<'_> {
             };
             (value, rays)
         });
-        if control.is_some() && !any_visible {
+        if control.is_none() {
+            return e;
+        }
+        // With none of n samples blocked (or none through), the blocked (or visible) share of
+        // F⁰ is below 5.9/n at 99.7 % (the rule of three at 3σ): the bar is at least a third
+        // of that bound, since the replicates' spread cannot see what no sample met.
+        let unseen = f0 * 5.9 / (3.0 * samples.max(1) as f64);
+        if !any_visible {
             // Every ray was blocked: the plain estimate, exactly 0. The control variate's
             // F⁰ − mean(Fx) is 0 only on average, and would leak light through a closed
-            // wall at the level of its sampling noise (a 10⁻⁶ box beside a 10⁶ one). The
-            // bar: with none of n rays through, the visible share is below 5.9/n at 99.7 %.
+            // wall at the level of its sampling noise (a 10⁻⁶ box beside a 10⁶ one).
             return Estimate {
                 value: 0.0,
-                stderr: f0 * 5.9 / (3.0 * samples.max(1) as f64),
+                stderr: unseen,
                 rays: e.rays,
+            };
+        }
+        let occupied = || self.shafts.as_ref().is_none_or(|s| !s.is_empty(i, j));
+        if !any_blocked && occupied() {
+            // Every ray got through: the value is F⁰ exactly and the spread 0, but the shaft
+            // holds geometry, which may block a share of the pair no sample fell on.
+            self.cells.stderr(unseen);
+            return Estimate {
+                stderr: e.stderr.max(unseen),
+                ..e
             };
         }
         e

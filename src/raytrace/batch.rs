@@ -17,6 +17,7 @@ pub struct VisibilityBatch<'t> {
     weights: [f64; PACKET_WIDTH],
     slots: [u16; PACKET_WIDTH],
     rays: u64,
+    visible: u64,
 }
 
 impl<'t> VisibilityBatch<'t> {
@@ -27,6 +28,7 @@ impl<'t> VisibilityBatch<'t> {
             weights: [0.0; PACKET_WIDTH],
             slots: [0; PACKET_WIDTH],
             rays: 0,
+            visible: 0,
         }
     }
 
@@ -84,6 +86,7 @@ impl<'t> VisibilityBatch<'t> {
         for k in 0..len {
             if blocked & (1 << k) == 0 {
                 sums[self.slots[k] as usize] += self.weights[k];
+                self.visible += 1;
             }
         }
         self.rays += len as u64;
@@ -94,5 +97,10 @@ impl<'t> VisibilityBatch<'t> {
     pub fn finish(&mut self, sums: &mut [f64]) -> u64 {
         self.flush(sums);
         self.rays
+    }
+
+    /// Rays cast so far that nothing blocked.
+    pub fn visible(&self) -> u64 {
+        self.visible
     }
 }
