@@ -264,25 +264,29 @@ fn plain_projected_bars_hold_for_touching_and_grazing_pairs() {
     }
 }
 
+/// Opposed unit squares `gap` apart (patches 0 and 1) with a `side × side` blocker centred
+/// halfway between them, facing down (patch 2).
+fn squares_with_blocker(gap: f32, side: f32) -> Scene {
+    let mut patches = scenes::parallel(1.0, 1.0, gap).patches;
+    let lo = 0.5 - side / 2.0;
+    patches.push(scenes::rect(
+        Vec3::new(lo, lo, gap / 2.0),
+        Vec3::new(0.0, side, 0.0),
+        Vec3::new(side, 0.0, 0.0),
+        0.5,
+        0.0,
+    ));
+    let names = vec!["p0".into(), "p1".into(), "p2".into()];
+    Scene::from_patches("blocked", names, patches)
+}
+
 #[test]
 fn auto_samples_far_occluded_pairs_by_area_with_calibrated_bars() {
     // Unit squares 5 apart with a 0.3 × 0.3 blocker halfway: the pair's shaft holds geometry
     // and the squares are far apart for their size (5 ≥ 2 (0.71 + 0.71)), so `auto` gives it
     // to the area estimator; the blocker's pairs have empty shafts (analytic). The reference
     // is projected sampling with its control variate at 2¹⁶ samples, a different estimator.
-    let mut patches = scenes::parallel(1.0, 1.0, 5.0).patches;
-    patches.push(scenes::rect(
-        Vec3::new(0.35, 0.35, 2.5),
-        Vec3::new(0.0, 0.3, 0.0),
-        Vec3::new(0.3, 0.0, 0.0),
-        0.5,
-        0.0,
-    ));
-    let scene = Scene::from_patches(
-        "blocked",
-        vec!["p0".into(), "p1".into(), "p2".into()],
-        patches,
-    );
+    let scene = squares_with_blocker(5.0, 0.3);
     let tracer = Tracer::new(&scene).expect("embree");
     let (reference, ref_bar) = estimate(&scene, Method::Projected, 1 << 16, 99, (0, 1));
     let unblocked = howell::parallel_rectangles(1.0, 1.0, 5.0);
@@ -315,19 +319,7 @@ fn a_pair_whose_rays_all_miss_a_small_blocker_keeps_an_honest_bar() {
     // the unoccluded F⁰ with no spread at all. Their bar must still cover the blocked share
     // (the bound on what 64 samples can miss, F⁰ · 5.9 / (3 · 64)), or those seeds would
     // claim 1e-9 while being 2.6 % off. Reference: the same estimator at 2¹⁶ samples.
-    let mut patches = scenes::parallel(1.0, 1.0, 1.0).patches;
-    patches.push(scenes::rect(
-        Vec3::new(0.46, 0.46, 0.5),
-        Vec3::new(0.0, 0.08, 0.0),
-        Vec3::new(0.08, 0.0, 0.0),
-        0.5,
-        0.0,
-    ));
-    let scene = Scene::from_patches(
-        "speck",
-        vec!["p0".into(), "p1".into(), "p2".into()],
-        patches,
-    );
+    let scene = squares_with_blocker(1.0, 0.08);
     let unoccluded = estimate(&scene, Method::Analytic, 0, 0, (0, 1)).0;
     let (reference, ref_bar) = estimate(&scene, Method::Projected, 1 << 16, 7, (0, 1));
     assert!(reference < 0.99 * unoccluded && reference > 0.95 * unoccluded);

@@ -143,9 +143,6 @@ macro_rules! ray_packet {
             len: usize,
         }
 
-        // SAFETY: the packet is plain data (floats and ints), owned by value.
-        unsafe impl Send for $name {}
-
         impl Default for $name {
             fn default() -> Self {
                 <$name as RayPacket>::empty()
