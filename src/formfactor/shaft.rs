@@ -72,7 +72,7 @@ impl<'a> Shafts<'a> {
         let scene = self.scene;
         let blocked = self.bvh.any(
             stack,
-            &|b: &Aabb| b.overlaps(&hull, tol) && !faces.iter().any(|f| box_outside(b, f, tol)),
+            &|b: &Aabb| b.overlaps(&hull, tol) && !box_outside_any(b, faces, tol),
             &mut |k: usize| {
                 k != i
                     && k != j
@@ -111,16 +111,30 @@ fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64, faces: &mut Vec<Face>) {
         if len == 0.0 {
             return;
         }
-        let n = n / len;
-        let d = n.dot(p);
-        let (lo, hi) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+        // Signed distances unnormalised (tolerance scaled by |n|); most candidates cut the
+        // hull, and the loop stops at the first corner on each side.
+        let (t, d) = (tol * len, n.dot(p));
+        let (mut above, mut below) = (false, false);
+        for q in all() {
             let s = n.dot(*q) - d;
-            (lo.min(s), hi.max(s))
-        });
-        if hi <= tol {
-            faces.push(Face { n, d });
-        } else if lo >= -tol {
-            faces.push(Face { n: -n, d: -d });
+            above |= s > t;
+            below |= s < -t;
+            if above && below {
+                return;
+            }
+        }
+        let (n, d) = (n / len, d / len);
+        let face = if !above {
+            Face { n, d }
+        } else {
+            Face { n: -n, d: -d }
+        };
+        // Parallel edges give the same plane more than once (box-shaped scenes: most of
+        // them); each copy would be tested again at every BVH node. Dropping a face only
+        // enlarges the hull, so the test stays conservative whatever the tolerance.
+        let same = |g: &Face| g.n.dot(face.n) > 1.0 - 1e-12 && (g.d - face.d).abs() <= tol;
+        if !faces.iter().any(same) {
+            faces.push(face);
         }
     };
     for (p, q) in [(a, b), (b, a)] {
@@ -135,11 +149,13 @@ fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64, faces: &mut Vec<Face>) {
     }
 }
 
-/// True if the whole box lies outside (or on) the face.
-fn box_outside(b: &Aabb, f: &Face, tol: f64) -> bool {
+/// True if the whole box lies outside (or on) one of the faces.
+fn box_outside_any(b: &Aabb, faces: &[Face], tol: f64) -> bool {
     let c = 0.5 * (b.lo + b.hi);
     let h = 0.5 * (b.hi - b.lo);
-    f.n.dot(c) - f.n.abs().dot(h) - f.d >= -tol
+    faces
+        .iter()
+        .any(|f| f.n.dot(c) - f.n.abs().dot(h) - f.d >= -tol)
 }
 
 /// True unless a separating plane shows that polygon `k` misses the hull's interior.
