@@ -114,6 +114,24 @@ pub fn unoccluded_form_factor(pi: &Patch, pj: &Patch, opts: &QuadratureOptions) 
     (value, quadrature.hypot(geometry_error(pi, pj, value)))
 }
 
+/// The unoccluded value of pair (i, j) as an estimate that cast no ray, its error bar
+/// recorded in `cells` (`analytic`, and `auto` for empty shafts).
+pub(crate) fn exact_estimate(
+    scene: &Scene,
+    i: usize,
+    j: usize,
+    opts: &QuadratureOptions,
+    cells: &CounterCells,
+) -> Estimate {
+    let (value, stderr) = unoccluded_form_factor(&scene.patches[i], &scene.patches[j], opts);
+    cells.stderr(stderr);
+    Estimate {
+        value,
+        stderr,
+        rays: 0,
+    }
+}
+
 /// How far `value` can be from the form factor of the patches the file describes, because
 /// their corners were rounded to f32: each coordinate moves by up to half an f32 ulp of the
 /// largest coordinate, which is that much relative to the smaller patch's size, and a form
@@ -161,14 +179,7 @@ impl Estimator for Analytic<'_> {
         } else {
             self.cells.assumed();
         }
-        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
-        let (value, stderr) = unoccluded_form_factor(pi, pj, &self.opts);
-        self.cells.stderr(stderr);
-        Estimate {
-            value,
-            stderr,
-            rays: 0,
-        }
+        exact_estimate(self.scene, i, j, &self.opts, &self.cells)
     }
 
     fn counters(&self) -> Counters {

@@ -8,11 +8,12 @@
 //! their size, where the area kernel `cos θ cos θ' / r²` is unbounded (touching patches,
 //! DESIGN.md §3) and the exact per-point value pays for itself. Without the control variate a
 //! facade standing on a ground patch it overlaps by 0.15 % of the ground's width was 5 error
-//! bars off (the integrand over the facade peaks at its foot); with it, that pair is exact. When they are [`well_separated`] the
-//! kernel is bounded, and the area estimator ([`AreaSampling`], about 25 ns per sample
-//! against about 1 µs for a projected sample) gives a calibrated error bar at a fraction of
-//! the cost; those pairs are counted as `area_sampled`. With a target error every such pair
-//! goes to [`Projected`], the estimator that refines.
+//! bars off (the integrand over the facade peaks at its foot); with it, that pair is exact.
+//! When they are [`well_separated`] the kernel is bounded, and the area estimator
+//! ([`AreaSampling`], 43 ns per sample against 0.9 µs for a projected sample in `cargo bench
+//! --bench kernels`) gives a calibrated error bar at a twentieth of the cost; those pairs are
+//! counted as `area_sampled`. With a target error every such pair goes to [`Projected`], the
+//! estimator that refines.
 //!
 //! When [`all_shafts_empty`] holds (an empty convex room), the pass needs no Embree scene at
 //! all: [`Auto::without_rays`] is built without a tracer.
@@ -20,7 +21,7 @@
 use rayon::prelude::*;
 
 use super::adaptive::T_FACTOR;
-use super::analytic::unoccluded_form_factor;
+use super::analytic::exact_estimate;
 use super::counters::CounterCells;
 use super::projected::Projected;
 use super::quadrature::QuadratureOptions;
@@ -147,14 +148,7 @@ impl Estimator for Auto<'_> {
         } else {
             self.cells.unoccluded();
         }
-        let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
-        let (value, stderr) = unoccluded_form_factor(pi, pj, &self.quadrature);
-        self.cells.stderr(stderr);
-        Estimate {
-            value,
-            stderr,
-            rays: 0,
-        }
+        exact_estimate(self.scene, i, j, &self.quadrature, &self.cells)
     }
 
     fn counters(&self) -> Counters {
