@@ -8,7 +8,7 @@ use radiosity::formfactor::diagnostics::{
     average_reciprocal, closure, reciprocity_violation, Reciprocity,
 };
 use radiosity::formfactor::{
-    build_estimator, build_estimator_without_tracer, compute_rows, samples_per_pair,
+    build_estimator, build_estimator_without_tracer, compute_rows_keeping, samples_per_pair,
     EstimatorSettings, FormFactorMatrix, FormFactorStats, Method, QuadratureOptions, SampleBudget,
     TargetError,
 };
@@ -45,7 +45,9 @@ pub struct Pass {
 }
 
 /// Checks the settings, then runs `method` over all pairs (with a progress bar); without a
-/// tracer only the methods [`radiosity::formfactor::needs_tracer`] exempts can run.
+/// tracer only the methods [`radiosity::formfactor::needs_tracer`] exempts can run. With
+/// `keep_deviations` the matrix keeps every entry's replicates (for the radiosity's error bar).
+#[allow(clippy::too_many_arguments)]
 pub fn run_pass(
     scene: &Scene,
     tracer: Option<&Tracer>,
@@ -53,6 +55,7 @@ pub fn run_pass(
     acc: &AccuracyArgs,
     quadrature: QuadratureOptions,
     skip: Option<&[bool]>,
+    keep_deviations: bool,
     quiet: bool,
 ) -> Result<Pass> {
     // Averaging A_i F_ij with A_j F_ji needs every row.
@@ -64,7 +67,10 @@ pub fn run_pass(
         None => build_estimator_without_tracer(method, scene, &settings)?,
     };
     let bar = progress::bar("form factors", scene.patches.len() as u64, quiet);
-    let (mut matrix, stats) = compute_rows(scene, estimator.as_ref(), skip, &|| bar.inc(1));
+    // Averaging needs both entries' replicates to keep the row sums' replicates.
+    let keep = keep_deviations || acc.reciprocity == Reciprocity::Average;
+    let (mut matrix, stats) =
+        compute_rows_keeping(scene, estimator.as_ref(), skip, keep, &|| bar.inc(1));
     bar.finish_and_clear();
     let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
     // A skipped row would read as a violation of every pair in it.

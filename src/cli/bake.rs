@@ -62,6 +62,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
                 &est.accuracy,
                 BAKE_QUADRATURE,
                 Some(&black),
+                args.layers.contains(&Layer::Stderr) || args.patches_out.is_some(),
                 args.quiet,
             )?;
             (pass.matrix, pass.stats)
@@ -118,11 +119,14 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if args.layers.contains(&Layer::Bounces) {
         layers.extend(bounce_layers(&system, &solution, args.bounces.unwrap_or(3)));
     }
-    if args.layers.contains(&Layer::Stderr) {
-        layers.push((
-            "stderr".into(),
-            system.map_channels_with(&solution, uncertainty),
-        ));
+    // The error bar of B from the form factors' replicates, timed: it is what the
+    // correlation-aware bar costs over the solve.
+    let stderr_start = Instant::now();
+    let stderr = (args.layers.contains(&Layer::Stderr) || args.patches_out.is_some())
+        .then(|| system.map_channels_with(&solution, uncertainty));
+    let stderr_seconds = stderr_start.elapsed().as_secs_f64();
+    if let (true, Some(s)) = (args.layers.contains(&Layer::Stderr), &stderr) {
+        layers.push(("stderr".into(), s.clone()));
     }
 
     let render_start = Instant::now();
@@ -175,7 +179,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             .with_context(|| format!("writing {}", png.display()))?;
     }
     if let Some(path) = &args.patches_out {
-        write_patch_results(path, &scene, &b)
+        write_patch_results(path, &scene, &b, stderr.as_deref().unwrap_or_default())
             .with_context(|| format!("writing {}", path.display()))?;
     }
 
@@ -203,6 +207,24 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.unoccluded_without_rays, ff_stats.area_sampled, ff_stats.rows_skipped
     );
     print_solve(args, &solution, solve_seconds);
+    if stderr.is_some() {
+        println!(
+            "error bars   B from the form factors' {} replicates{}: {:.3} s",
+            radiosity::formfactor::matrix::REPLICATES,
+            if matrix.has_deviations() {
+                ""
+            } else {
+                " (not kept: entries taken as independent)"
+            },
+            stderr_seconds
+        );
+    }
+    if ff_stats.unresolved > 0 {
+        println!(
+            "             {} pairs with every ray blocked kept as 0 with the bound of what the rays missed",
+            ff_stats.unresolved
+        );
+    }
     println!(
         "render       {}x{}, {} spp, {:?} shading: {:.2} s",
         camera.width, camera.height, opts.spp, opts.shading, render_seconds

@@ -66,6 +66,7 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
                 &est.accuracy,
                 radiosity::formfactor::QuadratureOptions::default(),
                 None,
+                false,
                 args.quiet,
             )?;
             let line = samples_line(pass.samples, est.samples);

@@ -22,7 +22,7 @@ use crate::sampling::MAX_STREAM_SAMPLES;
 pub const REPLICATES: u32 = 16;
 
 /// `t₁₅(1 − 0.00135) / 3`: scales `sd/√16` to a Student-t calibrated error bar.
-pub const T_FACTOR: f64 = 3.586_386 / 3.0;
+pub use super::matrix::T_FACTOR;
 
 /// `--target-error`: absolute on `F`, or relative to the estimate (`E%`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -143,6 +143,7 @@ pub(crate) fn replicated(
                 value,
                 stderr,
                 rays,
+                replicates: Estimate::deviations(&means, value),
             };
         };
         let met = stderr <= target.threshold(value);
@@ -153,6 +154,7 @@ pub(crate) fn replicated(
                 value,
                 stderr,
                 rays,
+                replicates: Estimate::deviations(&means, value),
             };
         }
         per = (per * 2).min(most);

@@ -129,6 +129,7 @@ pub(crate) fn exact_estimate(
         value,
         stderr,
         rays: 0,
+        replicates: None,
     }
 }
 

@@ -9,7 +9,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{Entry, Estimator, FormFactorMatrix};
+use super::analytic::{contour, corners_f64, with_clipped};
+use super::matrix::Deviations;
+use super::{Entry, Estimate, Estimator, FormFactorMatrix};
 use crate::scene::{Patch, Scene};
 
 /// Point pairs per patch pair when none is given: the error bar of the opposed unit squares
@@ -23,8 +25,11 @@ pub struct FormFactorStats {
     pub pairs: u64,
     /// Pairs skipped because one patch lies wholly behind the other's plane.
     pub culled: u64,
-    /// Entries stored (estimate > 0).
+    /// Entries stored with an estimate > 0.
     pub nonzero: u64,
+    /// Pairs none of whose rays got through: stored as 0 with the bound of what the rays may
+    /// have missed as error bar ([`unresolved_bound`]).
+    pub unresolved: u64,
     /// Occlusion rays cast.
     pub rays: u64,
     pub seconds: f64,
@@ -107,6 +112,19 @@ pub fn compute_rows(
     skip: Option<&[bool]>,
     row_done: &(dyn Fn() + Sync),
 ) -> (FormFactorMatrix, FormFactorStats) {
+    compute_rows_keeping(scene, estimator, skip, false, row_done)
+}
+
+/// [`compute_rows`], keeping every entry's replicate deviations in the matrix when `keep`
+/// (for error bars of functions of the whole matrix, such as the radiosity's).
+#[track_caller]
+pub fn compute_rows_keeping(
+    scene: &Scene,
+    estimator: &dyn Estimator,
+    skip: Option<&[bool]>,
+    keep: bool,
+    row_done: &(dyn Fn() + Sync),
+) -> (FormFactorMatrix, FormFactorStats) {
     let start = Instant::now();
     let n = scene.patches.len();
     if let Some(s) = skip {
@@ -115,7 +133,7 @@ pub fn compute_rows(
     let skipped = |i: usize| skip.is_some_and(|s| s[i]);
     let culled = AtomicU64::new(0);
     let rays = AtomicU64::new(0);
-    let rows: Vec<Vec<Entry>> = (0..n)
+    let rows: Vec<Vec<(Entry, Option<Deviations>)>> = (0..n)
         .into_par_iter()
         .map(|i| {
             if skipped(i) {
@@ -129,7 +147,12 @@ pub fn compute_rows(
             row
         })
         .collect();
-    let matrix = FormFactorMatrix::from_rows(rows);
+    let unresolved = rows
+        .iter()
+        .flatten()
+        .filter(|(e, _)| e.value == 0.0)
+        .count() as u64;
+    let matrix = FormFactorMatrix::from_replicated_rows(rows, keep);
     let c = estimator.counters();
     let stats = FormFactorStats {
         unoccluded_without_rays: c.unoccluded_without_rays,
@@ -142,7 +165,8 @@ pub fn compute_rows(
         rows_skipped: (0..n).filter(|&i| skipped(i)).count() as u64,
         pairs: (n as u64) * (n as u64).saturating_sub(1),
         culled: culled.into_inner(),
-        nonzero: matrix.nnz() as u64,
+        nonzero: matrix.nnz() as u64 - unresolved,
+        unresolved,
         rays: rays.into_inner(),
         seconds: start.elapsed().as_secs_f64(),
     };
@@ -171,8 +195,52 @@ fn stored_entry(j: usize, value: f64, stderr: f64) -> Entry {
     }
 }
 
-/// One row: the entries, the pairs culled and the rays cast.
-fn compute_row(scene: &Scene, estimator: &dyn Estimator, i: usize) -> (Vec<Entry>, u64, u64) {
+/// The error bar of a pair none of whose `rays` got through, from (a bound on) its unoccluded
+/// value `f0`:
+/// with no ray through in `n`, the visible share is below `5.9/n` at 99.7 % (the rule of
+/// three, taken at 3σ: `(1 − p)ⁿ = 0.0027`), so the bar is a third of `f0 · 5.9/n` and the
+/// ±3-bar interval is that bound. Projected sampling with its control variate gives the same
+/// bar itself.
+pub fn unresolved_bound(f0: f64, rays: u64) -> f64 {
+    f0 * 5.9 / (3.0 * rays.max(1) as f64)
+}
+
+/// The estimate with a bar for a pair whose rays were all blocked and that has none: 0 is
+/// not known to be 0 (a pair seen through a gap no ray met).
+fn bounded(scene: &Scene, i: usize, j: usize, e: Estimate) -> Estimate {
+    if e.value != 0.0 || e.rays == 0 || e.stderr > 0.0 {
+        return e;
+    }
+    let f0 = largest_point_value(&scene.patches[i], &scene.patches[j]);
+    Estimate {
+        stderr: unresolved_bound(f0, e.rays),
+        replicates: None,
+        ..e
+    }
+}
+
+/// The largest unoccluded point-to-polygon value `F_dx→j` over the centroid and corners of
+/// `i` (Lambert's closed form, j clipped to x's hemisphere): a cheap stand-in for the
+/// unoccluded `F_ij`, their mean over `i`, that is at least it wherever `F_dx→j` peaks at a
+/// corner or the centroid (it is a few contour sums, against a double integral per pair: a
+/// default bake of the Cornell box has a million pairs with every ray blocked).
+fn largest_point_value(pi: &Patch, pj: &Patch) -> f64 {
+    let (ci, ni) = corners_f64(pi);
+    let (cj, _) = corners_f64(pj);
+    ci.iter()
+        .copied()
+        .chain([pi.centroid.as_dvec3()])
+        .map(|x| with_clipped(&cj, x, ni, |poly| contour(x, ni, poly)))
+        .fold(0.0, f64::max)
+}
+
+/// One row: the entries with their replicates, the pairs culled and the rays cast. A pair with
+/// value 0 is kept when it has an error bar (all rays blocked: unresolved).
+fn compute_row(
+    scene: &Scene,
+    estimator: &dyn Estimator,
+    i: usize,
+) -> (Vec<(Entry, Option<Deviations>)>, u64, u64) {
     let pi = &scene.patches[i];
     let mut row = Vec::new();
     let (mut culled, mut rays) = (0, 0);
@@ -184,10 +252,10 @@ fn compute_row(scene: &Scene, estimator: &dyn Estimator, i: usize) -> (Vec<Entry
             culled += 1;
             continue;
         }
-        let e = estimator.estimate(i, j);
+        let e = bounded(scene, i, j, estimator.estimate(i, j));
         rays += e.rays;
-        if e.value > 0.0 {
-            row.push(stored_entry(j, e.value, e.stderr));
+        if e.value > 0.0 || (e.value == 0.0 && e.stderr > 0.0) {
+            row.push((stored_entry(j, e.value, e.stderr), e.replicates));
         }
     }
     (row, culled, rays)

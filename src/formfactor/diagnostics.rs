@@ -7,6 +7,7 @@
 //! [`reciprocity_violation`] measures the largest `|A_i F_ij − A_j F_ji|` in units of its
 //! combined error bar; [`closure`] the row sums (1 in a closed scene).
 
+use super::matrix::Deviations;
 use super::{Entry, FormFactorMatrix};
 
 /// `--reciprocity`.
@@ -47,6 +48,13 @@ fn entry_or_zero(m: &FormFactorMatrix, i: usize, j: usize) -> (f64, f64) {
         let s = if e.stderr.is_finite() { e.stderr } else { 0.0 };
         (e.value as f64, s as f64)
     })
+}
+
+/// Entry (i, j)'s replicate deviations, if the matrix keeps them and stores the entry.
+fn deviations(m: &FormFactorMatrix, i: usize, j: usize) -> Option<Deviations> {
+    let (devs, _) = m.deviations(i)?;
+    let k = m.row(i).0.binary_search(&(j as u32)).ok()?;
+    Some(devs[k])
 }
 
 /// The pair farthest from reciprocity, in error-bar units (`None` for an empty matrix).
@@ -105,16 +113,26 @@ pub fn average_reciprocal(m: &FormFactorMatrix, area: &[f64]) -> FormFactorMatri
                     let aj = area[j as usize];
                     let value = (area[i] * fij + aj * fji) / (2.0 * area[i]);
                     let var = (area[i] * sij).powi(2) + (aj * sji).powi(2);
-                    Entry {
+                    let entry = Entry {
                         j,
                         value: value as f32,
                         stderr: (var.sqrt() / (2.0 * area[i])) as f32,
-                    }
+                    };
+                    // Replicate r of the mean is the mean of both entries' replicate r.
+                    let (dij, dji) = (deviations(m, i, j as usize), deviations(m, j as usize, i));
+                    let devs = (dij.is_some() || dji.is_some()).then(|| {
+                        let (dij, dji) = (dij.unwrap_or_default(), dji.unwrap_or_default());
+                        std::array::from_fn(|r| {
+                            ((area[i] * dij[r] as f64 + aj * dji[r] as f64) / (2.0 * area[i]))
+                                as f32
+                        })
+                    });
+                    (entry, devs)
                 })
                 .collect()
         })
         .collect();
-    FormFactorMatrix::from_rows(rows)
+    FormFactorMatrix::from_replicated_rows(rows, m.has_deviations())
 }
 
 /// Row sums: the largest `|Σ_j F_ij − 1|` in error-bar units and the extreme sums.

@@ -30,7 +30,10 @@ pub use build::{
     build_estimator, build_estimator_without_tracer, needs_tracer, samples_per_pair,
     EstimatorError, EstimatorSettings,
 };
-pub use compute::{compute, compute_rows, cull, FormFactorStats, PairCull, DEFAULT_SAMPLES};
+pub use compute::{
+    compute, compute_rows, compute_rows_keeping, cull, unresolved_bound, FormFactorStats, PairCull,
+    DEFAULT_SAMPLES,
+};
 pub use counters::Counters;
 pub use hemicube::{compute_hemicube, HemicubeOptions};
 pub use matrix::{Entry, FormFactorMatrix};
@@ -49,6 +52,24 @@ pub struct Estimate {
     /// Standard error of `value` (NaN if the estimator cannot give one).
     pub stderr: f64,
     pub rays: u64,
+    /// The replicates' means minus `value`, for an estimate that is the mean of
+    /// [`matrix::REPLICATES`] independent replicates (`None` otherwise, or when the error is
+    /// not shown by the replicates at all, as for a pair with every ray blocked).
+    pub replicates: Option<matrix::Deviations>,
+}
+
+impl Estimate {
+    /// The deviations of `means` (one per replicate) from their mean `value`, when there are
+    /// [`matrix::REPLICATES`] of them.
+    pub fn deviations(means: &[f64], value: f64) -> Option<matrix::Deviations> {
+        (means.len() == matrix::REPLICATES).then(|| {
+            let mut d = [0.0f32; matrix::REPLICATES];
+            for (d, m) in d.iter_mut().zip(means) {
+                *d = (m - value) as f32;
+            }
+            d
+        })
+    }
 }
 
 /// An estimator of `F_ij` for one pair of patches that passed culling.

@@ -136,6 +136,7 @@ impl Estimator for AreaSampling<'_> {
             value,
             stderr,
             rays,
+            replicates: Estimate::deviations(sums, value),
         }
     }
 

@@ -348,6 +348,7 @@ impl Estimator for Projected<'_> {
                 value: 0.0,
                 stderr: unseen,
                 rays: e.rays,
+                replicates: None,
             };
         }
         let occupied = || self.shafts.as_ref().is_none_or(|s| !s.is_empty(i, j));

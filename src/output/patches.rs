@@ -1,4 +1,5 @@
-//! Per-patch results (`bake --patches-out`): radiosity B of every patch as JSON or CSV.
+//! Per-patch results (`bake --patches-out`): radiosity B of every patch and its error bar, as
+//! JSON or CSV.
 
 use std::io::{self, Write};
 use std::path::Path;
@@ -15,6 +16,9 @@ struct PatchResult<'a> {
     area: f64,
     /// Radiosity B (W/m², not radiance) per RGB channel.
     radiosity: [f64; 3],
+    /// Standard error of B per channel, from the form factors' replicates (correlations
+    /// along a row included).
+    stderr: [f64; 3],
 }
 
 #[derive(Serialize)]
@@ -22,18 +26,25 @@ struct PatchResults<'a> {
     patches: Vec<PatchResult<'a>>,
 }
 
-/// Writes `{"patches": [{"id", "object", "area", "radiosity": [r, g, b]}, …]}` to a `.json`
-/// path, or the same columns (`id,object,area,r,g,b`) to any other path as CSV.
-pub fn write_patch_results(path: &Path, scene: &Scene, b: &[[f64; 3]]) -> Result<(), OutputError> {
+/// Writes `{"patches": [{"id", "object", "area", "radiosity": [r, g, b], "stderr": [r, g,
+/// b]}, …]}` to a `.json` path, or the same columns (`id,object,area,r,g,b,sr,sg,sb`) to any
+/// other path as CSV.
+pub fn write_patch_results(
+    path: &Path,
+    scene: &Scene,
+    b: &[[f64; 3]],
+    stderr: &[[f64; 3]],
+) -> Result<(), OutputError> {
     let rows: Vec<PatchResult> = scene
         .patches
         .iter()
-        .zip(b)
-        .map(|(p, &radiosity)| PatchResult {
+        .zip(b.iter().zip(stderr))
+        .map(|(p, (&radiosity, &stderr))| PatchResult {
             id: p.id,
             object: scene.object_name(p),
             area: p.area,
             radiosity,
+            stderr,
         })
         .collect();
     let json = path.extension().is_some_and(|e| e == "json");
@@ -43,12 +54,13 @@ pub fn write_patch_results(path: &Path, scene: &Scene, b: &[[f64; 3]]) -> Result
                 .map_err(io::Error::other)?;
             w.write_all(b"\n")
         } else {
-            writeln!(w, "id,object,area,r,g,b")?;
+            writeln!(w, "id,object,area,r,g,b,sr,sg,sb")?;
             for r in &rows {
                 let name = r.object.replace('"', "\"\"");
+                let [sr, sg, sb] = r.stderr;
                 writeln!(
                     w,
-                    "{},\"{}\",{},{},{},{}",
+                    "{},\"{}\",{},{},{},{},{sr},{sg},{sb}",
                     r.id, name, r.area, r.radiosity[0], r.radiosity[1], r.radiosity[2]
                 )?;
             }

@@ -1,34 +1,62 @@
-//! Propagated uncertainty of the solved radiosity, from the form factors' standard errors.
+//! The error bar of the solved radiosity, from the form factors' errors.
 //!
 //! To first order, an error `δF` in the form factors moves the solution by
-//! `δb = (I − RF)⁻¹ R δF b`. With independent entries, the direct part has standard deviation
-//! `s_i = ρ_i √(Σ_j σ_ij² b_j²)`; carrying it through the (non-negative) inverse by solving
-//! `(I − RF) σ_b = s` gives a per-patch bound that counts every bounce of the perturbation but
-//! adds their magnitudes (an upper estimate, not a correlation-exact variance). Entries
-//! without an error bar (NaN) count as exact.
+//! `δb = (I − RF)⁻¹ R δF b`. The entries of a row share sample points, so their errors are
+//! correlated and no sum of per-entry variances gives `δb`'s spread. When the matrix keeps its
+//! entries' replicate deviations ([`FormFactorMatrix::deviations`]), replicate `r`'s
+//! perturbation `δF_r` (its means minus the matrix) is propagated exactly:
+//! `δb_r = (I − RF)⁻¹ R δF_r b`, all 16 at once by Gauss–Seidel sweeps, and the error bar of
+//! `b` is their spread ([`replicate_stderr`]), which holds whatever the correlation. The part
+//! of an entry's bar its replicates do not show (a pair with all rays blocked, a quadrature
+//! error) is added as independent: `ρ_i √(Σ_j u_ij b_j²)` carried through the non-negative
+//! inverse (which adds the bounces' magnitudes: an upper estimate). Without deviations every
+//! entry's bar is treated that way, as independent. Entries without an error bar (NaN) count
+//! as exact.
+//!
+//! [`FormFactorMatrix::deviations`]: crate::formfactor::FormFactorMatrix::deviations
 
 use super::{GaussSeidel, SolveParams, Solver, Start, System};
+use crate::formfactor::matrix::{replicate_stderr, REPLICATES};
 
-/// Per-patch standard error of `b` propagated from the standard errors stored in `sys.f`.
+/// Per-patch standard error of `b` propagated from the errors of `sys.f`.
 pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
     let n = sys.n();
-    let direct: Vec<f64> = (0..n)
-        .map(|i| {
-            let (cols, _, errs) = sys.f.row(i);
-            let var: f64 = cols
+    let unshown = |i: usize| -> f64 {
+        let (cols, _, errs) = sys.f.row(i);
+        let var: f64 = match sys.f.deviations(i) {
+            Some((_, u)) => cols
+                .iter()
+                .zip(u)
+                .map(|(&j, &u)| u as f64 * b[j as usize].powi(2))
+                .sum(),
+            None => cols
                 .iter()
                 .zip(errs)
                 .filter(|(_, s)| s.is_finite())
                 .map(|(&j, &s)| (s as f64 * b[j as usize]).powi(2))
-                .sum();
-            sys.rho[i] * var.sqrt()
-        })
-        .collect();
+                .sum(),
+        };
+        sys.rho[i] * var.sqrt()
+    };
+    let direct: Vec<f64> = (0..n).map(unshown).collect();
+    let independent = carried(sys, &direct);
+    match replicated(sys, b) {
+        Some(spread) => spread
+            .iter()
+            .zip(&independent)
+            .map(|(s, u)| s.hypot(*u))
+            .collect(),
+        None => independent,
+    }
+}
+
+/// `(I − RF)⁻¹ s` for a non-negative `s` (the independent part's bound).
+fn carried(sys: &System, direct: &[f64]) -> Vec<f64> {
     let scale = direct.iter().fold(0.0f64, |a, &v| a.max(v));
     if scale == 0.0 {
-        return direct;
+        return direct.to_vec();
     }
-    let carried = System::new(sys.f, sys.area, sys.rho, &direct);
+    let carried = System::new(sys.f, sys.area, sys.rho, direct);
     let params = SolveParams {
         tol: 1e-6 * scale,
         max_iters: 100_000,
@@ -36,13 +64,123 @@ pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
     };
     GaussSeidel
         .solve(&carried, &params, &mut |_| {})
-        .map_or(direct.clone(), |info| info.b)
+        .map_or(direct.to_vec(), |info| info.b)
+}
+
+/// Most Gauss–Seidel sweeps of the replicates' propagation.
+const MAX_SWEEPS: usize = 100_000;
+
+/// The spread of `δb_r = (I − RF)⁻¹ R δF_r b` over the replicates, or `None` if the matrix
+/// keeps no deviations (or the sweeps do not settle, which a solvable system never does).
+fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
+    let n = sys.n();
+    if !sys.f.has_deviations() {
+        return None;
+    }
+    // The right-hand sides R δF_r b, one row of 16 per patch.
+    let rhs: Vec<[f64; REPLICATES]> = (0..n)
+        .map(|i| {
+            let mut r = [0.0f64; REPLICATES];
+            let (cols, _, _) = sys.f.row(i);
+            let (devs, _) = sys.f.deviations(i)?;
+            for (&j, d) in cols.iter().zip(devs) {
+                let bj = b[j as usize];
+                for (r, d) in r.iter_mut().zip(d) {
+                    *r += *d as f64 * bj;
+                }
+            }
+            Some(r.map(|v| v * sys.rho[i]))
+        })
+        .collect::<Option<_>>()?;
+    let scale = rhs.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    let mut x = rhs.clone();
+    if scale > 0.0 {
+        let tol = 1e-6 * scale;
+        let mut settled = false;
+        for _ in 0..MAX_SWEEPS {
+            let mut step = 0.0f64;
+            for i in 0..n {
+                let (cols, vals, _) = sys.f.row(i);
+                let mut acc = [0.0f64; REPLICATES];
+                for (&j, &f) in cols.iter().zip(vals) {
+                    for (a, xj) in acc.iter_mut().zip(&x[j as usize]) {
+                        *a += f as f64 * xj;
+                    }
+                }
+                for ((xi, a), r) in x[i].iter_mut().zip(acc).zip(rhs[i]) {
+                    let new = r + sys.rho[i] * a;
+                    step = step.max((new - *xi).abs());
+                    *xi = new;
+                }
+            }
+            if !step.is_finite() {
+                return None;
+            }
+            if step < tol {
+                settled = true;
+                break;
+            }
+        }
+        if !settled {
+            return None;
+        }
+    }
+    Some(
+        x.iter()
+            .map(|xi| replicate_stderr(xi.iter().copied()))
+            .collect(),
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::formfactor::{Entry, FormFactorMatrix};
+
+    #[test]
+    fn replicates_propagate_exactly_through_the_bounces() {
+        // Two patches, F01 = F10 = 0.5 with replicate deviations ±d on F01 only (alternating
+        // sign), ρ = 0.5, b = (1, 2). Replicate r perturbs F01 by d_r: δb_r solves
+        // (I − RF) δb_r = (ρ d_r b1, 0), so δb0 = ρ d_r b1 / (1 − ρ² F01 F10), and the bar is
+        // T · √(Σ δb0² / (16 · 15)) = T · |ρ b1 / (1 − ρ²/4)| · d · √(16 / 240).
+        let d = 0.01f32;
+        let devs: [f32; 16] = std::array::from_fn(|r| if r % 2 == 0 { d } else { -d });
+        let shown = replicate_stderr(devs.map(f64::from));
+        let f = FormFactorMatrix::from_replicated_rows(
+            vec![
+                vec![(
+                    Entry {
+                        j: 1,
+                        value: 0.5,
+                        stderr: shown as f32,
+                    },
+                    Some(devs),
+                )],
+                vec![(
+                    Entry {
+                        j: 0,
+                        value: 0.5,
+                        stderr: 0.0,
+                    },
+                    None,
+                )],
+            ],
+            true,
+        );
+        let (area, rho, e) = ([1.0, 1.0], [0.5, 0.5], [1.0, 0.0]);
+        let sys = System::new(&f, &area, &rho, &e);
+        let s = uncertainty(&sys, &[1.0, 2.0]);
+        let gain = 0.5 * 2.0 / (1.0 - 0.25 * 0.25);
+        let expect0 =
+            crate::formfactor::matrix::T_FACTOR * gain * d as f64 * (16.0f64 / 240.0).sqrt();
+        assert!(
+            (s[0] - expect0).abs() < 1e-4 * expect0,
+            "{} vs {expect0}",
+            s[0]
+        );
+        // Patch 1 sees patch 0's error through F10 = 0.5, ρ = 0.5: a quarter of it.
+        assert!((s[1] - 0.25 * s[0]).abs() < 1e-4 * s[0], "{s:?}");
+    }
 
     #[test]
     fn two_patches_by_hand() {
