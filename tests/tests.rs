@@ -4,6 +4,7 @@ mod support;
 
 mod accuracy;
 mod bake;
+mod calibration;
 mod cli;
 mod compare;
 mod formfactors;

@@ -1,5 +1,6 @@
 //! Shared fixtures: shipped scenes, closed-form answers, running the CLI.
 
+pub mod hemisphere;
 pub mod howell;
 pub mod lambert;
 
