@@ -6,6 +6,10 @@
 //! entries (the old bar) and from the replicates (the new), and against an independent
 //! reference (cosine rays from the patch, the fraction that hits anything).
 //!
+//! `cargo run --release --example calibration -- warnings [SEEDS]`: the bake's bad-matrix
+//! warning (a row sum above 1 + 4 bars) on the Cornell box at the bake's defaults over SEEDS
+//! seeds (20): how many rows fire per seed.
+//!
 //! `cargo run --release --example calibration -- entries SCENE.obj SAMPLES [ROWS] [RAYS]`:
 //! entries and row sums of ROWS rows (60, spread over the scene) against the cosine-ray
 //! reference with RAYS rays per row (200,000): ±3-bar coverage, RMS z-score, σ-ratio, and
@@ -23,6 +27,7 @@ fn main() {
     let arg = |k: usize, d: &str| args.get(k).cloned().unwrap_or_else(|| d.to_string());
     match arg(0, "").as_str() {
         "rows" => rows(arg(1, "20").parse().expect("SEEDS")),
+        "warnings" => warnings(arg(1, "20").parse().expect("SEEDS")),
         "entries" => entries(
             &arg(1, "scene.obj"),
             arg(2, "32").parse().expect("SAMPLES"),
@@ -189,4 +194,23 @@ fn entries(path: &str, samples: u32, nrows: usize, rays: u64) {
         (rz2 / nr).sqrt(),
         (rsig / nr) / (rerr2 / nr).max(0.0).sqrt()
     );
+}
+
+fn warnings(seeds: u64) {
+    let scene = load("scenes/cornell-box.obj", Some(34.95));
+    let tracer = Tracer::new(&scene).expect("embree");
+    let n = scene.patches.len();
+    let mut total = 0;
+    for seed in 0..seeds {
+        let rows: Vec<usize> = (0..n).collect();
+        let m = some_rows(&scene, &tracer, &rows, 32, seed);
+        let v = radiosity::solve::row_sum_violations(&m, 4.0);
+        total += v.len();
+        println!(
+            "seed {seed}: {} rows warned {:?}",
+            v.len(),
+            v.iter().map(|v| v.row).collect::<Vec<_>>()
+        );
+    }
+    println!("{total} warnings over {seeds} seeds of {n} rows");
 }

@@ -84,6 +84,14 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
             method: &est.method.to_string(),
             samples,
             seed: est.seed,
+            target: est
+                .accuracy
+                .target_error
+                .map(|t| radiosity::output::json::TargetRecord {
+                    error: t.to_string(),
+                    min_samples: est.accuracy.min_samples,
+                    max_samples: est.accuracy.max_samples,
+                }),
         };
         write_form_factors(path, &run, &scene, matrix, stats)
             .with_context(|| format!("writing {}", path.display()))?;

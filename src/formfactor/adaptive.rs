@@ -21,6 +21,10 @@ use crate::sampling::MAX_STREAM_SAMPLES;
 /// Independent replicates per pair.
 pub const REPLICATES: u32 = 16;
 
+/// Most samples a pair can get: every replicate's stream is at most [`MAX_STREAM_SAMPLES`]
+/// long (`--max-samples` above it is refused, not silently capped).
+pub const MOST_SAMPLES: u32 = REPLICATES * MAX_STREAM_SAMPLES;
+
 /// `t₁₅(1 − 0.00135) / 3`: scales `sd/√16` to a Student-t calibrated error bar.
 pub use super::matrix::T_FACTOR;
 
@@ -110,11 +114,16 @@ impl SampleBudget {
 /// Runs the replicates of one pair. `sum(r, k0, k1)` returns the sum of the per-sample values
 /// of replicate `r` over sample indices `k0..k1`, and the rays it cast. `floor` is an error
 /// the samples cannot reduce (a control variate's quadrature and geometry error): it is
-/// combined with the replicates' error bar before the target is checked.
+/// combined with the replicates' error bar before the target is checked. `nothing_seen` says
+/// whether every sample so far was blocked: a relative target cannot be met on a value not
+/// yet seen (it is 0 relative to 0), so such a pair stops at `--min-samples` and counts as not
+/// met, instead of being refined to `--max-samples` for nothing. Every replicate sum being 0
+/// counts as nothing seen too.
 pub(crate) fn replicated(
     budget: &SampleBudget,
     cells: &CounterCells,
     floor: f64,
+    nothing_seen: &dyn Fn() -> bool,
     sum: &mut dyn FnMut(u32, u32, u32) -> (f64, u64),
 ) -> Estimate {
     let (mut per, most) = match budget.target {
@@ -147,7 +156,9 @@ pub(crate) fn replicated(
             };
         };
         let met = stderr <= target.threshold(value);
-        if met || per >= most {
+        let unseen = matches!(target, TargetError::Relative(_))
+            && (nothing_seen() || sums.iter().all(|&s| s == 0.0));
+        if met || unseen || per >= most {
             cells.target(met);
             cells.stderr(stderr);
             return Estimate {
@@ -186,7 +197,7 @@ mod tests {
         // Values alternating ±1 around 0.5 per index, offset per replicate: the spread of the
         // replicate means falls like 1/n.
         let mut calls = 0;
-        let e = replicated(&budget, &cells, 0.0, &mut |r, k0, k1| {
+        let e = replicated(&budget, &cells, 0.0, &|| false, &mut |r, k0, k1| {
             calls += 1;
             let s: f64 = (k0..k1)
                 .map(|k| 0.5 + if (k + r) % 2 == 0 { 0.5 } else { -0.5 })

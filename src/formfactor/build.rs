@@ -35,6 +35,8 @@ impl EstimatorSettings {
 pub enum EstimatorError {
     #[error("--min-samples {min} is larger than --max-samples {max}")]
     MinAboveMax { min: u32, max: u32 },
+    #[error("--max-samples {0} is more than the {max} samples per pair the replicates' streams hold", max = super::adaptive::MOST_SAMPLES)]
+    MaxTooLarge(u32),
     #[error("method {0} has no adaptive refinement (--target-error)")]
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
@@ -88,6 +90,9 @@ fn check(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
                 min: b.min_samples,
                 max: b.max_samples,
             });
+        }
+        if b.max_samples > super::adaptive::MOST_SAMPLES {
+            return Err(EstimatorError::MaxTooLarge(b.max_samples));
         }
         if matches!(method, Method::Area | Method::Analytic) {
             return Err(EstimatorError::NoTarget(method));

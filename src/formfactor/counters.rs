@@ -49,6 +49,10 @@ impl CounterCells {
             self.target_met.fetch_add(1, Ordering::Relaxed);
         }
     }
+    /// Takes back one pair counted as meeting the target (its bar was raised afterwards).
+    pub fn unmet(&self) {
+        self.target_met.fetch_sub(1, Ordering::Relaxed);
+    }
     /// Records an error bar (non-negative f64 bits order like the values; NaN is skipped).
     pub fn stderr(&self, s: f64) {
         if s >= 0.0 {

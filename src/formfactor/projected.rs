@@ -273,6 +273,18 @@ impl<'a> Projected<'a> {
         })
     }
 
+    /// Corrects the counters [`replicated`] kept for estimate `e` once it is replaced by
+    /// `value` with the bar `bar` (the bound of what no sample met): the largest bar left, and whether the target
+    /// is still met, so the summary counts the bars the entries carry.
+    fn recount(&self, e: Estimate, value: f64, bar: f64) {
+        self.cells.stderr(bar);
+        if let Some(t) = self.budget.target {
+            if e.stderr <= t.threshold(e.value) && bar > t.threshold(value) {
+                self.cells.unmet();
+            }
+        }
+    }
+
     /// Appends the occlusion segments [`Estimator::estimate`] casts for pair (i, j) with a
     /// fixed budget (no target error), in the same order and from the same seeds.
     pub fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) {
@@ -302,37 +314,45 @@ impl Estimator for Projected<'_> {
         });
         let (f0, floor) = control.unwrap_or((0.0, 0.0));
         let src = self.source(i, j);
-        let (mut any_visible, mut any_blocked, mut samples) = (false, false, 0u64);
-        let e = replicated(&self.budget, &self.cells, floor, &mut |r, k0, k1| {
-            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            // `visible` sums Fx over the unblocked rays (the plain estimator); with the
-            // control variate every sample also adds F⁰ − Fx, summed in `control_part`.
-            let mut visible = [0.0];
-            let mut control_part = f0 * (k1 - k0) as f64;
-            let mut batch = VisibilityBatch::new(self.tracer);
-            for k in k0..k1 {
-                match self.sample(&src, i, j, seed, r, k) {
-                    Sampled::Ray(fx, s) => {
-                        control_part -= fx;
-                        batch.push_segment(s, fx, 0, &mut visible);
+        let any_visible = std::cell::Cell::new(false);
+        let (mut any_blocked, mut samples) = (false, 0u64);
+        let e = replicated(
+            &self.budget,
+            &self.cells,
+            floor,
+            &|| !any_visible.get(),
+            &mut |r, k0, k1| {
+                let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
+                // `visible` sums Fx over the unblocked rays (the plain estimator); with the
+                // control variate every sample also adds F⁰ − Fx, summed in `control_part`.
+                let mut visible = [0.0];
+                let mut control_part = f0 * (k1 - k0) as f64;
+                let mut batch = VisibilityBatch::new(self.tracer);
+                for k in k0..k1 {
+                    match self.sample(&src, i, j, seed, r, k) {
+                        Sampled::Ray(fx, s) => {
+                            control_part -= fx;
+                            batch.push_segment(s, fx, 0, &mut visible);
+                        }
+                        Sampled::Blocked(fx) => {
+                            control_part -= fx;
+                            any_blocked = true;
+                        }
+                        Sampled::Unseen => {}
                     }
-                    Sampled::Blocked(fx) => {
-                        control_part -= fx;
-                        any_blocked = true;
-                    }
-                    Sampled::Unseen => {}
                 }
-            }
-            let rays = batch.finish(&mut visible);
-            any_visible |= visible[0] > 0.0;
-            any_blocked |= batch.visible() < rays;
-            samples += u64::from(k1 - k0);
-            let value = match control {
-                Some(_) => control_part + visible[0],
-                None => visible[0],
-            };
-            (value, rays)
-        });
+                let rays = batch.finish(&mut visible);
+                any_visible.set(any_visible.get() || visible[0] > 0.0);
+                any_blocked |= batch.visible() < rays;
+                samples += u64::from(k1 - k0);
+                let value = match control {
+                    Some(_) => control_part + visible[0],
+                    None => visible[0],
+                };
+                (value, rays)
+            },
+        );
+        let any_visible = any_visible.get();
         if control.is_none() {
             return e;
         }
@@ -341,6 +361,7 @@ impl Estimator for Projected<'_> {
         // of that bound, since the replicates' spread cannot see what no sample met.
         let unseen = f0 * 5.9 / (3.0 * samples.max(1) as f64);
         if !any_visible {
+            self.recount(e, 0.0, unseen);
             // Every ray was blocked: the plain estimate, exactly 0. The control variate's
             // F⁰ − mean(Fx) is 0 only on average, and would leak light through a closed
             // wall at the level of its sampling noise (a 10⁻⁶ box beside a 10⁶ one).
@@ -355,7 +376,7 @@ impl Estimator for Projected<'_> {
         if !any_blocked && occupied() {
             // Every ray got through: the value is F⁰ exactly and the spread 0, but the shaft
             // holds geometry, which may block a share of the pair no sample fell on.
-            self.cells.stderr(unseen);
+            self.recount(e, e.value, e.stderr.max(unseen));
             return Estimate {
                 stderr: e.stderr.max(unseen),
                 ..e

@@ -173,13 +173,19 @@ impl Estimator for SolidAngle<'_> {
     }
 
     fn estimate(&self, i: usize, j: usize) -> Estimate {
-        replicated(&self.budget, &self.cells, 0.0, &mut |r, k0, k1| {
-            let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
-            (k0..k1).fold((0.0, 0), |(s, n), k| {
-                let (v, m) = self.sample(i, j, seed, k);
-                (s + v, n + m)
-            })
-        })
+        replicated(
+            &self.budget,
+            &self.cells,
+            0.0,
+            &|| false,
+            &mut |r, k0, k1| {
+                let seed = stream_seed(self.seed, i as u64, j as u64, r as u64);
+                (k0..k1).fold((0.0, 0), |(s, n), k| {
+                    let (v, m) = self.sample(i, j, seed, k);
+                    (s + v, n + m)
+                })
+            },
+        )
     }
 
     fn counters(&self) -> Counters {

@@ -25,6 +25,8 @@ struct PatchRecord<'a> {
 struct FormFactorRecord {
     i: u32,
     j: u32,
+    /// 0 for a pair none of whose rays got through (unresolved): its `stderr` is then a
+    /// third of the 99.7 % bound on what the rays missed.
     value: f32,
     /// `null` where the estimator gives no error bar.
     stderr: Option<f32>,
@@ -41,13 +43,28 @@ struct StatsRecord {
     target_pairs: u64,
     target_met: u64,
     largest_stderr_left: f64,
+    /// Pairs stored as 0 with a bound (every ray blocked).
+    unresolved: u64,
+}
+
+/// The target a run refined toward (`--target-error`).
+#[derive(Clone, Debug, Serialize)]
+pub struct TargetRecord {
+    /// As given: absolute on F, or `E%` relative to each estimate.
+    pub error: String,
+    pub min_samples: u32,
+    pub max_samples: u32,
 }
 
 #[derive(Serialize)]
 struct FormFactorFile<'a> {
     scene: &'a str,
     method: &'a str,
-    samples: u32,
+    /// Samples per pair; `null` with a target error, where each pair used between the
+    /// target's `min_samples` and `max_samples`.
+    samples: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    target: Option<TargetRecord>,
     seed: u64,
     patches: Vec<PatchRecord<'a>>,
     form_factors: Vec<FormFactorRecord>,
@@ -60,6 +77,8 @@ pub struct RunInfo<'a> {
     pub method: &'a str,
     pub samples: u32,
     pub seed: u64,
+    /// With `--target-error`: the target (then `samples` is not written).
+    pub target: Option<TargetRecord>,
 }
 
 /// Writes the patches and the nonzero form factors of `matrix` to `path`, atomically.
@@ -97,7 +116,8 @@ pub fn write_form_factors(
     let file = FormFactorFile {
         scene: run.scene,
         method: run.method,
-        samples: run.samples,
+        samples: run.target.is_none().then_some(run.samples),
+        target: run.target.clone(),
         seed: run.seed,
         patches,
         form_factors,
@@ -111,6 +131,7 @@ pub fn write_form_factors(
             target_pairs: stats.target_pairs,
             target_met: stats.target_met,
             largest_stderr_left: stats.largest_stderr_left,
+            unresolved: stats.unresolved,
         },
     };
     write_atomically(path, |w| {
