@@ -6,6 +6,11 @@
 //! entries (the old bar) and from the replicates (the new), and against an independent
 //! reference (cosine rays from the patch, the fraction that hits anything).
 //!
+//! `cargo run --release --example calibration -- b [SEEDS]`: the radiosity (red channel) of
+//! the Cornell box at patch size 90 and 32 samples over SEEDS seeds (20): per patch, the
+//! spread of B across seeds against its mean error bar, propagated per replicate (new) and
+//! with the entries as independent (old); summarised as RMS bar / spread over the patches.
+//!
 //! `cargo run --release --example calibration -- warnings [SEEDS]`: the bake's bad-matrix
 //! warning (a row sum above 1 + 4 bars) on the Cornell box at the bake's defaults over SEEDS
 //! seeds (20): how many rows fire per seed.
@@ -27,6 +32,7 @@ fn main() {
     let arg = |k: usize, d: &str| args.get(k).cloned().unwrap_or_else(|| d.to_string());
     match arg(0, "").as_str() {
         "rows" => rows(arg(1, "20").parse().expect("SEEDS")),
+        "b" => radiosity_spread(arg(1, "20").parse().expect("SEEDS")),
         "warnings" => warnings(arg(1, "20").parse().expect("SEEDS")),
         "entries" => entries(
             &arg(1, "scene.obj"),
@@ -213,4 +219,58 @@ fn warnings(seeds: u64) {
         );
     }
     println!("{total} warnings over {seeds} seeds of {n} rows");
+}
+
+fn radiosity_spread(seeds: u64) {
+    use radiosity::formfactor::FormFactorMatrix;
+    use radiosity::solve::{uncertainty, GaussSeidel, SolveParams, Solver, System};
+    let scene = load("scenes/cornell-box.obj", Some(90.0));
+    let tracer = Tracer::new(&scene).expect("embree");
+    let n = scene.patches.len();
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let rho: Vec<f64> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance[0] as f64)
+        .collect();
+    let e: Vec<f64> = scene
+        .patches
+        .iter()
+        .map(|p| std::f64::consts::PI * p.emission[0] as f64)
+        .collect();
+    let (mut bs, mut new, mut old) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in 0..seeds {
+        let est = build_estimator(
+            Method::Auto,
+            &scene,
+            &tracer,
+            &EstimatorSettings::new(32, seed),
+        )
+        .expect("estimator");
+        let m =
+            radiosity::formfactor::compute_rows_keeping(&scene, est.as_ref(), None, true, &|| {}).0;
+        let sys = System::new(&m, &area, &rho, &e);
+        let b = GaussSeidel
+            .solve(&sys, &SolveParams::default(), &mut |_| {})
+            .expect("solve")
+            .b;
+        new.push(uncertainty(&sys, &b));
+        let rows = (0..n).map(|i| m.row_entries(i).collect()).collect();
+        let plain = FormFactorMatrix::from_rows(rows);
+        old.push(uncertainty(&System::new(&plain, &area, &rho, &e), &b));
+        bs.push(b);
+    }
+    let k = seeds as f64;
+    let (mut spread2, mut new2, mut old2) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let mean = bs.iter().map(|b| b[i]).sum::<f64>() / k;
+        spread2 += bs.iter().map(|b| (b[i] - mean).powi(2)).sum::<f64>() / (k - 1.0);
+        new2 += new.iter().map(|s| s[i] * s[i]).sum::<f64>() / k;
+        old2 += old.iter().map(|s| s[i] * s[i]).sum::<f64>() / k;
+    }
+    println!(
+        "Cornell box, patch size 90 ({n} patches), auto, 32 samples, {seeds} seeds, red channel: RMS bar / RMS spread of B over patches: replicates {:.2}, independent entries {:.2}",
+        (new2 / spread2).sqrt(),
+        (old2 / spread2).sqrt()
+    );
 }

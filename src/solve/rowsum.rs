@@ -28,3 +28,53 @@ pub fn row_sum_violations(f: &FormFactorMatrix, sigmas: f64) -> Vec<RowSumViolat
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formfactor::matrix::{replicate_stderr, Deviations, REPLICATES};
+    use crate::formfactor::Entry;
+
+    /// A row of ten entries of 0.1 whose replicates all move together by ±d (the shared
+    /// points' correlation), times `bias` on the first entry.
+    fn row(d: f32, bias: f32) -> FormFactorMatrix {
+        let devs: Deviations = std::array::from_fn(|r| if r % 2 == 0 { d } else { -d });
+        let bar = replicate_stderr(devs.map(f64::from)) as f32;
+        let entries = (0..10)
+            .map(|j| {
+                let value = if j == 0 { 0.1 * bias } else { 0.1 };
+                (
+                    Entry {
+                        j: j + 1,
+                        value,
+                        stderr: bar,
+                    },
+                    Some(devs),
+                )
+            })
+            .collect();
+        let mut rows = vec![entries];
+        rows.extend((0..10).map(|_| Vec::new()));
+        FormFactorMatrix::from_replicated_rows(rows, false)
+    }
+
+    #[test]
+    fn the_warning_uses_the_correlated_bar_and_fires_on_a_biased_row() {
+        // Correlated deviations add up: the row's bar is 10 entry bars, not √10.
+        let d = 1e-3;
+        let m = row(d, 1.0);
+        let entry = replicate_stderr([d as f64; REPLICATES]);
+        assert!((m.row_sum_stderr(0) - 10.0 * entry).abs() < 1e-6 * entry);
+        // An exact sum of 1 does not warn; 1 + 3 bars does not either (the threshold is 4).
+        assert!(row_sum_violations(&m, 4.0).is_empty());
+        let three = 1.0 + 3.0 * m.row_sum_stderr(0);
+        let m3 = row(d, (three as f32 - 0.9) / 0.1);
+        assert!(row_sum_violations(&m3, 4.0).is_empty());
+        // The first entry biased up by 5 row bars: the warning fires on row 0.
+        let five = 1.0 + 5.0 * m.row_sum_stderr(0);
+        let biased = row(d, (five as f32 - 0.9) / 0.1);
+        let v = row_sum_violations(&biased, 4.0);
+        assert_eq!(v.len(), 1);
+        assert_eq!(v[0].row, 0);
+    }
+}
