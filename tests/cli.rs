@@ -54,8 +54,11 @@ fn formfactors_json_has_the_documented_schema() {
     assert_eq!(p["area"], 1.0);
     let ff = v["form_factors"].as_array().expect("array");
     assert_eq!(ff.len(), 2);
-    assert!((ff[0]["value"].as_f64().expect("value") - 0.19982).abs() < 0.01);
-    assert!(ff[0]["stderr"].as_f64().expect("stderr") > 0.0);
+    // Howell's opposed unit squares one apart, within 4 of the file's own error bars.
+    let exact = crate::support::howell::parallel_rectangles(1.0, 1.0, 1.0);
+    let stderr = ff[0]["stderr"].as_f64().expect("stderr");
+    assert!(stderr > 0.0);
+    assert!((ff[0]["value"].as_f64().expect("value") - exact).abs() < 4.0 * stderr);
     assert_eq!(v["stats"]["pairs"], 2);
     assert_eq!(v["stats"]["rays"], 1024);
 }

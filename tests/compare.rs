@@ -119,7 +119,8 @@ fn compare_writes_files_whose_numbers_match_a_direct_computation() {
     }
     let union = (0..scene.patches.len())
         .flat_map(|i| (0..scene.patches.len()).map(move |j| (i, j)))
-        .filter(|&(i, j)| mc.get(i, j) > 0.0 || hc.get(i, j) > 0.0)
+        // Stored entries: a Monte Carlo pair with every ray blocked is stored as 0 with a bar.
+        .filter(|&(i, j)| mc.entry(i, j).is_some() || hc.get(i, j) > 0.0)
         .count();
     assert_eq!(rows.len(), union);
 

@@ -152,8 +152,35 @@ fn a_complete_blocker_gives_exactly_zero() {
     assert!(stats.rays > 0);
     assert_eq!(m.get(bottom, top), 0.0);
     assert_eq!(m.get(top, bottom), 0.0);
+    // Not known to be 0 from 1024 blocked rays: kept with the bound of what they missed.
+    let unresolved = m.entry(bottom, top).expect("kept with a bound");
+    assert!(
+        unresolved.stderr > 0.0 && unresolved.stderr < 1e-3,
+        "{unresolved:?}"
+    );
+    assert_eq!(stats.unresolved, 2);
     // The blocker itself is seen: the pass did cast rays between the squares and the blocker.
-    assert!(m.get(bottom, 1) > 0.4);
+    // Its exact value: Lambert's closed form from each point of the bottom to the 2 × 2
+    // blocker one above, averaged by the midpoint rule (error ~1e-6, far below the bar).
+    let blocker = [(-0.5, 1.5), (1.5, 1.5), (1.5, -0.5), (-0.5, -0.5)]
+        .map(|(x, y)| glam::DVec3::new(x, y, 1.0));
+    let k = 200;
+    let exact = (0..k * k)
+        .map(|q| {
+            let x = glam::DVec3::new(
+                ((q % k) as f64 + 0.5) / k as f64,
+                ((q / k) as f64 + 0.5) / k as f64,
+                0.0,
+            );
+            crate::support::lambert::point_to_polygon(x, glam::DVec3::Z, &blocker)
+        })
+        .sum::<f64>()
+        / (k * k) as f64;
+    let e = m.entry(bottom, 1).expect("entry");
+    assert!(
+        (e.value as f64 - exact).abs() < 4.0 * e.stderr as f64 + 1e-6,
+        "{e:?} vs {exact}"
+    );
 }
 
 #[test]

@@ -122,11 +122,17 @@ fn emission_over_twelve_decades_in_one_scene() {
 }
 
 #[test]
-fn the_whole_table_has_no_nan() {
-    let rows = radiosity::stress::run_suite(256, 1).expect("suite");
+fn every_row_of_the_table_passes() {
+    // At the CLI's 4096 samples, on two seeds. (At 256 samples solid-angle's touching 1:10⁴
+    // big→small row fails: the big patch's points rarely see the small one.)
+    let rows: Vec<_> = [0, 1]
+        .into_iter()
+        .flat_map(|seed| radiosity::stress::run_suite(4096, seed).expect("suite"))
+        .collect();
     assert!(rows.len() > 30);
     for r in &rows {
         assert!(r.estimate.is_finite() && r.exact.is_finite(), "{r:?}");
+        assert!(r.pass, "{r:?}");
     }
     let away = rows
         .iter()
