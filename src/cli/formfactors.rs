@@ -126,8 +126,8 @@ fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, sampl
     );
     println!("samples      {samples_line}");
     println!(
-        "pairs        {} considered, {} culled (behind each other's plane), {} nonzero",
-        s.pairs, s.culled, s.nonzero
+        "pairs        {} considered, {} culled (behind each other's plane), {} nonzero, {} unresolved (every ray blocked: 0 with a bound)",
+        s.pairs, s.culled, s.nonzero, s.unresolved
     );
     println!(
         "rays         {} cast, {:.3} Mrays/s",
@@ -143,7 +143,7 @@ fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, sampl
     println!("row sums     min {lo:.6}, max {hi:.6}");
     let bytes = m.memory_bytes();
     println!(
-        "matrix       {} nonzero, {} bytes ({:.1} bytes per nonzero)",
+        "matrix       {} entries, {} bytes ({:.1} bytes per entry)",
         m.nnz(),
         bytes,
         bytes as f64 / m.nnz().max(1) as f64
