@@ -138,6 +138,32 @@ mod tests {
     use crate::formfactor::{Entry, FormFactorMatrix};
 
     #[test]
+    fn correlated_perturbations_of_both_rows_add_through_the_bounces() {
+        // F01 = F10 = 0.5, both with deviations +d, −d, … in the same replicates, ρ = 0.5,
+        // b = (1, 2). With a = ρF = 0.25 and r = ρ d_r (b1, b0) = d_r (1, 0.5):
+        // δb0 = (r0 + a r1)/(1 − a²) = 1.2 d_r, δb1 = (r1 + a r0)/(1 − a²) = 0.8 d_r.
+        let d = 0.01f32;
+        let devs: [f32; 16] = std::array::from_fn(|r| if r % 2 == 0 { d } else { -d });
+        let shown = replicate_stderr(devs.map(f64::from)) as f32;
+        let entry = |j| {
+            (
+                Entry {
+                    j,
+                    value: 0.5,
+                    stderr: shown,
+                },
+                Some(devs),
+            )
+        };
+        let f = FormFactorMatrix::from_replicated_rows(vec![vec![entry(1)], vec![entry(0)]], true);
+        let (area, rho, e) = ([1.0, 1.0], [0.5, 0.5], [1.0, 0.0]);
+        let s = uncertainty(&System::new(&f, &area, &rho, &e), &[1.0, 2.0]);
+        let unit = crate::formfactor::matrix::T_FACTOR * d as f64 * (16.0f64 / 240.0).sqrt();
+        assert!((s[0] - 1.2 * unit).abs() < 1e-4 * unit, "{s:?}");
+        assert!((s[1] - 0.8 * unit).abs() < 1e-4 * unit, "{s:?}");
+    }
+
+    #[test]
     fn replicates_propagate_exactly_through_the_bounces() {
         // Two patches, F01 = F10 = 0.5 with replicate deviations ±d on F01 only (alternating
         // sign), ρ = 0.5, b = (1, 2). Replicate r perturbs F01 by d_r: δb_r solves
