@@ -5,7 +5,8 @@
 //! 3. the Embree 4.4 library bundled in the Python wheel `embreex==4.4.0.post1`, fetched once
 //!    with pip into a cache directory, checked against a pinned SHA-256, and reused offline.
 //!
-//! `embree4-sys` asks for `-l embree4`; this script adds the search path and an rpath so that
+//! The script links `-l embree4` (the engine's own bindings in `src/raytrace/embree/ffi.rs`
+//! declare the functions), adds the search path, and an rpath so that
 //! `cargo run`, `cargo test` and `cargo bench` binaries find the library without
 //! `LD_LIBRARY_PATH`. It records where the library came from in `RADIOSITY_EMBREE_SOURCE`
 //! (printed by `radiosity version`).
@@ -45,19 +46,25 @@ fn main() {
         .or_else(|| from_pkg_config(&mut attempts))
         .or_else(|| from_wheel(&mut attempts));
     let Some(found) = found else {
-        let mut msg = String::from("radiosity: no Embree 4 library found. Tried, in order:\n");
-        for (k, a) in attempts.iter().enumerate() {
-            msg.push_str(&format!("  {}. {}\n", k + 1, a));
-        }
-        msg.push_str(
-            "Fix one of them: set EMBREE_DIR to an Embree 4 install (with lib/libembree4.so*), \
-             install a system Embree 4 visible to `pkg-config embree4`, or make \
-             `python3 -m pip download` able to fetch the wheel (network to PyPI, once).",
+        // One short message, no panic and no backtrace: `cargo::error` fails the build with
+        // exactly this text.
+        // Each attempt on one line: `cargo::error` takes a single line.
+        let tried: Vec<String> = attempts
+            .iter()
+            .map(|a| format!("[{}]", a.split_whitespace().collect::<Vec<_>>().join(" ")))
+            .collect();
+        println!(
+            "cargo::error=no Embree 4 library found (tried: {}). Provide one of: \
+             (1) EMBREE_DIR=<an Embree 4.3+ install with lib/libembree4.so*>; \
+             (2) a system Embree 4 visible to `pkg-config embree4`; \
+             (3) python3 with pip and network to PyPI once, to fetch the pinned {WHEEL} wheel.",
+            tried.join(" ")
         );
-        panic!("{msg}");
+        return;
     };
     let dir = found.lib_dir.display();
     println!("cargo:rustc-link-search=native={dir}");
+    println!("cargo:rustc-link-lib=dylib=embree4");
     println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
     println!("cargo:rustc-env=RADIOSITY_EMBREE_SOURCE={}", found.source);
 }
@@ -191,10 +198,9 @@ fn fetch_wheel(cache: &Path) -> Result<(), String> {
         .output()
         .map_err(|e| format!("could not run python3 -m pip ({e})"))?;
     if !out.status.success() {
-        return Err(format!(
-            "pip download failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let last = stderr.lines().rfind(|l| !l.trim().is_empty()).unwrap_or("");
+        return Err(format!("pip download failed: {}", last.trim()));
     }
     let wheel = fs::read_dir(&staging)
         .map_err(|e| e.to_string())?

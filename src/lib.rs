@@ -5,6 +5,8 @@
 //! [`raytrace`] (points and visibility) → [`formfactor`] (the sparse matrix with error bars)
 //! → `solve` (radiosity per patch) → [`render`] and [`output`] (images and files).
 
+#![deny(unsafe_code)]
+
 pub mod compare;
 pub mod formfactor;
 pub mod generate;

@@ -1,5 +1,7 @@
 //! The `radiosity` command line: a thin shell over the library.
 
+#![deny(unsafe_code)]
+
 mod cli;
 
 use std::process::ExitCode;

@@ -7,6 +7,8 @@
 //! module builds raw Embree rays.
 
 mod batch;
+// The one module allowed `unsafe`: the Embree bindings and their safe wrapper.
+#[allow(unsafe_code)]
 pub mod embree;
 
 use glam::Vec3;

@@ -1,22 +1,26 @@
 //! A safe, `Sync`, committed Embree 4 triangle scene with occlusion and closest-hit queries.
 //!
-//! This is the only module with `unsafe` code in the crate. It talks to Embree through the raw
-//! bindings of `embree4-sys` because `embree4-rs` 0.0.16 has no occlusion query, keeps its
-//! device and scene handles private, and passes its config string without a NUL terminator.
+//! This module and its [`ffi`] declarations are the only place in the crate with `unsafe`
+//! code. The engine binds Embree itself (about twenty functions, see `ffi.rs`) rather than
+//! through `embree4-sys`, which runs bindgen (and so needs libclang) on every build and binds
+//! Embree 4.2 headers whose `RTCHit` is smaller than the linked 4.4 library's, nor through
+//! `embree4-rs`, which has no occlusion query and keeps its handles private.
 //!
-//! Two facts shape the code:
-//! - `embree4-sys` runs bindgen on Embree **4.2** headers, while Embree ≥ 4.3 (the 4.4 wheel
-//!   included) appends `instPrimID` to `RTCHit`, so `rtcIntersect1` would write 4 bytes past a
-//!   4.2-layout `RTCRayHit`. Closest-hit queries therefore go through [`RayHitPadded`], laid
-//!   out for the newer header (the extra word is harmless for a 4.2 library). `rtcOccluded*`
-//!   only touches `RTCRay`, whose layout did not change.
-//! - `rtcGetDeviceError` is per thread, so errors are collected by a device error callback.
+//! What is checked before Embree sees anything:
+//! - the library's version, at device creation: outside [4.3, 5) is an error naming the
+//!   library file that was loaded;
+//! - the scene's buffers: no empty buffer, every corner index below the vertex count, every
+//!   coordinate finite, counts within Embree's 32-bit indices.
+//!
+//! `rtcGetDeviceError` is per thread, so errors are collected by a device error callback.
+
+mod ffi;
 
 use std::ffi::{c_char, c_void, CStr};
 use std::ptr;
 use std::sync::Mutex;
 
-use embree4_sys as sys;
+use ffi as sys;
 use glam::Vec3;
 
 /// An error reported by Embree, or a scene Embree cannot take.
@@ -31,6 +35,84 @@ pub enum EmbreeError {
     /// More triangles or vertices than Embree's 32-bit indices can address.
     #[error("scene too large for Embree: {0} triangles")]
     TooLarge(usize),
+    /// The linked library is not an Embree the engine was written for.
+    #[error(
+        "Embree {found} loaded from {library} is not supported: the engine needs Embree \
+         4.3 or newer, below 5. Rebuild with EMBREE_DIR pointing at an Embree 4.3+ install \
+         (with lib/libembree4.so*), or unset EMBREE_DIR and LD_LIBRARY_PATH to use the \
+         Embree 4.4.0 the build fetches itself"
+    )]
+    UnsupportedVersion { found: String, library: String },
+    /// Scene data Embree must not be handed (it would read out of bounds or build garbage).
+    #[error("invalid scene for Embree: {0}")]
+    InvalidScene(String),
+}
+
+/// The Embree versions the bindings in [`ffi`] match: [4.3.0, 5.0.0), as
+/// `major·10000 + minor·100 + patch`.
+const SUPPORTED_VERSIONS: std::ops::Range<isize> = 40300..50000;
+
+/// `major.minor.patch` of a packed Embree version number.
+fn version_string(v: isize) -> String {
+    format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100)
+}
+
+/// Accepts a library version inside [`SUPPORTED_VERSIONS`].
+fn check_version(version: isize, library: &str) -> Result<(), EmbreeError> {
+    if SUPPORTED_VERSIONS.contains(&version) {
+        Ok(())
+    } else {
+        Err(EmbreeError::UnsupportedVersion {
+            found: version_string(version),
+            library: library.to_string(),
+        })
+    }
+}
+
+/// The file the process loaded `libembree4` from, read from `/proc/self/maps`.
+fn loaded_library() -> String {
+    std::fs::read_to_string("/proc/self/maps")
+        .ok()
+        .and_then(|maps| {
+            maps.lines()
+                .filter_map(|line| line.split_whitespace().nth(5))
+                .find(|path| path.contains("libembree4"))
+                .map(str::to_string)
+        })
+        .unwrap_or_else(|| String::from("libembree4 (path unknown)"))
+}
+
+/// Checks what [`RayScene::new`] hands Embree: no empty buffer, every index in range, every
+/// coordinate finite, counts within 32 bits.
+fn validate_scene(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Result<(), EmbreeError> {
+    if triangles.len() >= u32::MAX as usize || vertices.len() >= u32::MAX as usize {
+        return Err(EmbreeError::TooLarge(triangles.len()));
+    }
+    if triangles.is_empty() {
+        return Ok(());
+    }
+    if vertices.is_empty() {
+        return Err(EmbreeError::InvalidScene(format!(
+            "{} triangles but no vertices",
+            triangles.len()
+        )));
+    }
+    if let Some((k, p)) = vertices.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+        return Err(EmbreeError::InvalidScene(format!(
+            "vertex {k} is not finite ({p})"
+        )));
+    }
+    let n = vertices.len();
+    if let Some((k, t)) = triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+    {
+        return Err(EmbreeError::InvalidScene(format!(
+            "triangle {k} has corners {t:?}, but there are only {n} vertices"
+        )));
+    }
+    Ok(())
 }
 
 /// The first error Embree reported on a device, written by [`record_error`].
@@ -39,8 +121,8 @@ struct ErrorSink {
     first: Mutex<Option<(u32, String)>>,
 }
 
-/// Device error callback. The code is read as a plain `u32` (not the bindgen enum) because a
-/// newer library may report codes the 4.2 headers do not list.
+/// Device error callback. The code is read as a plain `u32` (never a Rust enum) because a
+/// newer library may report codes the bindings do not list.
 unsafe extern "C" fn record_error(user: *mut c_void, code: u32, message: *const c_char) {
     // SAFETY: `user` is the `ErrorSink` boxed in `RayScene`, alive as long as the device.
     let sink = unsafe { &*(user as *const ErrorSink) };
@@ -55,27 +137,6 @@ unsafe extern "C" fn record_error(user: *mut c_void, code: u32, message: *const 
     if let Ok(mut first) = sink.first.lock() {
         first.get_or_insert((code, text));
     }
-}
-
-/// `RTCHit` as Embree ≥ 4.3 lays it out (with `instPrimID`).
-#[repr(C, align(16))]
-#[derive(Clone, Copy)]
-struct HitPadded {
-    ng: [f32; 3],
-    u: f32,
-    v: f32,
-    prim_id: u32,
-    geom_id: u32,
-    inst_id: [u32; 1],
-    inst_prim_id: [u32; 1],
-}
-
-/// `RTCRayHit` with the padded hit.
-#[repr(C, align(16))]
-#[derive(Clone, Copy)]
-struct RayHitPadded {
-    ray: sys::RTCRay,
-    hit: HitPadded,
 }
 
 /// A closest hit: distance along the (unnormalised) direction, triangle index, barycentrics.
@@ -213,8 +274,8 @@ macro_rules! ray_packet {
                     return 0;
                 }
                 // SAFETY: `valid` holds WIDTH ints (-1 for the `len` pushed lanes, 0 after
-                // them), 64-byte aligned; `rays` is the bindgen packet type, aligned as the
-                // header asks; both are exclusively borrowed; a `RayScene` is always
+                // them), 64-byte aligned; `rays` is the packet struct, aligned as the
+                // header asks (checked in `ffi`); both are exclusively borrowed; a `RayScene` is always
                 // committed; null arguments select Embree's defaults.
                 unsafe {
                     sys::$occluded(
@@ -236,21 +297,21 @@ macro_rules! ray_packet {
 
 ray_packet!(
     /// Up to 4 rays for `rtcOccluded4`.
-    Packet4, RTCRay4, 4, rtcOccluded4
+    Packet4, Ray4, 4, rtcOccluded4
 );
 ray_packet!(
     /// Up to 8 rays for `rtcOccluded8`.
-    Packet8, RTCRay8, 8, rtcOccluded8
+    Packet8, Ray8, 8, rtcOccluded8
 );
 ray_packet!(
     /// Up to 16 rays for `rtcOccluded16`: the packet the engine casts.
-    Packet16, RTCRay16, 16, rtcOccluded16
+    Packet16, Ray16, 16, rtcOccluded16
 );
 
 /// A committed Embree triangle scene, shared read-only by all threads.
 pub struct RayScene {
-    device: sys::RTCDevice,
-    scene: sys::RTCScene,
+    device: sys::Device,
+    scene: sys::Scene,
     triangles: usize,
     // Boxed so its address stays fixed while Embree holds it as the callback's user pointer.
     errors: Box<ErrorSink>,
@@ -262,30 +323,28 @@ unsafe impl Send for RayScene {}
 // SAFETY: as above; `&RayScene` only offers read-only queries.
 unsafe impl Sync for RayScene {}
 
-const INVALID_ID: u32 = u32::MAX;
-
 impl RayScene {
     /// Builds and commits a scene of triangles `triangles[k]` (indices into `vertices`);
     /// hits report `k` as [`Hit::triangle`].
     pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Result<RayScene, EmbreeError> {
-        if triangles.len() >= u32::MAX as usize || vertices.len() >= u32::MAX as usize {
-            return Err(EmbreeError::TooLarge(triangles.len()));
-        }
+        validate_scene(vertices, triangles)?;
         let config = c"verbose=0";
         // SAFETY: `config` is NUL-terminated and outlives the call.
         let device = unsafe { sys::rtcNewDevice(config.as_ptr()) };
         if device.is_null() {
             // SAFETY: a null device asks for the thread's last device-creation error.
             let code = unsafe { sys::rtcGetDeviceError(ptr::null_mut()) };
-            return Err(EmbreeError::NoDevice(code as u32));
+            return Err(EmbreeError::NoDevice(code));
+        }
+        // SAFETY: `device` is valid; VERSION is a read-only property.
+        let version = unsafe { sys::rtcGetDeviceProperty(device, sys::DEVICE_PROPERTY_VERSION) };
+        if let Err(e) = check_version(version, &loaded_library()) {
+            // SAFETY: `device` is valid, has no scene yet, and is released exactly once.
+            unsafe { sys::rtcReleaseDevice(device) };
+            return Err(e);
         }
         let errors = Box::<ErrorSink>::default();
-        type RawCallback = unsafe extern "C" fn(*mut c_void, u32, *const c_char);
-        // SAFETY: `RTCError` is `repr(u32)`, so both function types have the same C ABI; the
-        // callback reads the code as `u32` and never forms an `RTCError` from it.
-        let callback: sys::RTCErrorFunction = unsafe {
-            std::mem::transmute::<Option<RawCallback>, sys::RTCErrorFunction>(Some(record_error))
-        };
+        let callback: sys::ErrorFunction = Some(record_error);
         let user = &*errors as *const ErrorSink as *mut c_void;
         // SAFETY: `device` is valid; `user` points into a box owned by the returned scene,
         // which releases the device before the box is dropped.
@@ -304,7 +363,7 @@ impl RayScene {
         }
         // SAFETY: `scene` is a valid scene handle.
         unsafe {
-            sys::rtcSetSceneBuildQuality(out.scene, sys::RTCBuildQuality::HIGH);
+            sys::rtcSetSceneBuildQuality(out.scene, sys::BUILD_QUALITY_HIGH);
             sys::rtcCommitScene(out.scene);
         }
         out.check()?;
@@ -317,16 +376,16 @@ impl RayScene {
         triangles: &[[u32; 3]],
     ) -> Result<(), EmbreeError> {
         // SAFETY: `device` is valid.
-        let geom = unsafe { sys::rtcNewGeometry(self.device, sys::RTCGeometryType::TRIANGLE) };
+        let geom = unsafe { sys::rtcNewGeometry(self.device, sys::GEOMETRY_TYPE_TRIANGLE) };
         self.check()?;
         // SAFETY: Embree allocates a buffer of `vertices.len()` FLOAT3 items (16-byte aligned,
         // with the padding its SSE loads need) and returns a pointer we fill exactly once.
         let vbuf = unsafe {
             sys::rtcSetNewGeometryBuffer(
                 geom,
-                sys::RTCBufferType::VERTEX,
+                sys::BUFFER_TYPE_VERTEX,
                 0,
-                sys::RTCFormat::FLOAT3,
+                sys::FORMAT_FLOAT3,
                 12,
                 vertices.len(),
             )
@@ -335,9 +394,9 @@ impl RayScene {
         let ibuf = unsafe {
             sys::rtcSetNewGeometryBuffer(
                 geom,
-                sys::RTCBufferType::INDEX,
+                sys::BUFFER_TYPE_INDEX,
                 0,
-                sys::RTCFormat::UINT3,
+                sys::FORMAT_UINT3,
                 12,
                 triangles.len(),
             )
@@ -421,29 +480,24 @@ impl RayScene {
     /// The closest triangle on `origin + t·dir` for `tnear < t < tfar`, if any.
     #[inline]
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) -> Option<Hit> {
-        let mut rh = RayHitPadded {
+        let mut rh = sys::RayHit {
             ray: make_ray(origin, dir, tnear, tfar),
-            hit: HitPadded {
-                ng: [0.0; 3],
+            hit: sys::Hit {
+                ng_x: 0.0,
+                ng_y: 0.0,
+                ng_z: 0.0,
                 u: 0.0,
                 v: 0.0,
-                prim_id: INVALID_ID,
-                geom_id: INVALID_ID,
-                inst_id: [INVALID_ID],
-                inst_prim_id: [INVALID_ID],
+                prim_id: sys::INVALID_GEOMETRY_ID,
+                geom_id: sys::INVALID_GEOMETRY_ID,
+                instance_tail: [sys::INVALID_GEOMETRY_ID; 2 * sys::MAX_INSTANCE_LEVELS],
             },
         };
-        // SAFETY: `RayHitPadded` starts with the same `RTCRay` and an `RTCHit` prefix at the
-        // same offset (48) as `RTCRayHit`, and is large enough for the ≥4.3 layout, so Embree
-        // writes only inside `rh`. The scene is committed.
-        unsafe {
-            sys::rtcIntersect1(
-                self.scene,
-                &mut rh as *mut RayHitPadded as *mut sys::RTCRayHit,
-                ptr::null_mut(),
-            )
-        };
-        (rh.hit.geom_id != INVALID_ID).then_some(Hit {
+        // SAFETY: `rh` is laid out as `RTCRayHit` (checked in `ffi`) with room for a library
+        // built with up to `MAX_INSTANCE_LEVELS` instance levels, so Embree writes only inside
+        // it; it is exclusively borrowed; the scene is committed; null selects the defaults.
+        unsafe { sys::rtcIntersect1(self.scene, &mut rh, ptr::null_mut()) };
+        (rh.hit.geom_id != sys::INVALID_GEOMETRY_ID).then_some(Hit {
             t: rh.ray.tfar,
             triangle: rh.hit.prim_id,
             u: rh.hit.u,
@@ -454,8 +508,8 @@ impl RayScene {
     /// Embree's version as `major.minor.patch`, read from the device.
     pub fn version(&self) -> String {
         // SAFETY: `device` is valid; VERSION is a read-only property.
-        let v = unsafe { sys::rtcGetDeviceProperty(self.device, sys::RTCDeviceProperty::VERSION) };
-        format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100)
+        let v = unsafe { sys::rtcGetDeviceProperty(self.device, sys::DEVICE_PROPERTY_VERSION) };
+        version_string(v)
     }
 }
 
@@ -471,8 +525,8 @@ impl Drop for RayScene {
 }
 
 #[inline]
-fn make_ray(origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) -> sys::RTCRay {
-    sys::RTCRay {
+fn make_ray(origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) -> sys::Ray {
+    sys::Ray {
         org_x: origin.x,
         org_y: origin.y,
         org_z: origin.z,
@@ -581,7 +635,91 @@ mod tests {
     }
 
     #[test]
-    fn reports_a_version() {
-        assert!(quad_scene().version().starts_with('4'));
+    fn reports_a_supported_version() {
+        let v = quad_scene().version();
+        let mut parts = v.split('.').map(|x| x.parse::<isize>().expect("number"));
+        let (major, minor) = (parts.next().expect("major"), parts.next().expect("minor"));
+        assert!(major == 4 && minor >= 3, "{v}");
+    }
+
+    #[test]
+    fn versions_outside_4_3_to_5_are_refused_with_the_library_named() {
+        for ok in [40300, 40400, 49999] {
+            assert!(check_version(ok, "lib").is_ok(), "{ok}");
+        }
+        for bad in [40299, 40200, 30000, 50000, 0, -1] {
+            let err = check_version(bad, "/opt/e/libembree4.so.4").expect_err("refused");
+            let msg = err.to_string();
+            assert!(msg.contains("/opt/e/libembree4.so.4"), "{msg}");
+            assert!(msg.contains("EMBREE_DIR"), "{msg}");
+            assert!(msg.contains(&version_string(bad)), "{msg}");
+        }
+    }
+
+    #[test]
+    fn the_loaded_library_is_found_in_the_process_maps() {
+        let _scene = quad_scene();
+        assert!(
+            loaded_library().contains("libembree4"),
+            "{}",
+            loaded_library()
+        );
+    }
+
+    #[test]
+    fn bad_scene_data_is_an_error_before_embree_sees_it() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let bad_index = RayScene::new(&v, &[[0, 1, 3]]);
+        assert!(
+            matches!(&bad_index, Err(EmbreeError::InvalidScene(m)) if m.contains("only 3 vertices")),
+            "{:?}",
+            bad_index.err()
+        );
+        let no_vertices = RayScene::new(&[], &[[0, 0, 0]]);
+        assert!(matches!(no_vertices, Err(EmbreeError::InvalidScene(_))));
+        let nan = [Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 0.0), Vec3::Y];
+        assert!(matches!(
+            RayScene::new(&nan, &[[0, 1, 2]]),
+            Err(EmbreeError::InvalidScene(_))
+        ));
+        let inf = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, f32::INFINITY, 0.0)];
+        assert!(matches!(
+            RayScene::new(&inf, &[[0, 1, 2]]),
+            Err(EmbreeError::InvalidScene(_))
+        ));
+        // An empty scene is valid (nothing is attached) and blocks nothing.
+        let empty = RayScene::new(&[], &[]).expect("empty scene");
+        assert!(!empty.occluded(Vec3::ZERO, Vec3::Z, 0.0, 1.0));
+        assert!(empty.intersect(Vec3::ZERO, Vec3::Z, 0.0, 1.0).is_none());
+    }
+
+    #[test]
+    fn a_closest_hit_writes_only_inside_the_padded_hit() {
+        // Embree 4.4 with one instance level writes the hit up to instPrimID[0] (bytes 28..36
+        // of the hit); everything after that in the padded tail must come back untouched, and
+        // the struct has room for libraries built with up to MAX_INSTANCE_LEVELS levels.
+        assert!(std::mem::size_of::<sys::Hit>() >= 28 + 8 * sys::MAX_INSTANCE_LEVELS);
+        let s = quad_scene();
+        const CANARY: u32 = 0xDEAD_BEEF;
+        let mut rh = sys::RayHit {
+            ray: make_ray(Vec3::new(0.25, 0.75, 0.0), Vec3::Z, 0.0, 10.0),
+            hit: sys::Hit {
+                ng_x: 0.0,
+                ng_y: 0.0,
+                ng_z: 0.0,
+                u: 0.0,
+                v: 0.0,
+                prim_id: sys::INVALID_GEOMETRY_ID,
+                geom_id: sys::INVALID_GEOMETRY_ID,
+                instance_tail: [CANARY; 2 * sys::MAX_INSTANCE_LEVELS],
+            },
+        };
+        // SAFETY: as in `RayScene::intersect`.
+        unsafe { sys::rtcIntersect1(s.scene, &mut rh, ptr::null_mut()) };
+        assert_eq!(rh.hit.geom_id, 0);
+        assert_eq!(rh.hit.prim_id, 1);
+        assert!((rh.ray.tfar - 1.0).abs() < 1e-6);
+        // The first two tail words are this library's instID[0] and instPrimID[0].
+        assert!(rh.hit.instance_tail[2..].iter().all(|&w| w == CANARY));
     }
 }
