@@ -8,6 +8,7 @@ mod cli;
 mod compare;
 mod formfactors;
 mod generate;
+mod gltf;
 mod hemicube;
 mod perf;
 mod render;

@@ -214,6 +214,9 @@ pub struct BakeArgs {
     /// Write per-patch radiosity as JSON or CSV (by extension).
     #[arg(long, value_name = "FILE")]
     pub patches_out: Option<PathBuf>,
+    /// Write the baked mesh as glTF 2.0: `.glb` (binary) or `.gltf` (JSON, buffer embedded).
+    #[arg(long, value_name = "FILE.glb")]
+    pub gltf: Option<PathBuf>,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,

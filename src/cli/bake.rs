@@ -7,7 +7,10 @@ use anyhow::{bail, Context, Result};
 use glam::Vec3;
 
 use radiosity::formfactor::{FormFactorMatrix, Method, QuadratureOptions};
-use radiosity::output::{patches::write_patch_results, write_exr, write_preview_png};
+use radiosity::output::{
+    auto_exposure, patches::write_patch_results, write_exr, write_gltf, write_preview_png,
+    GltfInput,
+};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{
     self, camera_file_beside, frame_bounds, load_camera_file, Camera, RenderOptions,
@@ -178,6 +181,16 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         write_patch_results(path, &scene, &b)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    if let Some(path) = &args.gltf {
+        let input = GltfInput {
+            radiosity: &b,
+            smooth: args.shading == super::args::ShadingArg::Smooth,
+            exposure: auto_exposure(&frame.layers[0].1),
+            attributes: &attributes,
+            camera: Some(&camera),
+        };
+        write_gltf(path, &scene, &input).with_context(|| format!("writing {}", path.display()))?;
+    }
 
     println!(
         "scene        {} ({} patches, {} warnings)",
@@ -208,7 +221,10 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         camera.width, camera.height, opts.spp, opts.shading, render_seconds
     );
     println!("wrote        {}", args.out.display());
-    for p in [&args.preview, &args.patches_out].into_iter().flatten() {
+    for p in [&args.preview, &args.patches_out, &args.gltf]
+        .into_iter()
+        .flatten()
+    {
         println!("wrote        {}", p.display());
     }
     Ok(())
@@ -216,25 +232,31 @@ pub fn run(args: &BakeArgs) -> Result<()> {
 
 /// Fails before any work if an output cannot be written where asked.
 fn check_outputs(args: &BakeArgs) -> Result<()> {
-    let mut outs = vec![(&args.out, "exr")];
+    let mut outs = vec![(&args.out, &["exr"][..])];
     if let Some(p) = &args.preview {
-        outs.push((p, "png"));
+        outs.push((p, &["png"]));
     }
-    for (path, ext) in outs {
-        if path
+    if let Some(p) = &args.gltf {
+        outs.push((p, &["glb", "gltf"]));
+    }
+    for (path, exts) in outs {
+        let ext = path
             .extension()
             .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref()
-            != Some(ext)
-        {
-            bail!("{}: output must end in .{ext}", path.display());
+            .map(str::to_ascii_lowercase);
+        if !exts.iter().any(|e| ext.as_deref() == Some(*e)) {
+            bail!(
+                "{}: output must end in .{}",
+                path.display(),
+                exts.join(" or .")
+            );
         }
     }
     for path in [
         Some(&args.out),
         args.preview.as_ref(),
         args.patches_out.as_ref(),
+        args.gltf.as_ref(),
     ]
     .into_iter()
     .flatten()

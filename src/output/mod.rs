@@ -6,6 +6,7 @@
 //! interrupted run never leaves a half-written file behind.
 
 pub mod exr;
+pub mod gltf;
 pub mod json;
 pub mod patches;
 pub mod png;
@@ -18,7 +19,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub use self::exr::{
     read_exr_channel, read_exr_channel_u32, read_exr_summary, write_exr, ExrSummary,
 };
-pub use self::png::write_preview_png;
+pub use self::gltf::{write_gltf, GltfInput};
+pub use self::png::{auto_exposure, write_preview_png};
 
 /// A failure to write or read an image; every variant names the file.
 #[derive(Debug, thiserror::Error)]

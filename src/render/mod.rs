@@ -14,6 +14,7 @@ pub mod shading;
 use rayon::prelude::*;
 
 pub use camera::{camera_file_beside, frame_bounds, load_camera_file, Camera, CameraError};
+pub use shading::corner_radiance;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;

@@ -94,6 +94,21 @@ impl Shader {
     }
 }
 
+/// Radiance `B/π` at every corner of every patch (`out[patch][corner]`), as the renderer
+/// shades it: the smooth-shading corner averages if `smooth`, else each patch's own value.
+pub fn corner_radiance(scene: &Scene, b: &[[f64; 3]], smooth: bool) -> Vec<Vec<[f64; 3]>> {
+    let corners = smooth.then(|| Corners::new(scene, &[("rgb", b)]));
+    scene
+        .patches
+        .iter()
+        .enumerate()
+        .map(|(p, patch)| match &corners {
+            Some(c) if c.interpolate[p] => c.values[0][c.start[p]..c.start[p + 1]].to_vec(),
+            _ => vec![radiance(b, p); patch.vertices.len()],
+        })
+        .collect()
+}
+
 /// `B[p] / π`, black if the layer does not cover patch `p`.
 fn radiance(b: &[[f64; 3]], p: usize) -> [f64; 3] {
     debug_assert!(p < b.len(), "layer shorter than the patch list");
