@@ -401,7 +401,7 @@ fn push_view(
     bytes: &[u8],
     target: u32,
 ) -> Result<usize, String> {
-    while buffer.len() % 4 != 0 {
+    while !buffer.len().is_multiple_of(4) {
         buffer.push(0);
     }
     let offset = buffer.len();
@@ -437,11 +437,11 @@ fn min_max(data: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
 /// The binary container: header, JSON chunk (space-padded), BIN chunk (zero-padded).
 fn glb_bytes(json: &Value, buffer: &[u8]) -> Result<Vec<u8>, String> {
     let mut text = serde_json::to_vec(json).map_err(|e| e.to_string())?;
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let mut bin = buffer.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12usize
