@@ -150,9 +150,12 @@ fn area(p: &[[f32; 3]], t: [u32; 3]) -> f64 {
     0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length()
 }
 
-/// Per object: (Σ area, Σ area · B/π per channel) from the bake's `--patches-out`.
-fn per_object(results: &Value) -> BTreeMap<String, (f64, [f64; 3], Vec<[f32; 3]>)> {
-    let mut out: BTreeMap<String, (f64, [f64; 3], Vec<[f32; 3]>)> = BTreeMap::new();
+/// An object's patches in the bake's `--patches-out`: Σ area, Σ area · B/π per channel, and
+/// each patch's B/π as f32.
+type ObjectTotals = (f64, [f64; 3], Vec<[f32; 3]>);
+
+fn per_object(results: &Value) -> BTreeMap<String, ObjectTotals> {
+    let mut out: BTreeMap<String, ObjectTotals> = BTreeMap::new();
     for p in results["patches"].as_array().expect("patches") {
         let name = p["object"].as_str().expect("object").to_string();
         let a = p["area"].as_f64().expect("area");
@@ -164,8 +167,8 @@ fn per_object(results: &Value) -> BTreeMap<String, (f64, [f64; 3], Vec<[f32; 3]>
             .collect();
         let e = out.entry(name).or_default();
         e.0 += a;
-        for c in 0..3 {
-            e.1[c] += a * b[c] / std::f64::consts::PI;
+        for (sum, bc) in e.1.iter_mut().zip(&b) {
+            *sum += a * bc / std::f64::consts::PI;
         }
         e.2.push(std::array::from_fn(|c| {
             (b[c] / std::f64::consts::PI) as f32
