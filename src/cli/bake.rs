@@ -8,6 +8,7 @@ use glam::Vec3;
 
 use radiosity::formfactor::{FormFactorMatrix, Method, QuadratureOptions};
 use radiosity::output::{patches::write_patch_results, write_exr, write_preview_png};
+use radiosity::output::{scene_files, together};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{
     self, camera_file_beside, frame_bounds, load_camera_file, Camera, RenderOptions,
@@ -163,21 +164,25 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if let Some(o) = &hemicube_options {
         attributes.push(("radiosity/hemicube".to_string(), hemicube::describe(o)));
     }
-    write_exr(
-        &args.out,
-        &frame,
-        &attributes,
-        args.layers.contains(&Layer::Patch),
-    )
-    .with_context(|| format!("writing {}", args.out.display()))?;
-    if let Some(png) = &args.preview {
-        write_preview_png(png, &frame, f32::NAN)
-            .with_context(|| format!("writing {}", png.display()))?;
-    }
-    if let Some(path) = &args.patches_out {
-        write_patch_results(path, &scene, &b)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
+    // EXR, preview and patch results appear together or not at all.
+    together(|| -> Result<()> {
+        write_exr(
+            &args.out,
+            &frame,
+            &attributes,
+            args.layers.contains(&Layer::Patch),
+        )
+        .with_context(|| format!("writing {}", args.out.display()))?;
+        if let Some(png) = &args.preview {
+            write_preview_png(png, &frame, f32::NAN)
+                .with_context(|| format!("writing {}", png.display()))?;
+        }
+        if let Some(path) = &args.patches_out {
+            write_patch_results(path, &scene, &b)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        Ok(())
+    })?;
 
     println!(
         "scene        {} ({} patches, {} warnings)",
@@ -260,6 +265,16 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
             bail!("{}: --patches-out must end in .json or .csv", p.display());
         }
     }
+    let outputs: Vec<_> = [
+        Some(&args.out),
+        args.preview.as_ref(),
+        args.patches_out.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    .cloned()
+    .collect();
+    radiosity::output::check_outputs(&scene_files(&args.scene.scene), &outputs)?;
     Ok(())
 }
 

@@ -7,7 +7,6 @@
 //! `summary.json`, `radiosity-error.exr` (main layer `|B_h − B_mc|/π` per channel, layers
 //! `relative`, `monte_carlo`, `hemicube`) and `radiosity-error.png` (the main layer).
 
-use std::fs;
 use std::io::{self, Write};
 use std::path::Path;
 use std::time::Instant;
@@ -22,7 +21,10 @@ use radiosity::compare::{
 use radiosity::formfactor::{
     build_estimator, compute, samples_per_pair, EstimatorSettings, FormFactorMatrix, Method,
 };
-use radiosity::output::{write_atomically, write_exr, write_preview_png};
+use radiosity::output::{
+    check_outputs, create_out_dir, scene_files, together, write_atomically, write_exr,
+    write_preview_png, OutDir,
+};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions, Shading};
 use radiosity::scene::Scene;
@@ -58,7 +60,9 @@ struct Summary {
 
 pub fn run(args: &CompareArgs) -> Result<()> {
     let options = hemicube::options(&args.hemicube, args.seed)?;
-    prepare_out_dir(&args.out)?;
+    let files = OUT_FILES.map(|f| args.out.join(f));
+    check_outputs(&scene_files(&args.scene.scene), &files)?;
+    let out_dir = prepare_out_dir(&args.out)?;
     let scene = load_scene(&args.scene)?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
@@ -113,18 +117,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let frame = render::render(&scene, &tracer, &camera, &opts, &refs);
     let render_seconds = started.elapsed().as_secs_f64();
 
-    let csv = args.out.join("entries.csv");
-    write_atomically(&csv, |w| write_entries_csv(w, &pairs))
-        .map_err(|e: io::Error| e)
-        .with_context(|| format!("writing {}", csv.display()))?;
-    let json = args.out.join("summary.json");
-    write_atomically(&json, |w| {
-        serde_json::to_writer_pretty(&mut *w, &summary).map_err(io::Error::other)?;
-        w.write_all(b"\n")
-    })
-    .map_err(|e: io::Error| e)
-    .with_context(|| format!("writing {}", json.display()))?;
-    let exr = args.out.join("radiosity-error.exr");
+    let [csv, json, exr, png] = &files;
     let attributes = vec![
         ("radiosity/scene".to_string(), scene.name.clone()),
         ("radiosity/compare".to_string(), describe_main_layer()),
@@ -134,18 +127,39 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         ),
         ("radiosity/samples".to_string(), args.samples.to_string()),
     ];
-    write_exr(&exr, &frame, &attributes, false)
-        .with_context(|| format!("writing {}", exr.display()))?;
-    let png = args.out.join("radiosity-error.png");
-    write_preview_png(&png, &frame, f32::NAN)
-        .with_context(|| format!("writing {}", png.display()))?;
+    // The four files appear together or not at all.
+    together(|| -> Result<()> {
+        write_atomically(csv, |w| write_entries_csv(w, &pairs))
+            .map_err(|e: io::Error| e)
+            .with_context(|| format!("writing {}", csv.display()))?;
+        write_atomically(json, |w| {
+            serde_json::to_writer_pretty(&mut *w, &summary).map_err(io::Error::other)?;
+            w.write_all(b"\n")
+        })
+        .map_err(|e: io::Error| e)
+        .with_context(|| format!("writing {}", json.display()))?;
+        write_exr(exr, &frame, &attributes, false)
+            .with_context(|| format!("writing {}", exr.display()))?;
+        write_preview_png(png, &frame, f32::NAN)
+            .with_context(|| format!("writing {}", png.display()))?;
+        Ok(())
+    })?;
+    out_dir.keep();
 
     print_summary(&summary, render_seconds);
-    for p in [&csv, &json, &exr, &png] {
+    for p in &files {
         println!("wrote        {}", p.display());
     }
     Ok(())
 }
+
+/// The files `compare` writes into `--out`.
+const OUT_FILES: [&str; 4] = [
+    "entries.csv",
+    "summary.json",
+    "radiosity-error.exr",
+    "radiosity-error.png",
+];
 
 fn describe_main_layer() -> String {
     "main layer |B_hemicube - B_mc| / pi per channel; layers relative (|dB|/B_mc), \
@@ -153,12 +167,12 @@ fn describe_main_layer() -> String {
         .to_string()
 }
 
-/// Creates `dir` if needed; fails if it is a file.
-fn prepare_out_dir(dir: &Path) -> Result<()> {
+/// Creates `dir` if needed (removed again if the command fails); fails if it is a file.
+fn prepare_out_dir(dir: &Path) -> Result<OutDir> {
     if dir.exists() && !dir.is_dir() {
         bail!("{}: --out must be a directory", dir.display());
     }
-    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
+    Ok(create_out_dir(dir)?)
 }
 
 /// Radiosity of every patch with Gauss–Seidel, to 1e-9 of the largest emitted radiosity.

@@ -35,6 +35,8 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
 }
 
 pub fn run(args: &FormFactorArgs) -> Result<()> {
+    let inputs = radiosity::output::scene_files(&args.scene.scene);
+    radiosity::output::check_outputs(&inputs, args.json.as_slice())?;
     let est = &args.estimator;
     let hemicube_options = match est.method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
@@ -84,8 +86,10 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
             samples,
             seed: est.seed,
         };
-        write_form_factors(path, &run, &scene, matrix, stats)
-            .with_context(|| format!("writing {}", path.display()))?;
+        radiosity::output::together(|| {
+            write_form_factors(path, &run, &scene, matrix, stats)
+                .with_context(|| format!("writing {}", path.display()))
+        })?;
         println!("wrote        {}", path.display());
     }
     Ok(())

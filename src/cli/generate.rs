@@ -10,6 +10,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("obj") {
         bail!("{}: output must end in .obj", args.out.display());
     }
+    radiosity::output::check_outputs(&[], &[args.out.clone(), args.out.with_extension("mtl")])?;
     let kind = match args.kind {
         GenerateKind::City => SceneKind::City,
         GenerateKind::RoomClutter => SceneKind::RoomClutter,

@@ -13,7 +13,7 @@ mod progress;
 mod report;
 mod stress;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Parser;
 
 use args::{Cli, Command};
@@ -21,6 +21,8 @@ use args::{Cli, Command};
 /// Parses the command line and runs the chosen subcommand.
 pub fn run() -> Result<()> {
     let cli = Cli::parse();
+    radiosity::output::remove_temporaries_on_signals()
+        .context("installing the SIGINT/SIGTERM handler")?;
     match cli.command {
         Command::Formfactors(a) => formfactors::run(&a),
         Command::Bake(a) => bake::run(&a),

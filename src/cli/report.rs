@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::{bail, Result};
 
+use radiosity::output::{check_outputs, create_out_dir, scene_files, OutDir};
 use radiosity::report::{self, ReportOptions};
 
 use super::args::ReportArgs;
@@ -17,7 +18,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         fallback_dir: args.out.clone(),
     };
     options.validate()?;
-    check_out_dir(&args.out)?;
+    check_outputs(
+        &scene_files(&args.scene.scene),
+        &report::output_files(&args.out),
+    )?;
+    let out_dir = check_out_dir(&args.out)?;
     let quiet = args.quiet;
     let rep = report::run(&args.scene.scene, &options, &mut |line| {
         if !quiet {
@@ -31,23 +36,26 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     for path in report::write(&rep, &args.out, &command)? {
         println!("wrote        {}", path.display());
     }
+    out_dir.keep();
     Ok(())
 }
 
-/// Fails early (before any work) if `dir` is a file or cannot be created and written.
-fn check_out_dir(dir: &Path) -> Result<()> {
+/// Fails early (before any work) if `dir` is a file or cannot be created and written; the
+/// directories it creates are removed again unless the report succeeds.
+fn check_out_dir(dir: &Path) -> Result<OutDir> {
     if dir.exists() && !dir.is_dir() {
         bail!("{}: --out must be a directory", dir.display());
     }
-    if let Err(e) = std::fs::create_dir_all(dir) {
-        bail!("cannot create --out directory {}: {e}", dir.display());
-    }
+    let made = match create_out_dir(dir) {
+        Ok(made) => made,
+        Err(e) => bail!("cannot create --out directory {}: {e}", dir.display()),
+    };
     let probe = dir.join(".radiosity-write-test");
     if let Err(e) = std::fs::write(&probe, b"") {
         bail!("--out directory {} is not writable: {e}", dir.display());
     }
     let _ = std::fs::remove_file(&probe);
-    Ok(())
+    Ok(made)
 }
 
 /// The command as typed, program name shortened to `radiosity`.

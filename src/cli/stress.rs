@@ -18,6 +18,12 @@ pub fn run(args: &StressArgs) -> Result<()> {
             bail!("--out {}: not a directory", dir.display());
         }
     }
+    let files = args
+        .out
+        .iter()
+        .flat_map(|d| ["stress.csv", "stress.md"].map(|f| d.join(f)))
+        .collect::<Vec<_>>();
+    radiosity::output::check_outputs(&[], &files)?;
     let rows = run_suite(SAMPLES, 0).context("running the stress suite")?;
     println!(
         "{:<34} {:<11} {:>16} {:>16} {:>10} {:>8}  pass  note",
@@ -37,13 +43,19 @@ pub fn run(args: &StressArgs) -> Result<()> {
         );
     }
     if let Some(dir) = &args.out {
-        for (name, text) in [("stress.csv", csv(&rows)), ("stress.md", markdown(&rows))] {
-            let path = dir.join(name);
-            write_atomically::<_, std::io::Error, std::io::Error>(&path, |w| {
-                w.write_all(text.as_bytes())
-            })
-            .with_context(|| format!("writing {}", path.display()))?;
-            println!("wrote        {}", path.display());
+        let texts = [("stress.csv", csv(&rows)), ("stress.md", markdown(&rows))];
+        radiosity::output::together(|| -> Result<()> {
+            for (name, text) in &texts {
+                let path = dir.join(name);
+                write_atomically::<_, std::io::Error, std::io::Error>(&path, |w| {
+                    w.write_all(text.as_bytes())
+                })
+                .with_context(|| format!("writing {}", path.display()))?;
+            }
+            Ok(())
+        })?;
+        for (name, _) in &texts {
+            println!("wrote        {}", dir.join(name).display());
         }
     }
     let failed = rows.iter().filter(|r| !r.pass).count();

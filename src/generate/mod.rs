@@ -108,8 +108,13 @@ impl Generated {
         self.objects.iter().map(|o| o.faces.len()).sum()
     }
 
-    /// Writes `path` (OBJ) and its MTL beside it (`path` with extension `mtl`), atomically.
+    /// Writes `path` (OBJ) and its MTL beside it (`path` with extension `mtl`), atomically
+    /// and together: both appear or neither.
     pub fn write_obj(&self, path: &Path, header: &str) -> Result<(), OutputError> {
+        crate::output::together(|| self.write_obj_and_mtl(path, header))
+    }
+
+    fn write_obj_and_mtl(&self, path: &Path, header: &str) -> Result<(), OutputError> {
         let mtl_path = path.with_extension("mtl");
         let mtl_name = mtl_path
             .file_name()

@@ -1,24 +1,39 @@
 //! Output: what the engine writes (EXR images, PNG previews, JSON form factors, per-patch
-//! results), always atomically.
+//! results), never over an input and never half-written.
 //!
-//! Every writer goes through [`write_atomically`]: the bytes go to a hidden temporary file
-//! in the target's directory, which is synced, then renamed over the target, so an
-//! interrupted run never leaves a half-written file behind.
+//! - [`check_outputs`] ([`guard`]), called by every command before any work, refuses an
+//!   output that resolves to one of the inputs (the scene's OBJ, MTLs, camera and reference
+//!   files) or to another output.
+//! - Every writer goes through [`write_atomically`]: the bytes go to a hidden, locked
+//!   temporary beside the target ([`temp`]), which is synced, then renamed over the target,
+//!   so an interrupted run never leaves a half-written file behind; SIGINT/SIGTERM remove the
+//!   temporaries ([`remove_temporaries_on_signals`]) and a later run removes stale ones.
+//! - Inside [`together`] ([`set`]) the renames wait until every file of the set is written:
+//!   a command's outputs appear together or not at all.
+//! - [`create_out_dir`] ([`dirs`]) makes an output directory that is removed again if the
+//!   command fails before writing into it.
 
+pub mod dirs;
 pub mod exr;
+pub mod guard;
 pub mod json;
 pub mod patches;
 pub mod png;
+pub mod set;
+pub mod temp;
 
-use std::fs::{self, File, OpenOptions};
+use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
+pub use self::dirs::{create_out_dir, OutDir};
 pub use self::exr::{
     read_exr_channel, read_exr_channel_u32, read_exr_summary, write_exr, ExrSummary,
 };
+pub use self::guard::{check_outputs, resolve, scene_files};
 pub use self::png::write_preview_png;
+pub use self::set::together;
+pub use self::temp::{remove_stale, remove_temporaries_on_signals};
 
 /// A failure to write or read an image; every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -46,6 +61,20 @@ pub enum OutputError {
         name: String,
         reason: String,
     },
+    #[error("{output} would overwrite the input {input} (both are {resolved}): choose another output name")]
+    Clobber {
+        output: PathBuf,
+        input: PathBuf,
+        resolved: PathBuf,
+    },
+    #[error("outputs {first} and {second} are the same file ({resolved}): give each its own name")]
+    SameOutput {
+        first: PathBuf,
+        second: PathBuf,
+        resolved: PathBuf,
+    },
+    #[error("{path}: output directory: {reason}")]
+    Directory { path: PathBuf, reason: String },
     #[error("{path} has no channel `{name}` (channels: {available})")]
     MissingChannel {
         path: PathBuf,
@@ -53,9 +82,6 @@ pub enum OutputError {
         available: String,
     },
 }
-
-/// Distinguishes temporary files of concurrent writes from one process.
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// An error [`write_atomically`] can return, built from a failure on `path`: an I/O error
 /// (opening, syncing, renaming) or the error `E` of the writer closure.
@@ -87,9 +113,10 @@ impl AtomicWriteError<OutputError> for OutputError {
     }
 }
 
-/// Writes `path` atomically: `write` fills a buffered temporary file
-/// `.<name>.tmp.<pid>.<n>` in the same directory, which is then flushed, synced and renamed
-/// over `path`. On any error the temporary file is removed and `path` is left untouched.
+/// Writes `path` atomically: `write` fills a buffered, locked temporary
+/// `.<name>.radiosity-tmp-<pid>-<n>` in the same directory ([`temp`]), which is then flushed,
+/// synced and renamed over `path` (inside [`together`], renamed with the rest of the set). On
+/// any error the temporary file is removed and `path` is left untouched.
 ///
 /// The closure may fail with `io::Error` or [`OutputError`]; the result type `R` is
 /// `io::Error` or [`OutputError`] (chosen by the caller's return type).
@@ -99,12 +126,36 @@ where
     R: AtomicWriteError<E> + AtomicWriteError<io::Error>,
 {
     let io_err = |e: io::Error| <R as AtomicWriteError<io::Error>>::from_write(path, e);
-    let (temp, file) = create_temp(path).map_err(io_err)?;
-    let result = fill(file, write, path).and_then(|()| fs::rename(&temp, path).map_err(io_err));
-    if result.is_err() {
-        let _ = fs::remove_file(&temp);
+    let temp = temp::create(path).map_err(io_err)?;
+    let file = match temp.file.try_clone() {
+        Ok(f) => f,
+        Err(e) => {
+            temp.discard();
+            return Err(io_err(e));
+        }
+    };
+    if let Err(e) = fill(file, write, path) {
+        temp.discard();
+        return Err(e);
     }
-    result
+    let Some(temp) = set::stage(temp, path) else {
+        return Ok(());
+    };
+    let renamed = {
+        let mut reg = temp::registry();
+        let renamed = fs::rename(&temp.path, path);
+        if renamed.is_ok() {
+            reg.forget(&temp.path);
+        }
+        renamed
+    };
+    match renamed {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            temp.discard();
+            Err(io_err(e))
+        }
+    }
 }
 
 /// Writes, flushes and syncs the temporary file.
@@ -119,23 +170,6 @@ where
     out.flush().map_err(io_err)?;
     let file = out.into_inner().map_err(|e| io_err(e.into_error()))?;
     file.sync_all().map_err(io_err)
-}
-
-/// Creates a new `dir/.<name>.tmp.<pid>.<n>` for `dir/<name>` (never an existing file).
-fn create_temp(path: &Path) -> io::Result<(PathBuf, File)> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"))?;
-    let name = name.to_string_lossy();
-    let mut attempts = 0;
-    loop {
-        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-        let temp = path.with_file_name(format!(".{name}.tmp.{}.{n}", std::process::id()));
-        match OpenOptions::new().write(true).create_new(true).open(&temp) {
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && attempts < 16 => attempts += 1,
-            other => return other.map(|f| (temp, f)),
-        }
-    }
 }
 
 /// Checks that every layer and the patch-id buffer hold `width × height` pixels.

@@ -48,6 +48,8 @@ pub enum ReportError {
     BadReference { path: PathBuf, reason: String },
     #[error("writing {path}: {reason}")]
     Write { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
 }
 
 /// Settings of a report.
@@ -125,12 +127,29 @@ pub fn run(
     })
 }
 
+/// The files [`write`] makes in `dir`: the CSVs, `report.md` and every plot as SVG and PNG.
+pub fn output_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = ["runs.csv", "solver-history.csv", "report.md"]
+        .iter()
+        .map(|f| dir.join(f))
+        .collect();
+    for chart in plot::CHART_FILES {
+        files.extend(["svg", "png"].map(|ext| dir.join(format!("{chart}.{ext}"))));
+    }
+    files
+}
+
 /// Writes `runs.csv`, `solver-history.csv`, `report.md` and the plots into `dir` (created if
-/// missing); `command` is the command line recorded at the top of `report.md`.
+/// missing), all together or none; `command` is the command line recorded at the top of
+/// `report.md`.
 ///
 /// # Errors
 /// `dir` is a file or cannot be created; a file cannot be written.
 pub fn write(report: &Report, dir: &Path, command: &str) -> Result<Vec<PathBuf>, ReportError> {
+    crate::output::together(|| write_files(report, dir, command))
+}
+
+fn write_files(report: &Report, dir: &Path, command: &str) -> Result<Vec<PathBuf>, ReportError> {
     let err = |path: &Path, reason: String| ReportError::Write {
         path: path.to_path_buf(),
         reason,

@@ -34,6 +34,15 @@ pub struct Chart {
     pub series: Vec<Series>,
 }
 
+/// The file stem of every chart of [`charts`] (each written as SVG and PNG).
+pub const CHART_FILES: [&str; 5] = [
+    "error-vs-time",
+    "hemicube-vs-resolution",
+    "solver-residual-vs-iteration",
+    "solver-residual-vs-seconds",
+    "calibration",
+];
+
 /// Draws every plot of `report` into `dir`; returns the files written.
 ///
 /// # Errors
@@ -107,7 +116,7 @@ pub fn charts(report: &Report) -> Vec<Chart> {
     let scene = &report.scene;
     vec![
         Chart {
-            file: "error-vs-time",
+            file: CHART_FILES[0],
             title: format!("RMS error of F vs time: {scene}"),
             x_label: "seconds (form factor pass)",
             y_label: "RMS |dF|",
@@ -116,7 +125,7 @@ pub fn charts(report: &Report) -> Vec<Chart> {
             series: time,
         },
         Chart {
-            file: "hemicube-vs-resolution",
+            file: CHART_FILES[1],
             title: format!("Hemicube RMS error vs resolution: {scene}"),
             x_label: "resolution R",
             y_label: "RMS |dF|",
@@ -125,7 +134,7 @@ pub fn charts(report: &Report) -> Vec<Chart> {
             series: hemi,
         },
         Chart {
-            file: "solver-residual-vs-iteration",
+            file: CHART_FILES[2],
             title: format!("Solver residual vs iteration: {scene}"),
             x_label: "iteration",
             y_label: "true residual (channel 0)",
@@ -134,7 +143,7 @@ pub fn charts(report: &Report) -> Vec<Chart> {
             series: solver(&|r| r.iteration as f64),
         },
         Chart {
-            file: "solver-residual-vs-seconds",
+            file: CHART_FILES[3],
             title: format!("Solver residual vs seconds: {scene}"),
             x_label: "seconds",
             y_label: "true residual (channel 0)",
@@ -143,7 +152,7 @@ pub fn charts(report: &Report) -> Vec<Chart> {
             series: solver(&|r| r.seconds),
         },
         Chart {
-            file: "calibration",
+            file: CHART_FILES[4],
             title: format!("Reported vs true error: {scene}"),
             x_label: "reported RMS error bar",
             y_label: "true RMS error",
