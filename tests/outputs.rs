@@ -208,7 +208,7 @@ fn slow_bake(dir: &Path) -> Command {
     cmd.args(["bake", s(&scene), "--out", s(&dir.join("box.exr"))])
         .args(["--preview", s(&dir.join("box.png"))])
         .args(["--patches-out", s(&dir.join("box.json"))])
-        .args(["--patch-size", "0.1", "--samples", "16", "--spp", "1"])
+        .args(["--patch-size", "0.25", "--samples", "16", "--spp", "1"])
         .args(["--width", "1024", "--height", "1024"])
         .args(["--layers", "bounces,stderr", "--bounces", "8", "--quiet"])
         .stdout(Stdio::null())
