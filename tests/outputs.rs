@@ -233,11 +233,16 @@ fn send(signal: &str, pid: u32) {
     assert!(ok.success(), "kill -{signal} {pid}");
 }
 
-/// Starts the slow bake, waits for `ready` (checked every millisecond), sends `signal`, and
-/// checks: the exit status is 128 + the signal, no temporary is left, and the three outputs
-/// are all there or none.
+const SET: [&str; 3] = ["box.exr", "box.png", "box.json"];
+
+/// Starts the slow bake over the outputs of an earlier run, waits for `ready` (checked every
+/// millisecond), sends `signal`, and checks: the exit status is 128 + the signal, no temporary
+/// is left, and the three outputs are all the earlier ones or all new ones.
 fn interrupt(signal: &str, status: i32, ready: impl Fn(&Path) -> bool) {
     let dir = tempfile::tempdir().expect("tempdir");
+    for name in SET {
+        fs::write(dir.path().join(name), "earlier run").expect("earlier output");
+    }
     let mut child = slow_bake(dir.path()).spawn().expect("spawn");
     let started = Instant::now();
     while !ready(dir.path()) {
@@ -257,24 +262,27 @@ fn interrupt(signal: &str, status: i32, ready: impl Fn(&Path) -> bool) {
         "{err}"
     );
     assert_eq!(temporaries(dir.path()), Vec::<String>::new(), "{err}");
-    let present: Vec<bool> = ["box.exr", "box.png", "box.json"]
+    let earlier: Vec<bool> = SET
         .iter()
-        .map(|n| dir.path().join(n).exists())
+        .map(|n| fs::read(dir.path().join(n)).expect("still there") == b"earlier run")
         .collect();
     assert!(
-        present.iter().all(|&p| p) || present.iter().all(|&p| !p),
-        "a partial set: {present:?}"
+        earlier.iter().all(|&e| e) || earlier.iter().all(|&e| !e),
+        "a mixed set (true: the earlier file): {earlier:?}"
     );
 }
 
 #[test]
 fn sigint_while_writing_leaves_no_temporary_and_no_partial_set() {
-    // The first temporary appears when the EXR starts to be written.
-    interrupt("INT", 130, |d| !temporaries(d).is_empty());
+    // The preview's temporary appears once the EXR is written: with the EXR renamed at once,
+    // this signal would leave a new EXR beside the earlier preview and patch file.
+    interrupt("INT", 130, |d| {
+        temporaries(d).iter().any(|t| t.starts_with(".box.png."))
+    });
 }
 
 #[test]
-fn sigterm_mid_run_leaves_nothing() {
+fn sigterm_mid_run_leaves_the_earlier_outputs() {
     let started = Instant::now();
     interrupt("TERM", 143, |_| {
         started.elapsed() > Duration::from_millis(300)
