@@ -46,10 +46,7 @@ fn check_out_dir(dir: &Path) -> Result<OutDir> {
     if dir.exists() && !dir.is_dir() {
         bail!("{}: --out must be a directory", dir.display());
     }
-    let made = match create_out_dir(dir) {
-        Ok(made) => made,
-        Err(e) => bail!("cannot create --out directory {}: {e}", dir.display()),
-    };
+    let made = create_out_dir(dir)?;
     let probe = dir.join(".radiosity-write-test");
     if let Err(e) = std::fs::write(&probe, b"") {
         bail!("--out directory {} is not writable: {e}", dir.display());

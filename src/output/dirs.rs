@@ -28,7 +28,7 @@ pub fn create_out_dir(dir: &Path) -> Result<OutDir, OutputError> {
         reason,
     };
     if dir.exists() && !dir.is_dir() {
-        return Err(fail(dir, "exists and is not a directory".into()));
+        return Err(fail(dir, "it exists and is not a directory".into()));
     }
     let mut missing: Vec<&Path> = dir
         .ancestors()
@@ -47,7 +47,7 @@ pub fn create_out_dir(dir: &Path) -> Result<OutDir, OutputError> {
                 out.created.push(d.to_path_buf());
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && d.is_dir() => {}
-            Err(e) => return Err(fail(d, format!("cannot create it: {e}"))),
+            Err(e) => return Err(fail(d, e.to_string())),
         }
     }
     Ok(out)

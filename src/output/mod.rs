@@ -73,7 +73,7 @@ pub enum OutputError {
         second: PathBuf,
         resolved: PathBuf,
     },
-    #[error("{path}: output directory: {reason}")]
+    #[error("cannot create the output directory {path}: {reason}")]
     Directory { path: PathBuf, reason: String },
     #[error("{path} has no channel `{name}` (channels: {available})")]
     MissingChannel {

@@ -112,31 +112,35 @@ fn commit(staged: Vec<Staged>) -> Result<(), OutputError> {
             }
         }
     }
-    let failure = {
-        let mut reg = temp::registry();
-        let mut failure = None;
-        for (k, s) in staged.iter().enumerate() {
-            if let Err(source) = fs::rename(&s.temp.path, &s.target) {
-                undo(&staged[..k], &backups[..k]);
-                failure = Some(OutputError::Io {
-                    path: s.target.clone(),
-                    source,
-                });
-                break;
-            }
-            reg.forget(&s.temp.path);
-        }
-        failure
-    };
-    for s in staged.iter().filter(|_| failure.is_some()) {
-        let _ = fs::remove_file(&s.temp.path);
-        temp::registry().forget(&s.temp.path);
-    }
+    let renamed = rename_all(&staged, &backups);
     backups.into_iter().flatten().for_each(Temp::discard);
-    if let Some(e) = failure {
-        return Err(e);
+    match renamed {
+        Ok(()) => {
+            sync_dirs(&staged);
+            Ok(())
+        }
+        Err(e) => {
+            // The temporaries not renamed (those renamed are gone already).
+            staged.into_iter().for_each(|s| s.temp.discard());
+            Err(e)
+        }
     }
-    sync_dirs(&staged);
+}
+
+/// The final step: every rename, under the registry lock (signal cleanup waits for it); on a
+/// failure, the renames before it are undone.
+fn rename_all(staged: &[Staged], backups: &[Option<Temp>]) -> Result<(), OutputError> {
+    let mut reg = temp::registry();
+    for (k, s) in staged.iter().enumerate() {
+        if let Err(source) = fs::rename(&s.temp.path, &s.target) {
+            undo(&staged[..k], &backups[..k]);
+            return Err(OutputError::Io {
+                path: s.target.clone(),
+                source,
+            });
+        }
+        reg.forget(&s.temp.path);
+    }
     Ok(())
 }
 
