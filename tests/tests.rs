@@ -10,6 +10,7 @@ mod formfactors;
 mod generate;
 mod gltf;
 mod hemicube;
+mod outputs;
 mod perf;
 mod render;
 mod report;

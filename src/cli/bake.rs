@@ -8,8 +8,8 @@ use glam::Vec3;
 
 use radiosity::formfactor::{FormFactorMatrix, Method, QuadratureOptions};
 use radiosity::output::{
-    auto_exposure, patches::write_patch_results, write_exr, write_gltf, write_preview_png,
-    GltfInput,
+    auto_exposure, patches::write_patch_results, scene_files, together, write_exr, write_gltf,
+    write_preview_png, GltfInput,
 };
 use radiosity::raytrace::Tracer;
 use radiosity::render::{
@@ -166,31 +166,36 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if let Some(o) = &hemicube_options {
         attributes.push(("radiosity/hemicube".to_string(), hemicube::describe(o)));
     }
-    write_exr(
-        &args.out,
-        &frame,
-        &attributes,
-        args.layers.contains(&Layer::Patch),
-    )
-    .with_context(|| format!("writing {}", args.out.display()))?;
-    if let Some(png) = &args.preview {
-        write_preview_png(png, &frame, f32::NAN)
-            .with_context(|| format!("writing {}", png.display()))?;
-    }
-    if let Some(path) = &args.patches_out {
-        write_patch_results(path, &scene, &b)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    if let Some(path) = &args.gltf {
-        let input = GltfInput {
-            radiosity: &b,
-            smooth: args.shading == super::args::ShadingArg::Smooth,
-            exposure: auto_exposure(&frame.layers[0].1),
-            attributes: &attributes,
-            camera: Some(&camera),
-        };
-        write_gltf(path, &scene, &input).with_context(|| format!("writing {}", path.display()))?;
-    }
+    // EXR, preview, patch results and glTF appear together or not at all.
+    together(|| -> Result<()> {
+        write_exr(
+            &args.out,
+            &frame,
+            &attributes,
+            args.layers.contains(&Layer::Patch),
+        )
+        .with_context(|| format!("writing {}", args.out.display()))?;
+        if let Some(png) = &args.preview {
+            write_preview_png(png, &frame, f32::NAN)
+                .with_context(|| format!("writing {}", png.display()))?;
+        }
+        if let Some(path) = &args.patches_out {
+            write_patch_results(path, &scene, &b)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if let Some(path) = &args.gltf {
+            let input = GltfInput {
+                radiosity: &b,
+                smooth: args.shading == super::args::ShadingArg::Smooth,
+                exposure: auto_exposure(&frame.layers[0].1),
+                attributes: &attributes,
+                camera: Some(&camera),
+            };
+            write_gltf(path, &scene, &input)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        Ok(())
+    })?;
 
     println!(
         "scene        {} ({} patches, {} warnings)",
@@ -282,6 +287,17 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
             bail!("{}: --patches-out must end in .json or .csv", p.display());
         }
     }
+    let outputs: Vec<_> = [
+        Some(&args.out),
+        args.preview.as_ref(),
+        args.patches_out.as_ref(),
+        args.gltf.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    .cloned()
+    .collect();
+    radiosity::output::check_outputs(&scene_files(&args.scene.scene), &outputs)?;
     Ok(())
 }
 
