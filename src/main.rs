@@ -8,7 +8,13 @@ fn main() -> ExitCode {
     match cli::run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // A reader that stopped reading (`| head`) asked for no more: fail quietly.
+            let closed = e
+                .downcast_ref::<std::io::Error>()
+                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe);
+            if !closed {
+                eprintln!("error: {e:#}");
+            }
             ExitCode::FAILURE
         }
     }

@@ -119,28 +119,30 @@ pub fn settings(
 pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
     let s = &pass.stats;
     if !s.embree_scene {
-        println!("embree       no scene built: no pair that passes culling can be occluded");
+        say!("embree       no scene built: no pair that passes culling can be occluded");
     }
-    println!(
+    say!(
         "shafts       {} unoccluded pairs solved without rays",
         s.unoccluded_without_rays
     );
     if s.area_sampled > 0 {
-        println!(
+        say!(
             "             {} pairs with geometry in the shaft, far apart for their size: area sampling",
             s.area_sampled
         );
     }
     if s.assumed_unoccluded > 0 {
-        println!(
+        say!(
             "warning      {} pairs have geometry in their shaft but were treated as unoccluded (analytic): use --method auto",
             s.assumed_unoccluded
         );
     }
     if let Some(t) = acc.target_error {
-        println!(
+        say!(
             "target       {t}: met by {} of {} pairs refined, largest error bar left {:.3e}",
-            s.target_met, s.target_pairs, s.largest_stderr_left
+            s.target_met,
+            s.target_pairs,
+            s.largest_stderr_left
         );
     }
     if let Some(r) = pass.reciprocity_sigmas {
@@ -149,10 +151,10 @@ pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
         } else {
             ""
         };
-        println!("reciprocity  largest violation {r:.2} error bars{note}");
+        say!("reciprocity  largest violation {r:.2} error bars{note}");
     }
     if let Some(c) = closure(&pass.matrix) {
-        println!(
+        say!(
             "closure      row sums in [{:.6}, {:.6}]; if the scene is closed, farthest from 1: row {} at {:.2} error bars",
             c.min_sum, c.max_sum, c.worst_row, c.worst_sigmas
         );

@@ -46,6 +46,14 @@ pub struct SceneArgs {
     /// Split faces until no patch edge is longer than this (scene units).
     #[arg(long, value_name = "L")]
     pub patch_size: Option<f32>,
+    /// Refuse a form factor pass over more patches than this (its time and memory grow as
+    /// the square of the patch count).
+    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    pub max_patches: u64,
+    /// Refuse a form factor pass whose matrix may need more memory than this (e.g. 8G;
+    /// default: half the physical memory).
+    #[arg(long, value_name = "BYTES", value_parser = super::limits::parse_bytes)]
+    pub max_memory: Option<u64>,
 }
 
 /// How form factors are estimated.

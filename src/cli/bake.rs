@@ -31,8 +31,12 @@ const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
     contour: true,
 };
 
+/// Most bounce layers `--layers bounces` may add (each is a full image per sample).
+const MAX_BOUNCE_LAYERS: usize = 64;
+
 pub fn run(args: &BakeArgs) -> Result<()> {
     check_outputs(args)?;
+    check_settings(args)?;
     let est = &args.estimator;
     let hemicube_options = match est.method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
@@ -179,7 +183,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
 
-    println!(
+    say!(
         "scene        {} ({} patches, {} warnings)",
         scene.name,
         scene.patches.len(),
@@ -189,7 +193,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         Some(o) => hemicube::describe(o),
         None => format!("{} samples/pair", est.samples),
     };
-    println!(
+    say!(
         "form factors {} ({detail}): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
         est.method,
         ff_stats.seconds,
@@ -198,18 +202,22 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.nonzero,
         ff_stats.culled
     );
-    println!(
+    say!(
         "             {} unoccluded pairs solved without rays, {} far pairs by area sampling, {} rows skipped (black)",
         ff_stats.unoccluded_without_rays, ff_stats.area_sampled, ff_stats.rows_skipped
     );
     print_solve(args, &solution, solve_seconds);
-    println!(
+    say!(
         "render       {}x{}, {} spp, {:?} shading: {:.2} s",
-        camera.width, camera.height, opts.spp, opts.shading, render_seconds
+        camera.width,
+        camera.height,
+        opts.spp,
+        opts.shading,
+        render_seconds
     );
-    println!("wrote        {}", args.out.display());
+    say!("wrote        {}", args.out.display());
     for p in [&args.preview, &args.patches_out].into_iter().flatten() {
-        println!("wrote        {}", p.display());
+        say!("wrote        {}", p.display());
     }
     Ok(())
 }
@@ -243,12 +251,23 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
+        if dir.exists() && !dir.is_dir() {
+            bail!("{}: {} is not a directory", path.display(), dir.display());
+        }
         if !dir.is_dir() {
             bail!(
                 "{}: directory {} does not exist",
                 path.display(),
                 dir.display()
             );
+        }
+        // Found now, not after the form factors, solve and render.
+        let probe = dir.join(format!(".radiosity-write-test-{}", std::process::id()));
+        match std::fs::File::create_new(&probe) {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => bail!("{}: cannot write in {}: {e}", path.display(), dir.display()),
         }
         if path.is_dir() {
             bail!("{}: is a directory", path.display());
@@ -263,9 +282,52 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
     Ok(())
 }
 
+/// Fails before any work on a solver or layer setting that cannot give a meaningful image.
+fn check_settings(args: &BakeArgs) -> Result<()> {
+    if !(args.tol.is_finite() && args.tol > 0.0) {
+        bail!(
+            "--tol must be a positive finite fraction (such as 1e-7), got {}",
+            args.tol
+        );
+    }
+    if args.tol >= 1.0 {
+        bail!(
+            "--tol {} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)",
+            args.tol
+        );
+    }
+    if args.max_iters == 0 {
+        bail!("--max-iters must be at least 1");
+    }
+    let bounces = args.bounces.unwrap_or(3);
+    if args.layers.contains(&Layer::Bounces) && bounces > MAX_BOUNCE_LAYERS {
+        bail!(
+            "--layers bounces with --bounces {bounces} would write {} image layers (at most {MAX_BOUNCE_LAYERS} bounces): lower --bounces, or leave out --layers bounces",
+            bounces + 2
+        );
+    }
+    check_camera_args(&args.camera)
+}
+
+/// `--fov` in (0°, 180°) and `--up` not zero, whether or not an `--eye` is given.
+pub(super) fn check_camera_args(c: &CameraArgs) -> Result<()> {
+    if let Some(fov) = c.fov {
+        if !(fov > 0.0 && fov < 180.0) {
+            bail!("--fov must be between 0 and 180 degrees (exclusive), got {fov}");
+        }
+    }
+    if let Some(up) = c.up {
+        if up.0.length_squared() == 0.0 {
+            bail!("--up must not be the zero vector");
+        }
+    }
+    Ok(())
+}
+
 /// The camera of `--eye`/`--target`, else the camera file beside `scene_path`, else a view
-/// framing the scene's bounds.
+/// framing the scene's bounds; `--up` and `--fov` apply to whichever is used.
 pub(super) fn choose_camera(c: &CameraArgs, scene_path: &Path, scene: &Scene) -> Result<Camera> {
+    check_camera_args(c)?;
     if let (Some(eye), Some(target)) = (c.eye, c.target) {
         let up = c.up.map_or(Vec3::Y, |u| u.0);
         let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
@@ -283,19 +345,24 @@ pub(super) fn choose_camera(c: &CameraArgs, scene_path: &Path, scene: &Scene) ->
     }
     let file = camera_file_beside(scene_path);
     if file.exists() {
-        let mut cam = load_camera_file(&file, c.width, c.height)?;
-        if let Some(fov) = c.fov {
-            cam = Camera::new(cam.eye, cam.target, cam.up, fov, cam.width, cam.height)?;
-        }
-        return Ok(cam);
+        let cam = load_camera_file(&file, c.width, c.height)?;
+        return override_camera(cam, c).with_context(|| format!("camera {}", file.display()));
     }
     let (lo, hi) = scene.bounds();
-    Ok(frame_bounds(
-        lo,
-        hi,
-        c.width.unwrap_or(512),
-        c.height.unwrap_or(512),
-    ))
+    let cam = frame_bounds(lo, hi, c.width.unwrap_or(512), c.height.unwrap_or(512));
+    override_camera(cam, c)
+}
+
+/// `cam` with `--up` and `--fov` applied where given.
+fn override_camera(cam: Camera, c: &CameraArgs) -> Result<Camera> {
+    if c.up.is_none() && c.fov.is_none() {
+        return Ok(cam);
+    }
+    let up = c.up.map_or(cam.up, |u| u.0);
+    let fov = c.fov.unwrap_or(cam.fov_y_deg);
+    Ok(Camera::new(
+        cam.eye, cam.target, up, fov, cam.width, cam.height,
+    )?)
 }
 
 fn describe_camera(c: &Camera) -> String {
@@ -433,7 +500,7 @@ fn print_solve(args: &BakeArgs, sol: &RgbSolution, seconds: f64) {
             ChannelSolve::ScaledFrom { channel, .. } => format!("reused {channel}"),
         })
         .collect();
-    println!(
+    say!(
         "solve        {}: {} of 3 channels solved, iterations [{}], residual {:.3e}, {:.3} s",
         args.solver,
         sol.solves,
@@ -442,6 +509,6 @@ fn print_solve(args: &BakeArgs, sol: &RgbSolution, seconds: f64) {
         seconds
     );
     if let Some(k) = args.bounces {
-        println!("bounces      light limited to {k} bounce(s)");
+        say!("bounces      light limited to {k} bounce(s)");
     }
 }

@@ -35,21 +35,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let build_seconds = t.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
-    println!(
+    say!(
         "scene        {} ({} patches, {} triangles)",
         scene.name,
         scene.patches.len(),
         tracer.ray_scene().triangle_count()
     );
-    println!("threads      {threads}");
-    println!("embree build {build_seconds:.3} s");
+    say!("threads      {threads}");
+    say!("embree build {build_seconds:.3} s");
 
     if !matches!(args.method, Method::Area | Method::Projected | Method::Auto) {
         bail!("bench times area, projected or auto (not {})", args.method);
     }
     let settings = EstimatorSettings::new(args.samples, args.seed);
     let est = build_estimator(args.method, &scene, &tracer, &settings)?;
-    println!(
+    say!(
         "method       {} ({} samples per pair)",
         args.method,
         samples_per_pair(args.method, args.samples)
@@ -59,7 +59,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let (matrix, stats) = compute(&scene, est, &|| bar.inc(1));
     bar.finish_and_clear();
     let engine_rate = stats.rays_per_second();
-    println!(
+    say!(
         "engine       {} rays in {:.3} s: {:.3} Mrays/s; {:.0} pairs/s ({} pairs, {} culled)",
         stats.rays,
         stats.seconds,
@@ -69,7 +69,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         stats.culled
     );
     if stats.unoccluded_without_rays > 0 {
-        println!(
+        say!(
             "             {} pairs with an empty shaft solved without rays (not in the ray rate)",
             stats.unoccluded_without_rays
         );
@@ -82,7 +82,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .zip(raw.packet_seconds)
         .map(|(w, s)| format!("rtcOccluded{w} {:.3} ({s:.3} s)", rate(s)))
         .collect();
-    println!(
+    say!(
         "raw embree   {} rays, Mrays/s: rtcOccluded1 {:.3} ({:.3} s), {}",
         raw.rays,
         rate(raw.single_seconds),
@@ -90,9 +90,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         packets.join(", ")
     );
     if raw.rays != stats.rays {
-        println!(
+        say!(
             "warning: replayed {} rays, the pass cast {}",
-            raw.rays, stats.rays
+            raw.rays,
+            stats.rays
         );
     }
     let fastest = raw
@@ -103,13 +104,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     hemicube_rate(&scene, args.quiet)?;
     solver_rates(&scene, &matrix);
     let nnz = matrix.nnz().max(1);
-    println!(
+    say!(
         "memory       peak {:.1} MiB; matrix {} nonzero, {:.1} bytes per nonzero",
         peak_memory_mib().unwrap_or(f64::NAN),
         matrix.nnz(),
         matrix.memory_bytes() as f64 / nnz as f64
     );
-    println!("ratio engine/raw: {:.2}", engine_rate / raw_rate);
+    say!("ratio engine/raw: {:.2}", engine_rate / raw_rate);
     Ok(())
 }
 
@@ -204,7 +205,7 @@ fn hemicube_rate(scene: &Scene, quiet: bool) -> Result<()> {
     let bar = progress::bar("hemicube", scene.patches.len() as u64, quiet);
     let (_, stats) = compute_hemicube(scene, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    println!(
+    say!(
         "hemicube     R = {}: {:.0} patches/s ({:.3} s)",
         opts.resolution,
         scene.patches.len() as f64 / stats.seconds,
@@ -243,7 +244,7 @@ fn solver_rates(scene: &Scene, f: &FormFactorMatrix) {
             iterations as f64 / t.elapsed().as_secs_f64()
         ));
     }
-    println!("solvers      {}", parts.join(", "));
+    say!("solvers      {}", parts.join(", "));
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), in MiB.

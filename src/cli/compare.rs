@@ -142,7 +142,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
 
     print_summary(&summary, render_seconds);
     for p in [&csv, &json, &exr, &png] {
-        println!("wrote        {}", p.display());
+        say!("wrote        {}", p.display());
     }
     Ok(())
 }
@@ -215,32 +215,47 @@ fn error_layers(b_mc: &[[f64; 3]], b_hc: &[[f64; 3]]) -> Vec<(&'static str, Vec<
 
 fn print_summary(s: &Summary, render_seconds: f64) {
     let (e, r, b) = (&s.entries, &s.row_sums, &s.radiosity);
-    println!("scene        {} ({} patches)", s.scene, s.patches);
+    say!("scene        {} ({} patches)", s.scene, s.patches);
     for m in [&s.monte_carlo, &s.hemicube] {
-        println!(
+        say!(
             "{:<12} {}: {:.3} s, {} rays, {} nonzero",
-            m.method, m.settings, m.seconds, m.rays, m.nonzero
+            m.method,
+            m.settings,
+            m.seconds,
+            m.rays,
+            m.nonzero
         );
     }
-    println!(
+    say!(
         "entries      {} compared: |dF| max {:.3e}, rms {:.3e}, area-weighted {:.3e}",
-        e.entries, e.max_abs, e.rms_abs, e.area_weighted_abs
+        e.entries,
+        e.max_abs,
+        e.rms_abs,
+        e.area_weighted_abs
     );
-    println!(
+    say!(
         "relative     over {} resolved entries: max {:.3e}, rms {:.3e}; area-weighted {:.3e}",
-        e.resolved, e.max_rel, e.rms_rel, e.area_weighted_rel
+        e.resolved,
+        e.max_rel,
+        e.rms_rel,
+        e.area_weighted_rel
     );
-    println!(
+    say!(
         "error bars   {} of {} differences exceed {} Monte Carlo standard errors",
-        e.exceeding, e.entries, e.k
+        e.exceeding,
+        e.entries,
+        e.k
     );
-    println!(
+    say!(
         "row sums     |d| max {:.3e}, rms {:.3e} (mean {:.6} Monte Carlo, {:.6} hemicube)",
-        r.max_abs, r.rms, r.mean_ref, r.mean_test
+        r.max_abs,
+        r.rms,
+        r.mean_ref,
+        r.mean_test
     );
-    println!(
+    say!(
         "radiosity    |dB| max {:.3e}, rms {:.3e}, area-weighted {:.3e}; relative max {:.3e}, area-weighted {:.3e}",
         b.max_abs, b.rms, b.area_weighted_abs, b.max_rel, b.area_weighted_rel
     );
-    println!("render       {render_seconds:.2} s");
+    say!("render       {render_seconds:.2} s");
 }

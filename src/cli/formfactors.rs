@@ -31,6 +31,7 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", args.scene.display());
     }
+    super::limits::check_pass(args, scene.patches.len(), patch_size)?;
     Ok(scene)
 }
 
@@ -86,7 +87,7 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
         };
         write_form_factors(path, &run, &scene, matrix, stats)
             .with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote        {}", path.display());
+        say!("wrote        {}", path.display());
     }
     Ok(())
 }
@@ -108,32 +109,34 @@ fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, sampl
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x), b.max(x))
         });
-    println!("scene        {}", scene.name);
-    println!(
+    say!("scene        {}", scene.name);
+    say!(
         "patches      {} ({} warning{})",
         n,
         scene.warnings.len(),
         if scene.warnings.len() == 1 { "" } else { "s" }
     );
-    println!("samples      {samples_line}");
-    println!(
+    say!("samples      {samples_line}");
+    say!(
         "pairs        {} considered, {} culled (behind each other's plane), {} nonzero",
-        s.pairs, s.culled, s.nonzero
+        s.pairs,
+        s.culled,
+        s.nonzero
     );
-    println!(
+    say!(
         "rays         {} cast, {:.3} Mrays/s",
         s.rays,
         s.rays_per_second() / 1e6
     );
-    println!("time         {:.3} s", s.seconds);
-    println!(
+    say!("time         {:.3} s", s.seconds);
+    say!(
         "stderr       largest {:.3e}, mean {:.3e}",
         m.max_stderr(),
         m.mean_stderr()
     );
-    println!("row sums     min {lo:.6}, max {hi:.6}");
+    say!("row sums     min {lo:.6}, max {hi:.6}");
     let bytes = m.memory_bytes();
-    println!(
+    say!(
         "matrix       {} nonzero, {} bytes ({:.1} bytes per nonzero)",
         m.nnz(),
         bytes,

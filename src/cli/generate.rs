@@ -25,7 +25,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     scene
         .write_obj(&args.out, &header)
         .with_context(|| format!("writing {}", args.out.display()))?;
-    println!(
+    say!(
         "wrote        {} ({} patches)",
         args.out.display(),
         scene.face_count()

@@ -1,6 +1,14 @@
 //! Subcommands: parse arguments (clap), run the library, print summaries. Only this layer turns
 //! errors into messages (anyhow) and exit codes.
 
+/// `println!` for summaries: a closed or full standard output is recorded, not a panic
+/// (see [`out`]).
+macro_rules! say {
+    ($($t:tt)*) => {
+        $crate::cli::out::line(format_args!($($t)*))
+    };
+}
+
 mod accuracy;
 mod args;
 mod bake;
@@ -9,6 +17,8 @@ mod compare;
 mod formfactors;
 mod generate;
 mod hemicube;
+mod limits;
+mod out;
 mod progress;
 mod report;
 mod stress;
@@ -18,8 +28,14 @@ use clap::Parser;
 
 use args::{Cli, Command};
 
-/// Parses the command line and runs the chosen subcommand.
+/// Parses the command line and runs the chosen subcommand; then standard output must have
+/// taken every line (a closed pipe is [`std::io::ErrorKind::BrokenPipe`]).
 pub fn run() -> Result<()> {
+    run_command()?;
+    out::finish().map_err(|e| anyhow::Error::new(e).context("writing to standard output"))
+}
+
+fn run_command() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Formfactors(a) => formfactors::run(&a),
@@ -30,8 +46,8 @@ pub fn run() -> Result<()> {
         Command::Stress(a) => stress::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Version => {
-            println!("radiosity {}", env!("CARGO_PKG_VERSION"));
-            println!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));
+            say!("radiosity {}", env!("CARGO_PKG_VERSION"));
+            say!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));
             Ok(())
         }
     }

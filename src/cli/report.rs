@@ -17,19 +17,24 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         fallback_dir: args.out.clone(),
     };
     options.validate()?;
+    // The scene is read once here to refuse a sweep too large for --max-patches/--max-memory.
+    super::formfactors::load_scene(&args.scene)?;
     check_out_dir(&args.out)?;
     let quiet = args.quiet;
     let rep = report::run(&args.scene.scene, &options, &mut |line| {
         if !quiet {
-            println!("{line}");
+            say!("{line}");
         }
     })?;
+    for w in &rep.reference.warnings {
+        eprintln!("warning: {w}");
+    }
     if quiet {
-        println!("reference    {}", rep.reference.describe());
+        say!("reference    {}", rep.reference.describe());
     }
     let command = command_line();
     for path in report::write(&rep, &args.out, &command)? {
-        println!("wrote        {}", path.display());
+        say!("wrote        {}", path.display());
     }
     Ok(())
 }

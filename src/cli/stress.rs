@@ -19,12 +19,17 @@ pub fn run(args: &StressArgs) -> Result<()> {
         }
     }
     let rows = run_suite(SAMPLES, 0).context("running the stress suite")?;
-    println!(
+    say!(
         "{:<34} {:<11} {:>16} {:>16} {:>10} {:>8}  pass  note",
-        "case", "method", "exact", "estimate", "error bar", "err/bar"
+        "case",
+        "method",
+        "exact",
+        "estimate",
+        "error bar",
+        "err/bar"
     );
     for r in &rows {
-        println!(
+        say!(
             "{:<34} {:<11} {:>16.9e} {:>16.9e} {:>10.3e} {:>8.2}  {:<4}  {}",
             r.case,
             r.method,
@@ -43,13 +48,13 @@ pub fn run(args: &StressArgs) -> Result<()> {
                 w.write_all(text.as_bytes())
             })
             .with_context(|| format!("writing {}", path.display()))?;
-            println!("wrote        {}", path.display());
+            say!("wrote        {}", path.display());
         }
     }
     let failed = rows.iter().filter(|r| !r.pass).count();
     if failed > 0 {
         bail!("{failed} of {} stress cases failed", rows.len());
     }
-    println!("all {} stress cases pass", rows.len());
+    say!("all {} stress cases pass", rows.len());
     Ok(())
 }

@@ -47,17 +47,32 @@ fn gl(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
         .sum::<f64>()
 }
 
-/// Adaptive `∫_a^b f` with an error estimate: bisect while halves disagree with the whole.
-fn adaptive(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64, depth: u32) -> (f64, f64) {
+/// Most Gauss–Legendre panels one pair of polygons may spend: enough for slivers touching
+/// at a corner, and a bound on the work when rounding keeps the halves from agreeing.
+const PANEL_BUDGET: u32 = 1 << 14;
+
+/// Adaptive `∫_a^b f` with an error estimate: bisect while halves disagree with the whole by
+/// more than `tol` and more than rounding can resolve, and while `budget` (panels left to
+/// the pair) lasts. When the budget runs out the error estimate of the unrefined intervals
+/// is what is returned, so the caller's error bar reports it.
+fn adaptive(
+    f: &dyn Fn(f64) -> f64,
+    (a, b): (f64, f64),
+    tol: f64,
+    depth: u32,
+    budget: &mut u32,
+) -> (f64, f64) {
     let whole = gl(f, a, b);
     let m = 0.5 * (a + b);
     let (l, r) = (gl(f, a, m), gl(f, m, b));
+    *budget = budget.saturating_sub(3);
     let err = (whole - l - r).abs();
-    if err <= tol || depth == 0 {
+    let rounding = 64.0 * f64::EPSILON * (l.abs() + r.abs());
+    if err <= tol || err <= rounding || depth == 0 || *budget == 0 {
         return (l + r, err);
     }
-    let (vl, el) = adaptive(f, a, m, 0.5 * tol, depth - 1);
-    let (vr, er) = adaptive(f, m, b, 0.5 * tol, depth - 1);
+    let (vl, el) = adaptive(f, (a, m), 0.5 * tol, depth - 1, budget);
+    let (vr, er) = adaptive(f, (m, b), 0.5 * tol, depth - 1, budget);
     (vl + vr, el + er)
 }
 
@@ -94,6 +109,7 @@ fn edges(c: &[DVec3]) -> impl Iterator<Item = (DVec3, DVec3, f64)> + '_ {
 fn double_contour(ci: &[DVec3], cj: &[DVec3], tol: f64) -> (f64, f64) {
     let pairs = (ci.len() * cj.len()) as f64;
     let (mut sum, mut err) = (0.0, 0.0);
+    let mut budget = PANEL_BUDGET;
     for (p0, dp, lp) in edges(ci) {
         for (q0, dq, lq) in edges(cj) {
             let c = dp.dot(dq);
@@ -101,7 +117,7 @@ fn double_contour(ci: &[DVec3], cj: &[DVec3], tol: f64) -> (f64, f64) {
                 continue;
             }
             let f = |s: f64| log_distance_integral(p0 + dp * s, q0, dq, lq);
-            let (v, e) = adaptive(&f, 0.0, lp, tol / pairs, 40);
+            let (v, e) = adaptive(&f, (0.0, lp), tol / pairs, 40, &mut budget);
             sum += c * v;
             err += c.abs() * e;
         }

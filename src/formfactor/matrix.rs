@@ -69,6 +69,47 @@ impl FormFactorMatrix {
         m
     }
 
+    /// Builds the matrix from rows read from a file, checking what [`Self::from_rows`]
+    /// asserts and what no form factor matrix has: columns strictly sorted and in range, no
+    /// diagonal entry (a planar patch does not see itself), values and error bars finite and
+    /// non-negative. The message names the row and column at fault.
+    pub fn try_from_rows(rows: Vec<Vec<Entry>>) -> Result<FormFactorMatrix, String> {
+        let n = rows.len();
+        for (i, row) in rows.iter().enumerate() {
+            for (k, e) in row.iter().enumerate() {
+                if e.j as usize >= n {
+                    return Err(format!(
+                        "row {i}: column {} out of range ({n} patches)",
+                        e.j
+                    ));
+                }
+                if k > 0 && row[k - 1].j >= e.j {
+                    return Err(format!(
+                        "row {i}: column {} after column {} (duplicate or unsorted)",
+                        e.j,
+                        row[k - 1].j
+                    ));
+                }
+                if e.j as usize == i {
+                    return Err(format!("row {i}: diagonal entry F_ii = {}", e.value));
+                }
+                if !(e.value.is_finite() && e.value >= 0.0) {
+                    return Err(format!(
+                        "entry ({i}, {}): value {} is not a form factor",
+                        e.j, e.value
+                    ));
+                }
+                if !(e.stderr.is_nan() || e.stderr >= 0.0) || e.stderr.is_infinite() {
+                    return Err(format!(
+                        "entry ({i}, {}): error bar {} is negative or infinite",
+                        e.j, e.stderr
+                    ));
+                }
+            }
+        }
+        Ok(FormFactorMatrix::from_rows(rows))
+    }
+
     /// Number of patches (rows and columns).
     pub fn n(&self) -> usize {
         self.n

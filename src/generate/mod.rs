@@ -57,13 +57,13 @@ pub fn generate(kind: SceneKind, patches: u64, seed: u64) -> Generated {
     split_to(coarse, patches)
 }
 
-/// The patch count of `g` split to edge length `size`.
+/// The patch count of `g` split to edge length `size` (`u64::MAX` if it does not fit).
 fn count_at(g: &Generated, size: f32) -> u64 {
     g.objects
         .iter()
         .flat_map(|o| &o.faces)
-        .map(|f| patch_count(f, size))
-        .sum()
+        .try_fold(0u64, |sum, f| sum.checked_add(patch_count(f, size)?))
+        .unwrap_or(u64::MAX)
 }
 
 /// Splits faces with the largest edge length that gives at least `target` patches.

@@ -27,7 +27,7 @@ use crate::scene::{self, LoadOptions};
 pub enum ReportError {
     #[error("--budget must be a positive number of seconds, got {0}")]
     Budget(f64),
-    #[error("--reference-samples must be at least 16, got {0}")]
+    #[error("--reference-samples must be between 16 and {max}, got {0}", max = max_reference_samples())]
     ReferenceSamples(u32),
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
@@ -48,6 +48,12 @@ pub enum ReportError {
     BadReference { path: PathBuf, reason: String },
     #[error("writing {path}: {reason}")]
     Write { path: PathBuf, reason: String },
+}
+
+/// Most samples per pair the reference's `auto` pass can take (whole replicates of the
+/// longest sample stream); more would be silently capped.
+pub fn max_reference_samples() -> u32 {
+    crate::formfactor::samples_per_pair(crate::formfactor::Method::Auto, u32::MAX)
 }
 
 /// Settings of a report.
@@ -72,7 +78,7 @@ impl ReportOptions {
         if !(self.budget.is_finite() && self.budget > 0.0) {
             return Err(ReportError::Budget(self.budget));
         }
-        if self.reference_samples < 16 {
+        if !(16..=max_reference_samples()).contains(&self.reference_samples) {
             return Err(ReportError::ReferenceSamples(self.reference_samples));
         }
         Ok(())

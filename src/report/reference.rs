@@ -50,6 +50,8 @@ pub struct Reference {
     pub rms_stderr: f64,
     /// The hash of scene and settings (empty for exact).
     pub hash: String,
+    /// What was wrong with a cache file that was ignored (and recomputed).
+    pub warnings: Vec<String>,
 }
 
 impl Reference {
@@ -140,22 +142,22 @@ pub fn obtain(
     let name = format!("{stem}.reference-{hash}.json");
     let beside = obj.parent().unwrap_or(Path::new(".")).join(&name);
     let fallback = options.fallback_dir.join(&name);
+    let mut warnings = Vec::new();
     for path in [&beside, &fallback] {
         if path.is_file() {
-            let file: CacheFile = serde_json::from_slice(&read(path)?).map_err(|e| bad(path, e))?;
-            if file.hash != hash || file.patches != scene.patches.len() {
-                return Err(bad(path, "hash or patch count does not match the scene"));
+            match read_cache(&read(path)?, &hash, &settings, scene.patches.len()) {
+                Ok((matrix, samples, seconds)) => {
+                    let source = ReferenceSource::Cached { path: path.clone() };
+                    return Ok(finish(matrix, source, samples, seconds, hash));
+                }
+                Err(reason) => warnings.push(format!(
+                    "{}: {reason}: ignored, the reference is computed again",
+                    path.display()
+                )),
             }
-            let matrix = from_rows(file.rows);
-            return Ok(finish(
-                matrix,
-                ReferenceSource::Cached { path: path.clone() },
-                file.samples,
-                file.seconds,
-                hash,
-            ));
         }
     }
+
     progress(&format!(
         "reference    computing auto at {} samples per pair ...",
         options.reference_samples
@@ -195,13 +197,59 @@ pub fn obtain(
         }
     };
     let samples = options.reference_samples;
-    Ok(finish(
+    let mut r = finish(
         matrix,
         ReferenceSource::Computed { path },
         samples,
         stats.seconds,
         hash,
-    ))
+    );
+    r.warnings = warnings;
+    Ok(r)
+}
+
+/// Slack on a row sum above 1 in a reference: rounding, plus 6 error bars of the row.
+const ROW_SUM_SLACK: f64 = 1e-4;
+
+/// A cached reference, checked against what this run would compute: same hash, settings and
+/// patch count, a well-formed matrix ([`FormFactorMatrix::try_from_rows`]) whose rows sum to
+/// at most 1 within their error bars.
+fn read_cache(
+    bytes: &[u8],
+    hash: &str,
+    settings: &str,
+    patches: usize,
+) -> Result<(FormFactorMatrix, u32, f64), String> {
+    let file: CacheFile = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    if file.hash != hash || file.settings != settings {
+        return Err("hash or settings do not match this run".into());
+    }
+    if file.patches != patches || file.rows.len() != patches {
+        return Err(format!(
+            "{} rows for {} patches, the scene has {patches}",
+            file.rows.len(),
+            file.patches
+        ));
+    }
+    if !(file.seconds.is_finite() && file.seconds >= 0.0) {
+        return Err(format!("seconds {} is not a duration", file.seconds));
+    }
+    let matrix = try_from_rows(file.rows)?;
+    check_row_sums(&matrix)?;
+    Ok((matrix, file.samples, file.seconds))
+}
+
+/// Every row of a reference sums to at most 1 (within [`ROW_SUM_SLACK`] and 6 error bars).
+fn check_row_sums(m: &FormFactorMatrix) -> Result<(), String> {
+    for i in 0..m.n() {
+        let (sum, bar) = (m.row_sum(i), m.row_sum_stderr(i));
+        if sum > 1.0 + ROW_SUM_SLACK + 6.0 * bar {
+            return Err(format!(
+                "row {i} of F sums to {sum:.6}: no patch sends out more than all its light"
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn exact(obj: &Path, obj_bytes: &[u8], scene: &Scene) -> Result<Option<Reference>, ReportError> {
@@ -228,11 +276,13 @@ fn exact(obj: &Path, obj_bytes: &[u8], scene: &Scene) -> Result<Option<Reference
     for r in &mut rows {
         r.sort_by_key(|e| e.0);
     }
+    let matrix = try_from_rows(rows).map_err(|e| bad(&path, e))?;
+    check_row_sums(&matrix).map_err(|e| bad(&path, e))?;
     let source = ReferenceSource::Exact {
         path,
         source: file.source,
     };
-    Ok(Some(finish(from_rows(rows), source, 0, 0.0, String::new())))
+    Ok(Some(finish(matrix, source, 0, 0.0, String::new())))
 }
 
 /// SHA-256 of `bytes` in lower-case hex (the sidecar's `obj_sha256`).
@@ -255,8 +305,8 @@ fn mtl_paths(obj: &Path, bytes: &[u8]) -> Vec<PathBuf> {
         .collect()
 }
 
-fn from_rows(rows: Vec<Vec<(u32, f32, f32)>>) -> FormFactorMatrix {
-    FormFactorMatrix::from_rows(
+fn try_from_rows(rows: Vec<Vec<(u32, f32, f32)>>) -> Result<FormFactorMatrix, String> {
+    FormFactorMatrix::try_from_rows(
         rows.into_iter()
             .map(|r| {
                 r.into_iter()
@@ -296,6 +346,7 @@ fn finish(
         max_stderr: max,
         rms_stderr,
         hash,
+        warnings: Vec::new(),
     }
 }
 

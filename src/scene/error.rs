@@ -29,15 +29,23 @@ pub enum SceneError {
     },
     #[error("{path}: the scene has no faces with nonzero area")]
     Empty { path: PathBuf },
+    #[error(
+        "{path}: the scene is {extent:e} units across (bounding-box diagonal), outside [{min:e}, {max:e}]: single-precision geometry cannot resolve it; rescale the scene"
+    )]
+    Extent {
+        path: PathBuf,
+        extent: f64,
+        min: f64,
+        max: f64,
+    },
     #[error("{path}: patch size must be a positive finite length, got {value}")]
     PatchSize { path: PathBuf, value: f32 },
     #[error(
-        "{path}: splitting faces to patch size {size} would make {count} patches (limit {limit})"
+        "{path}: splitting faces to patch size {size} would make more than {limit} patches: use a larger --patch-size"
     )]
     TooManyPatches {
         path: PathBuf,
         size: f32,
-        count: u64,
         limit: u64,
     },
 }

@@ -29,6 +29,17 @@ pub struct LoadOptions {
 /// `--patch-size`.
 const MAX_PATCHES: u64 = 4_000_000;
 
+/// Most corners a face may have: ear clipping a concave face is quadratic to cubic in its
+/// corners, and the contour integrals of a pair cost the product of their corner counts.
+const MAX_FACE_CORNERS: usize = 4096;
+
+/// Smallest and largest bounding-box diagonal a scene may have. Corners are `f32` and the
+/// samplers form squared distances and areas in `f32`: beyond about 10⁻¹³ and 10¹⁸ these
+/// underflow or overflow and form factors come out 0 (measured on `parallel-squares` scaled
+/// by powers of ten); the bounds leave three to four orders of magnitude to spare.
+const MIN_EXTENT: f64 = 1e-9;
+const MAX_EXTENT: f64 = 1e15;
+
 /// Grey reflectance for faces without a material or materials without `Kd`.
 const DEFAULT_REFLECTANCE: [f32; 3] = [0.5; 3];
 
@@ -49,10 +60,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
             });
         }
     }
-    let text = fs::read_to_string(path).map_err(|source| SceneError::Io {
-        path: path.into(),
-        source,
-    })?;
+    let text = read_text(path)?;
     scan_obj(path, &text)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mtl_error = RefCell::new(None);
@@ -82,25 +90,52 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
     build_scene(path, &models, &surfaces, options, warnings)
 }
 
-/// Loads one MTL file for `tobj`, after a line scan; errors are kept in `slot` with the path.
+/// Reads a scene file as UTF-8; invalid bytes are an error naming the line they are on.
+fn read_text(path: &Path) -> Result<String, SceneError> {
+    let bytes = fs::read(path).map_err(|source| SceneError::Io {
+        path: path.into(),
+        source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let line = 1 + valid.iter().filter(|&&b| b == b'\n').count();
+        syntax(
+            path,
+            line,
+            "invalid UTF-8 (OBJ and MTL files are text)".into(),
+        )
+    })
+}
+
+/// Loads the MTL file(s) of one `mtllib` line for `tobj`, after a line scan; errors are kept
+/// in `slot` with the path. `tobj` hands over the rest of the line as one name; when no file
+/// has that name, it is read as the whitespace-separated list of libraries the OBJ format
+/// allows (`mtllib a.mtl b.mtl`), loaded as one.
 fn load_mtl(path: &Path, slot: &RefCell<Option<SceneError>>) -> tobj::MTLLoadResult {
     let fail = |e: SceneError| {
         slot.borrow_mut().get_or_insert(e);
         Err(tobj::LoadError::OpenFileFailed)
     };
-    let text = match fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(source) => {
-            return fail(SceneError::Io {
-                path: path.into(),
-                source,
-            })
-        }
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let name = path.strip_prefix(dir).unwrap_or(path).to_string_lossy();
+    let files: Vec<std::path::PathBuf> = if path.is_file() || !name.contains(char::is_whitespace) {
+        vec![path.to_path_buf()]
+    } else {
+        name.split_whitespace().map(|n| dir.join(n)).collect()
     };
-    if let Err(e) = scan_mtl(path, &text) {
-        return fail(e);
+    let mut all = String::new();
+    for file in &files {
+        let text = match read_text(file) {
+            Ok(t) => t,
+            Err(e) => return fail(e),
+        };
+        if let Err(e) = scan_mtl(file, &text) {
+            return fail(e);
+        }
+        all.push_str(&text);
+        all.push('\n');
     }
-    tobj::load_mtl_buf(&mut BufReader::new(text.as_bytes()))
+    tobj::load_mtl_buf(&mut BufReader::new(all.as_bytes()))
 }
 
 fn syntax(path: &Path, line: usize, message: String) -> SceneError {
@@ -119,33 +154,24 @@ fn scan_obj(path: &Path, text: &str) -> Result<(), SceneError> {
         let mut words = raw.split_whitespace();
         match words.next() {
             Some("v") => {
-                let coords: Vec<&str> = words.collect();
-                if coords.len() < 3 {
-                    return Err(syntax(path, line, "vertex needs three coordinates".into()));
-                }
-                for c in &coords[..3] {
-                    match c.parse::<f32>() {
-                        Ok(x) if x.is_finite() => {}
-                        Ok(_) => {
-                            return Err(syntax(
-                                path,
-                                line,
-                                format!("vertex coordinate '{c}' is not finite"),
-                            ))
-                        }
-                        Err(_) => {
-                            return Err(syntax(
-                                path,
-                                line,
-                                format!("vertex coordinate '{c}' is not a number"),
-                            ))
-                        }
-                    }
-                }
+                scan_vertex(path, line, words.collect())?;
                 vertices += 1;
+            }
+            Some(key @ ("usemtl" | "mtllib")) if words.next().is_none() => {
+                return Err(syntax(path, line, format!("{key} needs a name")));
             }
             Some("f") => {
                 let corners: Vec<&str> = words.collect();
+                if corners.len() > MAX_FACE_CORNERS {
+                    return Err(syntax(
+                        path,
+                        line,
+                        format!(
+                            "face has {} corners (at most {MAX_FACE_CORNERS}): split it into smaller faces",
+                            corners.len()
+                        ),
+                    ));
+                }
                 if corners.len() < 3 {
                     return Err(syntax(
                         path,
@@ -176,11 +202,63 @@ fn scan_obj(path: &Path, text: &str) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// Checks that colour lines of an MTL file hold three numbers.
+/// Checks a `v` line: `x y z`, `x y z w` (homogeneous: the point is `(x, y, z)/w`) or
+/// `x y z r g b`, every number finite, and so is the point after the division by `w`.
+fn scan_vertex(path: &Path, line: usize, numbers: Vec<&str>) -> Result<(), SceneError> {
+    if !matches!(numbers.len(), 3 | 4 | 6) {
+        return Err(syntax(
+            path,
+            line,
+            format!(
+                "vertex has {} numbers: expected x y z, x y z w or x y z r g b",
+                numbers.len()
+            ),
+        ));
+    }
+    let mut values = Vec::with_capacity(numbers.len());
+    for c in &numbers {
+        match c.parse::<f32>() {
+            Ok(x) if x.is_finite() => values.push(x),
+            Ok(_) => {
+                return Err(syntax(
+                    path,
+                    line,
+                    format!("vertex coordinate '{c}' is not finite"),
+                ))
+            }
+            Err(_) => {
+                return Err(syntax(
+                    path,
+                    line,
+                    format!("vertex coordinate '{c}' is not a number"),
+                ))
+            }
+        }
+    }
+    if let [x, y, z, w] = values[..] {
+        if w == 0.0 || [x, y, z].iter().any(|c| !(c / w).is_finite()) {
+            return Err(syntax(
+                path,
+                line,
+                format!(
+                    "vertex weight w = {} makes the point (x, y, z)/w infinite",
+                    numbers[3]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that colour lines of an MTL file hold three numbers and materials have names.
 fn scan_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
     for (k, raw) in text.lines().enumerate() {
         let mut words = raw.split_whitespace();
-        if let Some(key @ ("Kd" | "Ke" | "Ka" | "Ks")) = words.next() {
+        let key = words.next();
+        if key == Some("newmtl") && words.clone().next().is_none() {
+            return Err(syntax(path, k + 1, "newmtl needs a material name".into()));
+        }
+        if let Some(key @ ("Kd" | "Ke" | "Ka" | "Ks")) = key {
             let values: Vec<&str> = words.collect();
             let bad = values.len() < 3 || values[..3].iter().any(|v| v.parse::<f32>().is_err());
             if bad {
@@ -310,12 +388,15 @@ fn build_scene(
         return Err(SceneError::Empty { path: path.into() });
     }
     if let Some(size) = options.patch_size {
-        let count: u64 = polygons.iter().map(|p| patch_count(&p.2, size)).sum();
-        if count > MAX_PATCHES {
+        // Checked: a tiny size makes counts beyond u64 (reported as "more than" the limit).
+        let count = polygons
+            .iter()
+            .try_fold(0u64, |sum, p| sum.checked_add(patch_count(&p.2, size)?))
+            .filter(|&c| c <= MAX_PATCHES);
+        if count.is_none() {
             return Err(SceneError::TooManyPatches {
                 path: path.into(),
                 size,
-                count,
                 limit: MAX_PATCHES,
             });
         }
@@ -339,6 +420,15 @@ fn build_scene(
         patches,
         warnings,
     };
+    let extent = f64::from(scene.scale());
+    if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
+        return Err(SceneError::Extent {
+            path: path.into(),
+            extent,
+            min: MIN_EXTENT,
+            max: MAX_EXTENT,
+        });
+    }
     if !scene.has_emitters() {
         scene.warnings.push(Warning::NoEmitters);
     }
@@ -392,14 +482,14 @@ fn split_face(
     ear_clip(&corners, normal)
 }
 
+/// The face's size for the flatness tests: its bounding-box diagonal, between the diameter
+/// and √3 times it, in O(n) (the exact diameter is O(n²) on a face with millions of corners).
 fn diameter(v: &[Vec3]) -> f64 {
-    let mut d = 0.0f64;
-    for a in v {
-        for b in v {
-            d = d.max(a.distance(*b) as f64);
-        }
-    }
-    d
+    let lo = v.iter().fold(Vec3::splat(f32::INFINITY), |a, b| a.min(*b));
+    let hi = v
+        .iter()
+        .fold(Vec3::splat(f32::NEG_INFINITY), |a, b| a.max(*b));
+    (hi - lo).as_dvec3().length()
 }
 
 fn fan(v: &[Vec3]) -> Vec<Vec<Vec3>> {

@@ -7,17 +7,19 @@
 
 use glam::Vec3;
 
-/// How many pieces [`subdivide`] will make of `poly` for edge length `size`.
-pub fn patch_count(poly: &[Vec3], size: f32) -> u64 {
+/// How many pieces [`subdivide`] will make of `poly` for edge length `size`; `None` if the
+/// count does not fit in a `u64`.
+pub fn patch_count(poly: &[Vec3], size: f32) -> Option<u64> {
+    let squared = |t: &[Vec3]| triangle_divisions(t, size).and_then(|k| k.checked_mul(k));
     match poly.len() {
-        3 => triangle_divisions(poly, size).pow(2),
+        3 => squared(poly),
         4 => {
-            let (n, m) = quad_divisions(poly, size);
-            n * m
+            let (n, m) = quad_divisions(poly, size)?;
+            n.checked_mul(m)
         }
-        _ => (1..poly.len() - 1)
-            .map(|k| triangle_divisions(&[poly[0], poly[k], poly[k + 1]], size).pow(2))
-            .sum(),
+        _ => (1..poly.len() - 1).try_fold(0u64, |sum, k| {
+            sum.checked_add(squared(&[poly[0], poly[k], poly[k + 1]])?)
+        }),
     }
 }
 
@@ -32,25 +34,29 @@ pub fn subdivide(poly: &[Vec3], size: f32) -> Vec<Vec<Vec3>> {
     }
 }
 
-fn divisions(length: f32, size: f32) -> u64 {
-    ((length / size).ceil() as u64).max(1)
+/// Pieces along an edge of `length`: `⌈length / size⌉` (at least 1), `None` beyond 2³².
+/// No face can be split into more pieces per side than that within the patch limit, and the
+/// bound keeps the squares and products of the counts inside a `u64`.
+fn divisions(length: f32, size: f32) -> Option<u64> {
+    let k = (f64::from(length) / f64::from(size)).ceil();
+    (k.is_finite() && k <= f64::from(u32::MAX)).then(|| (k as u64).max(1))
 }
 
-fn triangle_divisions(t: &[Vec3], size: f32) -> u64 {
+fn triangle_divisions(t: &[Vec3], size: f32) -> Option<u64> {
     let longest = (0..3)
         .map(|k| t[k].distance(t[(k + 1) % 3]))
         .fold(0.0, f32::max);
     divisions(longest, size)
 }
 
-fn quad_divisions(q: &[Vec3], size: f32) -> (u64, u64) {
+fn quad_divisions(q: &[Vec3], size: f32) -> Option<(u64, u64)> {
     let u = q[0].distance(q[1]).max(q[3].distance(q[2]));
     let v = q[0].distance(q[3]).max(q[1].distance(q[2]));
-    (divisions(u, size), divisions(v, size))
+    Some((divisions(u, size)?, divisions(v, size)?))
 }
 
 fn split_triangle(t: [Vec3; 3], size: f32) -> Vec<Vec<Vec3>> {
-    let k = triangle_divisions(&t, size) as usize;
+    let k = triangle_divisions(&t, size).unwrap_or(1) as usize;
     if k == 1 {
         return vec![t.to_vec()];
     }
@@ -72,7 +78,7 @@ fn split_triangle(t: [Vec3; 3], size: f32) -> Vec<Vec<Vec3>> {
 }
 
 fn split_quad(q: [Vec3; 4], size: f32) -> Vec<Vec<Vec3>> {
-    let (n, m) = quad_divisions(&q, size);
+    let (n, m) = quad_divisions(&q, size).unwrap_or((1, 1));
     let (n, m) = (n as usize, m as usize);
     if n == 1 && m == 1 {
         return vec![q.to_vec()];
@@ -120,7 +126,7 @@ mod tests {
             Vec3::new(0.2, 1.0, 0.0),
         ];
         let parts = subdivide(&q, 0.4);
-        assert_eq!(parts.len() as u64, patch_count(&q, 0.4));
+        assert_eq!(Some(parts.len() as u64), patch_count(&q, 0.4));
         assert!(longest(&parts) <= 0.4 * (1.0 + 1e-5));
         let whole = polygon_frame(&q).map(|f| f.0).unwrap_or(0.0);
         assert!((area(&parts) - whole).abs() < 1e-5 * whole);

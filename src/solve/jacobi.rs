@@ -117,7 +117,10 @@ pub fn bounce_terms(sys: &System, bounces: usize, full: &[f64]) -> (Vec<Vec<f64>
 /// Light limited to `bounces` bounces: `Σ_{k≤bounces} (RF)^k e`.
 ///
 /// Equals the sum of the terms of [`bounce_terms`] and Jacobi's `b^K` from `b⁰ = e`.
-/// `bounces = 0` gives `e`.
+/// `bounces = 0` gives `e`. The sum stops early once a term is below the resolution of the
+/// largest radiosity (2⁻⁶⁰ of it): later terms are smaller still (`‖RF‖∞ ≤ 1` when no row
+/// of `F` sums above 1), so a huge `bounces` costs what the series needs, not `bounces`
+/// products.
 ///
 /// # Panics
 /// On a dimension mismatch.
@@ -127,10 +130,14 @@ pub fn truncated(sys: &System, bounces: usize) -> Vec<f64> {
     let mut term = sys.e.to_vec();
     let mut sum = term.clone();
     let mut next = vec![0.0; sys.n()];
+    let largest = |v: &[f64]| v.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
     for _ in 0..bounces {
         mul_rf(sys, &term, &mut next);
         std::mem::swap(&mut term, &mut next);
         sum.iter_mut().zip(&term).for_each(|(s, t)| *s += t);
+        if largest(&term) <= largest(&sum) * 2f64.powi(-60) {
+            break;
+        }
     }
     sum
 }

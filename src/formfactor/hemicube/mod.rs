@@ -32,7 +32,7 @@ pub const MAX_RESOLUTION: u32 = 4096;
 pub enum HemicubeError {
     #[error("hemicube resolution must be an even number from 2 to {MAX_RESOLUTION}, got {0}")]
     Resolution(u32),
-    #[error("hemicube sample points per patch must be at least 1, got {0}")]
+    #[error("hemicube sample points per patch must be between 1 and {max}, got {0}", max = crate::sampling::MAX_STREAM_SAMPLES)]
     Samples(u32),
 }
 

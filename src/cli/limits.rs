@@ -1,0 +1,129 @@
+//! The size of the form factor pass, estimated from the pair count before it runs, and the
+//! limits (`--max-patches`, `--max-memory`) that refuse a pass too large to finish.
+//!
+//! Every method computes all `n(n − 1)` ordered pairs, so time and memory grow as `n²`:
+//! - memory: at most [`BYTES_PER_PAIR`] per pair (a row's entries, then the same entries in
+//!   the compressed matrix while the rows are still held), an upper bound reached when no
+//!   pair is culled;
+//! - time: [`CPU_SECONDS_PER_PAIR`] per pair, shared by the worker threads (the measured cost
+//!   of `auto` on a 22k-patch scene: 600 s for 4.8·10⁸ pairs on 2 cores), a rough figure
+//!   that only says whether a pass takes seconds or days.
+
+use anyhow::{bail, Result};
+
+use super::args::SceneArgs;
+
+/// Bytes of matrix per ordered pair at most: 12 for the row's entry, 12 in the CSR arrays.
+const BYTES_PER_PAIR: f64 = 24.0;
+
+/// CPU seconds per pair of the `auto` pass, measured (see the module docs).
+const CPU_SECONDS_PER_PAIR: f64 = 2.5e-6;
+
+/// `--max-memory` when not given: half the physical memory, or 8 GiB where it cannot be read.
+pub fn default_max_memory() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find_map(|l| l.strip_prefix("MemTotal:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        })
+        .map_or(8 << 30, |kib| kib.saturating_mul(1024) / 2)
+}
+
+/// Parses a byte count such as `8G`, `512M`, `2.5GiB` or `1000000`.
+pub fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let scale: f64 = match unit.trim().to_ascii_uppercase().as_str() {
+        "" | "B" => 1.0,
+        "K" | "KB" | "KIB" => 1024.0,
+        "M" | "MB" | "MIB" => 1024f64.powi(2),
+        "G" | "GB" | "GIB" => 1024f64.powi(3),
+        "T" | "TB" | "TIB" => 1024f64.powi(4),
+        _ => return Err(format!("expected a size such as 8G or 512M, got '{s}'")),
+    };
+    match num.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v * scale < u64::MAX as f64 => Ok((v * scale) as u64),
+        _ => Err(format!(
+            "expected a positive size such as 8G or 512M, got '{s}'"
+        )),
+    }
+}
+
+/// `x` rounded up to 3 significant digits, printed as briefly as it reads (`0.138`).
+fn round_up(x: f64) -> f32 {
+    let unit = 10f64.powi(x.log10().floor() as i32 - 2);
+    ((x / unit).ceil() * unit) as f32
+}
+
+/// A byte count for people: `11.6 GiB`.
+fn human_bytes(b: f64) -> String {
+    let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    let k = ((b.max(1.0).log2() / 10.0).floor() as usize).min(units.len() - 1);
+    format!("{:.1} {}", b / 1024f64.powi(k as i32), units[k])
+}
+
+/// A duration for people: `3.2 h`.
+fn human_seconds(s: f64) -> String {
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s if s < 2.0 * 86400.0 => format!("{:.1} h", s / 3600.0),
+        s => format!("{:.0} days", s / 86400.0),
+    }
+}
+
+/// Refuses a pass over `patches` patches above `--max-patches` or whose matrix may exceed
+/// `--max-memory`, with the estimate and the way out; `patch_size` (the size used, if any)
+/// lets the message suggest one that fits.
+pub fn check_pass(args: &SceneArgs, patches: usize, patch_size: Option<f32>) -> Result<()> {
+    let n = patches as f64;
+    let pairs = n * (n - 1.0).max(0.0);
+    let bytes = pairs * BYTES_PER_PAIR;
+    let seconds = pairs * CPU_SECONDS_PER_PAIR / rayon::current_num_threads() as f64;
+    let max_memory = args.max_memory.unwrap_or_else(default_max_memory);
+    let over_count = patches as u64 > args.max_patches;
+    let over_memory = bytes > max_memory as f64;
+    if !(over_count || over_memory) {
+        return Ok(());
+    }
+    // Patches fitting both limits; the patch count goes as 1/size².
+    let fit = (args.max_patches as f64).min((max_memory as f64 / BYTES_PER_PAIR).sqrt());
+    let way_out = match patch_size {
+        Some(l) => format!(
+            "use a larger --patch-size ({} or more, for at most {fit:.0} patches)",
+            round_up(f64::from(l) * (n / fit).sqrt() * 1.05)
+        ),
+        None => "use a larger --patch-size (faces split less) or a coarser mesh".to_string(),
+    };
+    let limit = if over_count {
+        format!("more than --max-patches {}", args.max_patches)
+    } else {
+        format!("more than --max-memory {}", human_bytes(max_memory as f64))
+    };
+    bail!(
+        "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
+        args.scene.display(),
+        human_bytes(bytes),
+        human_seconds(seconds)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_binary_units() {
+        assert_eq!(parse_bytes("8G"), Ok(8 << 30));
+        assert_eq!(parse_bytes("512MiB"), Ok(512 << 20));
+        assert_eq!(parse_bytes("1000"), Ok(1000));
+        assert!(parse_bytes("-1G").is_err());
+        assert!(parse_bytes("lots").is_err());
+        assert!(parse_bytes("0").is_err());
+    }
+}

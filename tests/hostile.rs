@@ -1,0 +1,647 @@
+//! Hostile input, one table: each row is a scene (files written to a fresh directory) and a
+//! command line, with the message fragment expected, the exit code, and a bound on the run
+//! time. A row that must fail leaves no file behind that was not there before; no row may
+//! panic. Every scene is tiny, so the table runs in seconds.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::support::scene_path;
+
+/// What a row expects.
+enum Expect {
+    /// Exit code 1 (or 2 for clap's argument errors) and this fragment on stderr.
+    Error(i32, &'static str),
+    /// Exit code 0 and this fragment on stdout.
+    Ok(&'static str),
+}
+
+struct Row {
+    name: &'static str,
+    /// Files written into the row's directory before the run: (name, bytes).
+    files: Vec<(String, Vec<u8>)>,
+    /// Arguments; `@` at the start of one stands for the row's directory.
+    args: Vec<&'static str>,
+    expect: Expect,
+}
+
+/// Longest any row may take (release-built binary, tiny scenes).
+const TIME_BOUND: Duration = Duration::from_secs(30);
+
+fn shipped(name: &str) -> Vec<(String, Vec<u8>)> {
+    let obj = scene_path(name);
+    let mut out = Vec::new();
+    for ext in ["obj", "mtl", "camera.json", "reference.json"] {
+        let p = obj.with_extension(ext);
+        if let Ok(bytes) = fs::read(&p) {
+            out.push((format!("{name}.{ext}"), bytes));
+        }
+    }
+    out
+}
+
+/// Two unit squares 1 apart (emitter below, grey above) with `vertex` replacing the first
+/// vertex line and `extra` appended: the smallest scene the loader accepts.
+fn squares(vertex: &str, extra: &str) -> Vec<(String, Vec<u8>)> {
+    let obj = format!(
+        "mtllib m.mtl\nusemtl light\n{vertex}\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n\
+         usemtl grey\nv 0 1 1\nv 1 1 1\nv 1 0 1\nv 0 0 1\nf 5 6 7 8\n{extra}"
+    );
+    vec![
+        ("s.obj".into(), obj.into_bytes()),
+        (
+            "m.mtl".into(),
+            b"newmtl light\nKd 0.5 0.5 0.5\nKe 1 1 1\nnewmtl grey\nKd 0.5 0.5 0.5\n".to_vec(),
+        ),
+    ]
+}
+
+/// The squares scaled by `s`.
+fn scaled_squares(s: f64) -> Vec<(String, Vec<u8>)> {
+    let mut files = squares("v 0 0 0", "");
+    let text = String::from_utf8(files[0].1.clone()).expect("utf8");
+    let scaled: String = text
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(rest) => {
+                let c: Vec<String> = rest
+                    .split_whitespace()
+                    .map(|x| format!("{:e}", x.parse::<f64>().expect("number") * s))
+                    .collect();
+                format!("v {}\n", c.join(" "))
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    files[0].1 = scaled.into_bytes();
+    files
+}
+
+/// A polygon of `n` corners around the origin in the plane z = 0, facing +z, under the
+/// grey square at z = 1 facing down; concave (a star) when `star`.
+fn polygon_scene(n: usize, star: bool) -> Vec<(String, Vec<u8>)> {
+    let mut obj = String::from("mtllib m.mtl\nusemtl light\n");
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        let r = if star && k % 2 == 1 { 0.5 } else { 1.0 };
+        writeln!(obj, "v {} {} 0", r * a.cos(), r * a.sin()).expect("write");
+    }
+    obj.push('f');
+    for k in 1..=n {
+        write!(obj, " {k}").expect("write");
+    }
+    obj.push_str("\nusemtl grey\nv -1 -1 1\nv -1 1 1\nv 1 1 1\nv 1 -1 1\nf -4 -3 -2 -1\n");
+    let mut files = squares("v 0 0 0", "");
+    files[0].1 = obj.into_bytes();
+    files
+}
+
+/// The shipped parallel squares with their exact reference's entries replaced.
+fn reference_with(entries: &str) -> Vec<(String, Vec<u8>)> {
+    let mut files = shipped("parallel-squares");
+    for (name, bytes) in &mut files {
+        if name.ends_with("reference.json") {
+            let mut v: serde_json::Value = serde_json::from_slice(bytes).expect("json");
+            v["entries"] = serde_json::from_str(entries).expect("entries");
+            *bytes = serde_json::to_vec(&v).expect("json");
+        }
+    }
+    files
+}
+
+fn with(mut files: Vec<(String, Vec<u8>)>, name: &str, bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
+    files.push((name.into(), bytes.to_vec()));
+    files
+}
+
+/// `files` with `bytes` appended to the file `name`.
+fn append(mut files: Vec<(String, Vec<u8>)>, name: &str, bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
+    for (n, b) in &mut files {
+        if n == name {
+            b.extend_from_slice(bytes);
+        }
+    }
+    files
+}
+
+/// The squares with their two materials in two libraries on one `mtllib` line.
+fn two_libraries() -> Vec<(String, Vec<u8>)> {
+    let obj = String::from_utf8(squares("v 0 0 0", "")[0].1.clone()).expect("utf8");
+    vec![
+        (
+            "s.obj".into(),
+            obj.replace("mtllib m.mtl", "mtllib a.mtl b.mtl")
+                .into_bytes(),
+        ),
+        (
+            "a.mtl".into(),
+            b"newmtl light\nKd 0.5 0.5 0.5\nKe 1 1 1\n".to_vec(),
+        ),
+        ("b.mtl".into(), b"newmtl grey\nKd 0.5 0.5 0.5\n".to_vec()),
+    ]
+}
+
+/// Bake flags that keep a row fast: a tiny image, no progress bars.
+const SMALL: [&str; 5] = ["--width", "8", "--height", "8", "--quiet"];
+
+fn bake(scene: &'static str, extra: &[&'static str]) -> Vec<&'static str> {
+    let mut a = vec!["bake", scene, "--out", "@/out.exr"];
+    a.extend_from_slice(extra);
+    a.extend_from_slice(&SMALL);
+    a
+}
+
+fn ff(scene: &'static str, extra: &[&'static str]) -> Vec<&'static str> {
+    let mut a = vec!["formfactors", scene, "--quiet", "--json", "@/ff.json"];
+    a.extend_from_slice(extra);
+    a
+}
+
+fn report(scene: &'static str, extra: &[&'static str]) -> Vec<&'static str> {
+    let mut a = vec![
+        "report", scene, "--quiet", "--out", "@/rep", "--budget", "0.2",
+    ];
+    a.extend_from_slice(extra);
+    a
+}
+
+fn rows() -> Vec<Row> {
+    use Expect::{Error, Ok};
+    let row = |name, files, args, expect| Row {
+        name,
+        files,
+        args,
+        expect,
+    };
+    let cornell = || shipped("cornell-box");
+    let sq = || squares("v 0 0 0", "");
+    let big_face = polygon_scene(5000, false);
+    vec![
+        // Sizes: checked patch counts, the pass estimated and refused before it runs.
+        row(
+            "patch size 1e-15",
+            cornell(),
+            ff("@/cornell-box.obj", &["--patch-size", "1e-15"]),
+            Error(1, "would make more than 4000000 patches"),
+        ),
+        row(
+            "patch size 1e-10",
+            cornell(),
+            ff("@/cornell-box.obj", &["--patch-size", "1e-10"]),
+            Error(1, "would make more than 4000000 patches"),
+        ),
+        row(
+            "patch size 2: N² pass",
+            cornell(),
+            ff("@/cornell-box.obj", &["--patch-size", "2"]),
+            Error(
+                1,
+                "more than --max-patches 100000; use a larger --patch-size",
+            ),
+        ),
+        row(
+            "pass above --max-memory",
+            sq(),
+            ff("@/s.obj", &["--patch-size", "0.05", "--max-memory", "1M"]),
+            Error(1, "the form factor matrix may take up to 14.6 MiB"),
+        ),
+        row(
+            "bad --max-memory",
+            sq(),
+            ff("@/s.obj", &["--max-memory", "lots"]),
+            Error(2, "expected a size such as 8G"),
+        ),
+        row(
+            "patch size 0",
+            sq(),
+            ff("@/s.obj", &["--patch-size", "0"]),
+            Error(1, "patch size must be a positive finite length"),
+        ),
+        // Adaptive loops with budgets: many corners, concave, huge faces.
+        row(
+            "concave 800-corner star",
+            polygon_scene(800, true),
+            ff("@/s.obj", &["--method", "analytic"]),
+            Ok("row sums"),
+        ),
+        row(
+            "concave 1000-corner star, auto",
+            polygon_scene(1000, true),
+            ff("@/s.obj", &[]),
+            Ok("row sums"),
+        ),
+        row(
+            "convex 4000-corner face",
+            polygon_scene(4000, false),
+            ff("@/s.obj", &["--method", "analytic"]),
+            Ok("row sums"),
+        ),
+        row(
+            "5000-corner face",
+            big_face,
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:5003: face has 5000 corners (at most 4096)"),
+        ),
+        // Bounces.
+        row(
+            "--bounces 4000000000",
+            sq(),
+            bake("@/s.obj", &["--bounces", "4000000000"]),
+            Ok("light limited to 4000000000 bounce(s)"),
+        ),
+        row(
+            "--layers bounces --bounces 3000",
+            sq(),
+            bake("@/s.obj", &["--layers", "bounces", "--bounces", "3000"]),
+            Error(1, "would write 3002 image layers (at most 64 bounces)"),
+        ),
+        // References.
+        row(
+            "reference: duplicate entry",
+            reference_with(r#"[{"i":0,"j":1,"value":0.2},{"i":0,"j":1,"value":0.2}]"#),
+            report("@/parallel-squares.obj", &[]),
+            Error(
+                1,
+                "parallel-squares.reference.json: row 0: column 1 after column 1",
+            ),
+        ),
+        row(
+            "reference: F too large",
+            reference_with(r#"[{"i":0,"j":1,"value":1.7},{"i":1,"j":0,"value":0.2}]"#),
+            report("@/parallel-squares.obj", &[]),
+            Error(
+                1,
+                "parallel-squares.reference.json: row 0 of F sums to 1.700000",
+            ),
+        ),
+        row(
+            "reference: negative",
+            reference_with(r#"[{"i":0,"j":1,"value":-0.2},{"i":1,"j":0,"value":0.2}]"#),
+            report("@/parallel-squares.obj", &[]),
+            Error(
+                1,
+                "parallel-squares.reference.json: entry (0, 1): value -0.2 is not a form factor",
+            ),
+        ),
+        row(
+            "reference: F_ii",
+            reference_with(r#"[{"i":0,"j":0,"value":0.1},{"i":1,"j":0,"value":0.2}]"#),
+            report("@/parallel-squares.obj", &[]),
+            Error(1, "parallel-squares.reference.json: row 0: diagonal entry"),
+        ),
+        row(
+            "--reference-samples 4294967295",
+            shipped("parallel-squares"),
+            report(
+                "@/parallel-squares.obj",
+                &["--reference-samples", "4294967295"],
+            ),
+            Error(1, "--reference-samples must be between 16 and 1048576"),
+        ),
+        // Camera flags, with and without a camera file.
+        row(
+            "--fov NaN",
+            sq(),
+            bake("@/s.obj", &["--fov", "NaN"]),
+            Error(1, "--fov must be between 0 and 180 degrees"),
+        ),
+        row(
+            "--fov 0",
+            sq(),
+            bake("@/s.obj", &["--fov", "0"]),
+            Error(1, "--fov must be between 0 and 180 degrees"),
+        ),
+        row(
+            "--fov 360",
+            sq(),
+            bake("@/s.obj", &["--fov", "360"]),
+            Error(1, "--fov must be between 0 and 180 degrees"),
+        ),
+        row(
+            "--fov -5",
+            sq(),
+            bake("@/s.obj", &["--fov=-5"]),
+            Error(1, "--fov must be between 0 and 180 degrees"),
+        ),
+        row(
+            "--up 0,0,0",
+            sq(),
+            bake("@/s.obj", &["--up", "0,0,0"]),
+            Error(1, "--up must not be the zero vector"),
+        ),
+        row(
+            "--up with a camera file",
+            cornell(),
+            bake(
+                "@/cornell-box.obj",
+                &["--up", "0,0,1", "--patch-size", "200"],
+            ),
+            Error(1, "camera up"),
+        ),
+        // Solver settings.
+        row(
+            "--tol inf",
+            sq(),
+            bake("@/s.obj", &["--tol", "inf"]),
+            Error(1, "--tol must be a positive finite fraction"),
+        ),
+        row(
+            "--tol 0",
+            sq(),
+            bake("@/s.obj", &["--tol", "0"]),
+            Error(1, "--tol must be a positive finite fraction"),
+        ),
+        row(
+            "--tol NaN",
+            sq(),
+            bake("@/s.obj", &["--tol", "NaN"]),
+            Error(1, "--tol must be a positive finite fraction"),
+        ),
+        row(
+            "--tol -1",
+            sq(),
+            bake("@/s.obj", &["--tol=-1"]),
+            Error(1, "--tol must be a positive finite fraction"),
+        ),
+        row(
+            "--tol 2",
+            sq(),
+            bake("@/s.obj", &["--tol", "2"]),
+            Error(1, "use a value below 1"),
+        ),
+        row(
+            "--max-iters 0",
+            sq(),
+            bake("@/s.obj", &["--max-iters", "0"]),
+            Error(1, "--max-iters must be at least 1"),
+        ),
+        // Geometry: homogeneous w, scale.
+        row(
+            "v with w = 1e-40",
+            squares("v 1 0 0 1e-40", ""),
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:3: vertex weight w = 1e-40 makes the point"),
+        ),
+        row(
+            "v with w = 0",
+            squares("v 1 0 0 0", ""),
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:3: vertex weight w = 0"),
+        ),
+        row(
+            "v with w = 2",
+            squares("v 0 0 0 2", ""),
+            ff("@/s.obj", &[]),
+            Ok("row sums"),
+        ),
+        row(
+            "scene scaled by 1e-15",
+            scaled_squares(1e-15),
+            bake("@/s.obj", &[]),
+            Error(1, "rescale the scene"),
+        ),
+        row(
+            "scene scaled by 1e20",
+            scaled_squares(1e20),
+            ff("@/s.obj", &[]),
+            Error(1, "rescale the scene"),
+        ),
+        row(
+            "scene scaled by 1e-6",
+            scaled_squares(1e-6),
+            ff("@/s.obj", &["--method", "analytic"]),
+            Ok("row sums     min 0.199825"),
+        ),
+        // Messages with file and line.
+        row(
+            "invalid UTF-8",
+            append(sq(), "s.obj", b"v 1 \xff 0\n"),
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:14: invalid UTF-8"),
+        ),
+        row(
+            "v with 5 numbers",
+            squares("v 0 0 0 1 2", ""),
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:3: vertex has 5 numbers"),
+        ),
+        row(
+            "v with 2 numbers",
+            squares("v 0 0", ""),
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:3: vertex has 2 numbers"),
+        ),
+        row(
+            "empty usemtl",
+            squares("v 0 0 0", "usemtl\n"),
+            ff("@/s.obj", &[]),
+            Error(1, "s.obj:14: usemtl needs a name"),
+        ),
+        row(
+            "empty newmtl",
+            with(
+                squares("v 0 0 0", ""),
+                "m.mtl",
+                b"newmtl light\nKe 1 1 1\nnewmtl \nKd 0.5 0.5 0.5\n",
+            ),
+            ff("@/s.obj", &[]),
+            Error(1, "m.mtl:3: newmtl needs a material name"),
+        ),
+        row(
+            "mtllib a.mtl b.mtl",
+            two_libraries(),
+            ff("@/s.obj", &[]),
+            Ok("patches      2 (0 warnings)"),
+        ),
+        row(
+            "MTL named by mtllib missing",
+            squares("v 0 0 0", "")
+                .into_iter()
+                .filter(|(n, _)| n != "m.mtl")
+                .collect(),
+            ff("@/s.obj", &[]),
+            Error(1, "m.mtl"),
+        ),
+        row(
+            "--out regfile/x.exr",
+            with(sq(), "regfile", b"x"),
+            vec!["bake", "@/s.obj", "--out", "@/regfile/x.exr", "--quiet"],
+            Error(1, "regfile is not a directory"),
+        ),
+        row(
+            "--hemicube-samples 1000000",
+            sq(),
+            ff(
+                "@/s.obj",
+                &["--method", "hemicube", "--hemicube-samples", "1000000"],
+            ),
+            Error(1, "must be between 1 and 65536, got 1000000"),
+        ),
+    ]
+}
+
+/// Runs the binary with `args`, killed after [`TIME_BOUND`].
+fn run_bounded(args: &[String]) -> (Output, Duration) {
+    let start = Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run radiosity");
+    // Drain the pipes on threads so a chatty run cannot block on a full pipe.
+    let mut out_pipe = child.stdout.take().expect("stdout");
+    let mut err_pipe = child.stderr.take().expect("stderr");
+    let out = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut out_pipe, &mut v).map(|_| v)
+    });
+    let err = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut err_pipe, &mut v).map(|_| v)
+    });
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if start.elapsed() > TIME_BOUND {
+            let _ = child.kill();
+            break child.wait().expect("wait");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let output = Output {
+        status,
+        stdout: out.join().expect("join").expect("read stdout"),
+        stderr: err.join().expect("join").expect("read stderr"),
+    };
+    (output, start.elapsed())
+}
+
+/// Every file under `dir`, relative (directories are left out: whether a failed `report`
+/// may leave its empty output directory is a question of how outputs are written, not of
+/// input checking).
+fn listing(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).expect("read dir").flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p.strip_prefix(dir).expect("inside").to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn check(row: &Row) -> Result<(), String> {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, bytes) in &row.files {
+        fs::write(dir.path().join(name), bytes).expect("write input");
+    }
+    let before = listing(dir.path());
+    let root = dir.path().to_str().expect("utf8 temp path");
+    let args: Vec<String> = row
+        .args
+        .iter()
+        .map(|a| match a.strip_prefix('@') {
+            Some(rest) => format!("{root}{rest}"),
+            None => a.to_string(),
+        })
+        .collect();
+    let (o, took) = run_bounded(&args);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let shown = format!(
+        "exit {:?} after {took:.1?}\nstdout:\n{stdout}\nstderr:\n{stderr}",
+        o.status.code()
+    );
+    if took > TIME_BOUND {
+        return Err(format!("did not finish within {TIME_BOUND:?}: {shown}"));
+    }
+    if stderr.contains("panicked") || stderr.contains("RUST_BACKTRACE") {
+        return Err(format!("panicked: {shown}"));
+    }
+    match row.expect {
+        Expect::Error(code, fragment) => {
+            if o.status.code() != Some(code) {
+                return Err(format!("expected exit {code}: {shown}"));
+            }
+            if !stderr.contains(fragment) {
+                return Err(format!("stderr lacks '{fragment}': {shown}"));
+            }
+            let after = listing(dir.path());
+            if after != before {
+                return Err(format!("left files behind: {:?} → {after:?}", before));
+            }
+        }
+        Expect::Ok(fragment) => {
+            if !o.status.success() {
+                return Err(format!("expected success: {shown}"));
+            }
+            if !stdout.contains(fragment) {
+                return Err(format!("stdout lacks '{fragment}': {shown}"));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn hostile_input_gets_a_clear_error_or_a_correct_result() {
+    let rows = rows();
+    let failures: Vec<String> = rows
+        .iter()
+        .filter_map(|r| check(r).err().map(|e| format!("--- {}: {e}", r.name)))
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{} of {} rows failed:\n{}",
+        failures.len(),
+        rows.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn a_full_or_closed_stdout_is_an_error_not_a_panic() {
+    let scene = scene_path("parallel-squares");
+    let scene = scene.to_str().expect("utf8");
+    let full = fs::File::options().write(true).open("/dev/full");
+    if let Ok(full) = full {
+        let o = Command::new(env!("CARGO_BIN_EXE_radiosity"))
+            .args(["formfactors", scene, "--quiet", "--method", "analytic"])
+            .stdout(full)
+            .output()
+            .expect("run");
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains("writing to standard output: No space left on device"),
+            "{stderr}"
+        );
+    }
+    // A reader that closes the pipe before the first line (`| head -0`).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(["formfactors", scene, "--quiet", "--method", "analytic"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        !stderr.contains("error"),
+        "a closed pipe is not worth a message: {stderr}"
+    );
+}
