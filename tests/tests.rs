@@ -7,6 +7,7 @@ mod bake;
 mod cli;
 mod compare;
 mod formfactors;
+mod fuzz_input;
 mod generate;
 mod hemicube;
 mod hostile;
