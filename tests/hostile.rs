@@ -645,3 +645,128 @@ fn a_full_or_closed_stdout_is_an_error_not_a_panic() {
         "a closed pipe is not worth a message: {stderr}"
     );
 }
+
+/// The cache file `report` left in `dir`.
+fn cache_file(dir: &Path) -> PathBuf {
+    fs::read_dir(dir)
+        .expect("read dir")
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.to_string_lossy().contains(".reference-"))
+        .expect("a reference cache was written")
+}
+
+#[test]
+fn a_corrupted_reference_cache_is_recomputed_with_a_warning() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, bytes) in shipped("parallel-squares") {
+        if !name.ends_with("reference.json") {
+            fs::write(dir.path().join(name), bytes).expect("write");
+        }
+    }
+    let root = dir.path().to_str().expect("utf8").to_string();
+    let args: Vec<String> = [
+        "report",
+        &format!("{root}/parallel-squares.obj"),
+        "--patch-size",
+        "0.5",
+        "--budget",
+        "0.2",
+        "--reference-samples",
+        "16",
+        "--quiet",
+        "--out",
+        &format!("{root}/rep"),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let (first, _) = run_bounded(&args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let path = cache_file(dir.path());
+    let good: serde_json::Value =
+        serde_json::from_slice(&fs::read(&path).expect("read")).expect("json");
+    type Edit = fn(&mut serde_json::Value);
+    let edits: [(&str, Edit, &str); 10] = [
+        (
+            "unsorted row",
+            |v| v["rows"][0].as_array_mut().expect("row").reverse(),
+            "after column",
+        ),
+        (
+            "duplicate column",
+            |v| {
+                let e = v["rows"][0][0].clone();
+                v["rows"][0] = serde_json::json!([e, e])
+            },
+            "duplicate or unsorted",
+        ),
+        (
+            "column out of range",
+            |v| v["rows"][0][0][0] = 99.into(),
+            "column 99 out of range",
+        ),
+        (
+            "a row too few",
+            |v| {
+                v["rows"].as_array_mut().expect("rows").pop();
+            },
+            "7 rows for 8 patches",
+        ),
+        (
+            "a row too many",
+            |v| {
+                v["rows"]
+                    .as_array_mut()
+                    .expect("rows")
+                    .push(serde_json::json!([]))
+            },
+            "9 rows for 8 patches",
+        ),
+        (
+            "negative value",
+            |v| v["rows"][0][0][1] = serde_json::json!(-0.5),
+            "is not a form factor",
+        ),
+        (
+            "F_ii",
+            |v| v["rows"][0] = serde_json::json!([[0, 0.1, 0.0]]),
+            "diagonal entry",
+        ),
+        (
+            "row sum 1.7",
+            |v| v["rows"][0] = serde_json::json!([[4, 1.7, 1e-8]]),
+            "row 0 of F sums to 1.700000",
+        ),
+        (
+            "edited settings",
+            |v| {
+                v["settings"] =
+                    "version=1;patch_size=Some(0.5);method=auto;samples=17;seed=0".into()
+            },
+            "settings do not match",
+        ),
+        ("not JSON", |v| *v = serde_json::json!("x"), "invalid type"),
+    ];
+    for (name, edit, reason) in edits {
+        let mut bad = good.clone();
+        edit(&mut bad);
+        fs::write(&path, serde_json::to_vec(&bad).expect("json")).expect("write");
+        let (o, _) = run_bounded(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{name}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+        assert!(
+            stderr.contains("ignored, the reference is computed again") && stderr.contains(reason),
+            "{name}: no warning with '{reason}': {stderr}"
+        );
+        // Recomputed (deterministic): the same rows as the first run wrote.
+        let again: serde_json::Value =
+            serde_json::from_slice(&fs::read(&path).expect("read")).expect("json");
+        assert_eq!(again["rows"], good["rows"], "{name}: cache not rewritten");
+    }
+}

@@ -148,4 +148,20 @@ mod tests {
             assert!(n.dot(Vec3::Z) > 0.999, "piece flipped: {p:?}");
         }
     }
+
+    #[test]
+    fn counts_beyond_u64_are_none_not_wrapped() {
+        let t = [
+            Vec3::ZERO,
+            Vec3::new(1000.0, 0.0, 0.0),
+            Vec3::new(0.0, 1000.0, 0.0),
+        ];
+        let q = [t[0], t[1], Vec3::new(1000.0, 1000.0, 0.0), t[2]];
+        // ⌈√2·1000 / 1e-15⌉ ≈ 1.4·10¹⁸ divisions per side: its square is beyond u64.
+        assert_eq!(patch_count(&t, 1e-15), None);
+        assert_eq!(patch_count(&q, 1e-15), None);
+        // 1000 / 0.5 = 2000 per side: the triangle's 2829² pieces, the quad's 2000².
+        assert_eq!(patch_count(&t, 0.5), Some(2829 * 2829));
+        assert_eq!(patch_count(&q, 0.5), Some(2000 * 2000));
+    }
 }

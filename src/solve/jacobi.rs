@@ -141,3 +141,39 @@ pub fn truncated(sys: &System, bounces: usize) -> Vec<f64> {
     }
     sum
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formfactor::{Entry, FormFactorMatrix};
+
+    #[test]
+    fn an_unbounded_bounce_count_stops_at_the_closed_form() {
+        // Two patches seeing each other with F = f both ways, ρ on both, only patch 0 emits:
+        // b0 = 1 / (1 − (ρf)²), b1 = ρf b0.
+        let (f, rho) = (0.75f32, 0.9);
+        let m = FormFactorMatrix::from_rows(vec![
+            vec![Entry {
+                j: 1,
+                value: f,
+                stderr: 0.0,
+            }],
+            vec![Entry {
+                j: 0,
+                value: f,
+                stderr: 0.0,
+            }],
+        ]);
+        let (area, rhos, e) = ([1.0, 1.0], [rho, rho], [1.0, 0.0]);
+        let sys = System::new(&m, &area, &rhos, &e);
+        let q = rho * f64::from(f);
+        let b0 = 1.0 / (1.0 - q * q);
+        let start = std::time::Instant::now();
+        let b = truncated(&sys, usize::MAX);
+        assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
+        assert!((b[0] - b0).abs() < 1e-14 * b0, "{} vs {b0}", b[0]);
+        assert!((b[1] - q * b0).abs() < 1e-14 * b0, "{} vs {}", b[1], q * b0);
+        // A small bounce count is still the partial sum, not the limit.
+        assert_eq!(truncated(&sys, 1), vec![1.0, q]);
+    }
+}
