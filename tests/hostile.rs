@@ -306,25 +306,37 @@ fn rows() -> Vec<Row> {
             "--fov NaN",
             sq(),
             bake("@/s.obj", &["--fov", "NaN"]),
-            Error(1, "--fov must be between 0 and 180 degrees"),
+            Error(
+                1,
+                "--fov: the vertical field of view must be between 0 and 180 degrees",
+            ),
         ),
         row(
             "--fov 0",
             sq(),
             bake("@/s.obj", &["--fov", "0"]),
-            Error(1, "--fov must be between 0 and 180 degrees"),
+            Error(
+                1,
+                "--fov: the vertical field of view must be between 0 and 180 degrees",
+            ),
         ),
         row(
             "--fov 360",
             sq(),
             bake("@/s.obj", &["--fov", "360"]),
-            Error(1, "--fov must be between 0 and 180 degrees"),
+            Error(
+                1,
+                "--fov: the vertical field of view must be between 0 and 180 degrees",
+            ),
         ),
         row(
             "--fov -5",
             sq(),
             bake("@/s.obj", &["--fov=-5"]),
-            Error(1, "--fov must be between 0 and 180 degrees"),
+            Error(
+                1,
+                "--fov: the vertical field of view must be between 0 and 180 degrees",
+            ),
         ),
         row(
             "--up 0,0,0",

@@ -313,7 +313,7 @@ fn check_settings(args: &BakeArgs) -> Result<()> {
 pub(super) fn check_camera_args(c: &CameraArgs) -> Result<()> {
     if let Some(fov) = c.fov {
         if !(fov > 0.0 && fov < 180.0) {
-            bail!("--fov must be between 0 and 180 degrees (exclusive), got {fov}");
+            bail!("--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}");
         }
     }
     if let Some(up) = c.up {
