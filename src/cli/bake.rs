@@ -309,8 +309,17 @@ fn check_settings(args: &BakeArgs) -> Result<()> {
     check_camera_args(&args.camera)
 }
 
-/// `--fov` in (0°, 180°) and `--up` not zero, whether or not an `--eye` is given.
+/// `--fov` in (0°, 180°), `--up` not zero and the image size within the renderer's, whether
+/// or not an `--eye` is given (the framing view would otherwise clamp a size silently).
 pub(super) fn check_camera_args(c: &CameraArgs) -> Result<()> {
+    for (flag, size) in [("--width", c.width), ("--height", c.height)] {
+        if let Some(v) = size.filter(|v| !(1..=render::camera::MAX_SIZE).contains(v)) {
+            bail!(
+                "{flag} must be in 1..={}, got {v}",
+                render::camera::MAX_SIZE
+            );
+        }
+    }
     if let Some(fov) = c.fov {
         if !(fov > 0.0 && fov < 180.0) {
             bail!("--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}");
