@@ -339,6 +339,34 @@ fn rows() -> Vec<Row> {
             ),
         ),
         row(
+            "--width 0 without a camera",
+            sq(),
+            vec![
+                "bake",
+                "@/s.obj",
+                "--out",
+                "@/out.exr",
+                "--width",
+                "0",
+                "--quiet",
+            ],
+            Error(1, "--width must be in 1..=16384, got 0"),
+        ),
+        row(
+            "--height 4294967295",
+            sq(),
+            vec![
+                "bake",
+                "@/s.obj",
+                "--out",
+                "@/out.exr",
+                "--height",
+                "4294967295",
+                "--quiet",
+            ],
+            Error(1, "--height must be in 1..=16384, got 4294967295"),
+        ),
+        row(
             "--up 0,0,0",
             sq(),
             bake("@/s.obj", &["--up", "0,0,0"]),
@@ -482,6 +510,12 @@ fn rows() -> Vec<Row> {
             with(sq(), "regfile", b"x"),
             vec!["bake", "@/s.obj", "--out", "@/regfile/x.exr", "--quiet"],
             Error(1, "regfile is not a directory"),
+        ),
+        row(
+            "--out in an unwritable directory",
+            sq(),
+            vec!["bake", "@/s.obj", "--out", "/proc/x.exr", "--quiet"],
+            Error(1, "/proc/x.exr: cannot write in /proc"),
         ),
         row(
             "--hemicube-samples 1000000",
