@@ -80,6 +80,28 @@ fn scaled_squares(s: f64) -> Vec<(String, Vec<u8>)> {
     files
 }
 
+/// A concave polygon of `n` corners: the unit circle with every third corner moved by up to
+/// 0.3 of the radius (slivers between the ears, where the contour quadrature used to recurse
+/// toward a tolerance rounding cannot meet).
+fn wavy_scene(n: usize) -> Vec<(String, Vec<u8>)> {
+    let mut files = polygon_scene(n, false);
+    let mut obj = String::from("mtllib m.mtl\nusemtl light\n");
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        let r = if k % 3 == 0 {
+            1.0 + 0.3 * (7.0 * a).sin()
+        } else {
+            1.0
+        };
+        writeln!(obj, "v {} {} 0", r * a.cos(), r * a.sin()).expect("write");
+    }
+    let text = String::from_utf8(files[0].1.clone()).expect("utf8");
+    let face = text.find("\nf ").expect("face");
+    obj.push_str(&text[face + 1..]);
+    files[0].1 = obj.into_bytes();
+    files
+}
+
 /// A polygon of `n` corners around the origin in the plane z = 0, facing +z, under the
 /// grey square at z = 1 facing down; concave (a star) when `star`.
 fn polygon_scene(n: usize, star: bool) -> Vec<(String, Vec<u8>)> {
@@ -221,6 +243,12 @@ fn rows() -> Vec<Row> {
             Error(1, "patch size must be a positive finite length"),
         ),
         // Adaptive loops with budgets: many corners, concave, huge faces.
+        row(
+            "concave wavy 1000-corner face",
+            wavy_scene(1000),
+            ff("@/s.obj", &[]),
+            Ok("row sums"),
+        ),
         row(
             "concave 800-corner star",
             polygon_scene(800, true),
