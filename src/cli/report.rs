@@ -22,19 +22,24 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         &scene_files(&args.scene.scene),
         &report::output_files(&args.out),
     )?;
+    // The scene is read once here to refuse a sweep too large for --max-patches/--max-memory.
+    super::formfactors::load_scene(&args.scene)?;
     let out_dir = check_out_dir(&args.out)?;
     let quiet = args.quiet;
     let rep = report::run(&args.scene.scene, &options, &mut |line| {
         if !quiet {
-            println!("{line}");
+            say!("{line}");
         }
     })?;
+    for w in &rep.reference.warnings {
+        eprintln!("warning: {w}");
+    }
     if quiet {
-        println!("reference    {}", rep.reference.describe());
+        say!("reference    {}", rep.reference.describe());
     }
     let command = command_line();
     for path in report::write(&rep, &args.out, &command)? {
-        println!("wrote        {}", path.display());
+        say!("wrote        {}", path.display());
     }
     out_dir.keep();
     Ok(())

@@ -25,12 +25,17 @@ pub fn run(args: &StressArgs) -> Result<()> {
         .collect::<Vec<_>>();
     radiosity::output::check_outputs(&[], &files)?;
     let rows = run_suite(SAMPLES, 0).context("running the stress suite")?;
-    println!(
+    say!(
         "{:<34} {:<11} {:>16} {:>16} {:>10} {:>8}  pass  note",
-        "case", "method", "exact", "estimate", "error bar", "err/bar"
+        "case",
+        "method",
+        "exact",
+        "estimate",
+        "error bar",
+        "err/bar"
     );
     for r in &rows {
-        println!(
+        say!(
             "{:<34} {:<11} {:>16.9e} {:>16.9e} {:>10.3e} {:>8.2}  {:<4}  {}",
             r.case,
             r.method,
@@ -55,13 +60,13 @@ pub fn run(args: &StressArgs) -> Result<()> {
             Ok(())
         })?;
         for (name, _) in &texts {
-            println!("wrote        {}", dir.join(name).display());
+            say!("wrote        {}", dir.join(name).display());
         }
     }
     let failed = rows.iter().filter(|r| !r.pass).count();
     if failed > 0 {
         bail!("{failed} of {} stress cases failed", rows.len());
     }
-    println!("all {} stress cases pass", rows.len());
+    say!("all {} stress cases pass", rows.len());
     Ok(())
 }
