@@ -7,7 +7,10 @@ use anyhow::{bail, Context, Result};
 use glam::Vec3;
 
 use radiosity::formfactor::{FormFactorMatrix, Method, QuadratureOptions};
-use radiosity::output::{patches::write_patch_results, write_exr, write_preview_png};
+use radiosity::output::{
+    auto_exposure, patches::write_patch_results, scene_files, together, write_exr, write_gltf,
+    write_preview_png, GltfInput,
+};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{
     self, camera_file_beside, frame_bounds, load_camera_file, Camera, RenderOptions,
@@ -31,8 +34,12 @@ const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
     contour: true,
 };
 
+/// Most bounce layers `--layers bounces` may add (each is a full image per sample).
+const MAX_BOUNCE_LAYERS: usize = 64;
+
 pub fn run(args: &BakeArgs) -> Result<()> {
     check_outputs(args)?;
+    check_settings(args)?;
     let est = &args.estimator;
     let hemicube_options = match est.method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
@@ -167,23 +174,38 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if let Some(o) = &hemicube_options {
         attributes.push(("radiosity/hemicube".to_string(), hemicube::describe(o)));
     }
-    write_exr(
-        &args.out,
-        &frame,
-        &attributes,
-        args.layers.contains(&Layer::Patch),
-    )
-    .with_context(|| format!("writing {}", args.out.display()))?;
-    if let Some(png) = &args.preview {
-        write_preview_png(png, &frame, f32::NAN)
-            .with_context(|| format!("writing {}", png.display()))?;
-    }
-    if let Some(path) = &args.patches_out {
-        write_patch_results(path, &scene, &b, stderr.as_deref().unwrap_or_default())
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
+    // EXR, preview, patch results and glTF appear together or not at all.
+    together(|| -> Result<()> {
+        write_exr(
+            &args.out,
+            &frame,
+            &attributes,
+            args.layers.contains(&Layer::Patch),
+        )
+        .with_context(|| format!("writing {}", args.out.display()))?;
+        if let Some(png) = &args.preview {
+            write_preview_png(png, &frame, f32::NAN)
+                .with_context(|| format!("writing {}", png.display()))?;
+        }
+        if let Some(path) = &args.patches_out {
+            write_patch_results(path, &scene, &b, stderr.as_deref().unwrap_or_default())
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if let Some(path) = &args.gltf {
+            let input = GltfInput {
+                radiosity: &b,
+                smooth: args.shading == super::args::ShadingArg::Smooth,
+                exposure: auto_exposure(&frame.layers[0].1),
+                attributes: &attributes,
+                camera: Some(&camera),
+            };
+            write_gltf(path, &scene, &input)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        Ok(())
+    })?;
 
-    println!(
+    say!(
         "scene        {} ({} patches, {} warnings)",
         scene.name,
         scene.patches.len(),
@@ -193,7 +215,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         Some(o) => hemicube::describe(o),
         None => format!("{} samples/pair", est.samples),
     };
-    println!(
+    say!(
         "form factors {} ({detail}): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
         est.method,
         ff_stats.seconds,
@@ -202,13 +224,13 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ff_stats.nonzero,
         ff_stats.culled
     );
-    println!(
+    say!(
         "             {} unoccluded pairs solved without rays, {} far pairs by area sampling, {} rows skipped (black)",
         ff_stats.unoccluded_without_rays, ff_stats.area_sampled, ff_stats.rows_skipped
     );
     print_solve(args, &solution, solve_seconds);
     if stderr.is_some() {
-        println!(
+        say!(
             "error bars   B from the form factors' {} replicates{}: {:.3} s",
             radiosity::formfactor::matrix::REPLICATES,
             if matrix.has_deviations() {
@@ -220,43 +242,56 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         );
     }
     if ff_stats.unresolved > 0 {
-        println!(
+        say!(
             "             {} pairs with every ray blocked kept as 0 with the bound of what the rays missed",
             ff_stats.unresolved
         );
     }
-    println!(
+    say!(
         "render       {}x{}, {} spp, {:?} shading: {:.2} s",
-        camera.width, camera.height, opts.spp, opts.shading, render_seconds
+        camera.width,
+        camera.height,
+        opts.spp,
+        opts.shading,
+        render_seconds
     );
-    println!("wrote        {}", args.out.display());
-    for p in [&args.preview, &args.patches_out].into_iter().flatten() {
-        println!("wrote        {}", p.display());
+    say!("wrote        {}", args.out.display());
+    for p in [&args.preview, &args.patches_out, &args.gltf]
+        .into_iter()
+        .flatten()
+    {
+        say!("wrote        {}", p.display());
     }
     Ok(())
 }
 
 /// Fails before any work if an output cannot be written where asked.
 fn check_outputs(args: &BakeArgs) -> Result<()> {
-    let mut outs = vec![(&args.out, "exr")];
+    let mut outs = vec![(&args.out, &["exr"][..])];
     if let Some(p) = &args.preview {
-        outs.push((p, "png"));
+        outs.push((p, &["png"]));
     }
-    for (path, ext) in outs {
-        if path
+    if let Some(p) = &args.gltf {
+        outs.push((p, &["glb", "gltf"]));
+    }
+    for (path, exts) in outs {
+        let ext = path
             .extension()
             .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref()
-            != Some(ext)
-        {
-            bail!("{}: output must end in .{ext}", path.display());
+            .map(str::to_ascii_lowercase);
+        if !exts.iter().any(|e| ext.as_deref() == Some(*e)) {
+            bail!(
+                "{}: output must end in .{}",
+                path.display(),
+                exts.join(" or .")
+            );
         }
     }
     for path in [
         Some(&args.out),
         args.preview.as_ref(),
         args.patches_out.as_ref(),
+        args.gltf.as_ref(),
     ]
     .into_iter()
     .flatten()
@@ -265,12 +300,23 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
+        if dir.exists() && !dir.is_dir() {
+            bail!("{}: {} is not a directory", path.display(), dir.display());
+        }
         if !dir.is_dir() {
             bail!(
                 "{}: directory {} does not exist",
                 path.display(),
                 dir.display()
             );
+        }
+        // Found now, not after the form factors, solve and render.
+        let probe = dir.join(format!(".radiosity-write-test-{}", std::process::id()));
+        match std::fs::File::create_new(&probe) {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => bail!("{}: cannot write in {}: {e}", path.display(), dir.display()),
         }
         if path.is_dir() {
             bail!("{}: is a directory", path.display());
@@ -282,12 +328,75 @@ fn check_outputs(args: &BakeArgs) -> Result<()> {
             bail!("{}: --patches-out must end in .json or .csv", p.display());
         }
     }
+    let outputs: Vec<_> = [
+        Some(&args.out),
+        args.preview.as_ref(),
+        args.patches_out.as_ref(),
+        args.gltf.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    .cloned()
+    .collect();
+    radiosity::output::check_outputs(&scene_files(&args.scene.scene), &outputs)?;
+    Ok(())
+}
+
+/// Fails before any work on a solver or layer setting that cannot give a meaningful image.
+fn check_settings(args: &BakeArgs) -> Result<()> {
+    if !(args.tol.is_finite() && args.tol > 0.0) {
+        bail!(
+            "--tol must be a positive finite fraction (such as 1e-7), got {}",
+            args.tol
+        );
+    }
+    if args.tol >= 1.0 {
+        bail!(
+            "--tol {} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)",
+            args.tol
+        );
+    }
+    if args.max_iters == 0 {
+        bail!("--max-iters must be at least 1");
+    }
+    let bounces = args.bounces.unwrap_or(3);
+    if args.layers.contains(&Layer::Bounces) && bounces > MAX_BOUNCE_LAYERS {
+        bail!(
+            "--layers bounces with --bounces {bounces} would write {} image layers (at most {MAX_BOUNCE_LAYERS} bounces): lower --bounces, or leave out --layers bounces",
+            bounces + 2
+        );
+    }
+    check_camera_args(&args.camera)
+}
+
+/// `--fov` in (0°, 180°), `--up` not zero and the image size within the renderer's, whether
+/// or not an `--eye` is given (the framing view would otherwise clamp a size silently).
+pub(super) fn check_camera_args(c: &CameraArgs) -> Result<()> {
+    for (flag, size) in [("--width", c.width), ("--height", c.height)] {
+        if let Some(v) = size.filter(|v| !(1..=render::camera::MAX_SIZE).contains(v)) {
+            bail!(
+                "{flag} must be in 1..={}, got {v}",
+                render::camera::MAX_SIZE
+            );
+        }
+    }
+    if let Some(fov) = c.fov {
+        if !(fov > 0.0 && fov < 180.0) {
+            bail!("--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}");
+        }
+    }
+    if let Some(up) = c.up {
+        if up.0.length_squared() == 0.0 {
+            bail!("--up must not be the zero vector");
+        }
+    }
     Ok(())
 }
 
 /// The camera of `--eye`/`--target`, else the camera file beside `scene_path`, else a view
-/// framing the scene's bounds.
+/// framing the scene's bounds; `--up` and `--fov` apply to whichever is used.
 pub(super) fn choose_camera(c: &CameraArgs, scene_path: &Path, scene: &Scene) -> Result<Camera> {
+    check_camera_args(c)?;
     if let (Some(eye), Some(target)) = (c.eye, c.target) {
         let up = c.up.map_or(Vec3::Y, |u| u.0);
         let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
@@ -305,19 +414,24 @@ pub(super) fn choose_camera(c: &CameraArgs, scene_path: &Path, scene: &Scene) ->
     }
     let file = camera_file_beside(scene_path);
     if file.exists() {
-        let mut cam = load_camera_file(&file, c.width, c.height)?;
-        if let Some(fov) = c.fov {
-            cam = Camera::new(cam.eye, cam.target, cam.up, fov, cam.width, cam.height)?;
-        }
-        return Ok(cam);
+        let cam = load_camera_file(&file, c.width, c.height)?;
+        return override_camera(cam, c).with_context(|| format!("camera {}", file.display()));
     }
     let (lo, hi) = scene.bounds();
-    Ok(frame_bounds(
-        lo,
-        hi,
-        c.width.unwrap_or(512),
-        c.height.unwrap_or(512),
-    ))
+    let cam = frame_bounds(lo, hi, c.width.unwrap_or(512), c.height.unwrap_or(512));
+    override_camera(cam, c)
+}
+
+/// `cam` with `--up` and `--fov` applied where given.
+fn override_camera(cam: Camera, c: &CameraArgs) -> Result<Camera> {
+    if c.up.is_none() && c.fov.is_none() {
+        return Ok(cam);
+    }
+    let up = c.up.map_or(cam.up, |u| u.0);
+    let fov = c.fov.unwrap_or(cam.fov_y_deg);
+    Ok(Camera::new(
+        cam.eye, cam.target, up, fov, cam.width, cam.height,
+    )?)
 }
 
 fn describe_camera(c: &Camera) -> String {
@@ -455,7 +569,7 @@ fn print_solve(args: &BakeArgs, sol: &RgbSolution, seconds: f64) {
             ChannelSolve::ScaledFrom { channel, .. } => format!("reused {channel}"),
         })
         .collect();
-    println!(
+    say!(
         "solve        {}: {} of 3 channels solved, iterations [{}], residual {:.3e}, {:.3} s",
         args.solver,
         sol.solves,
@@ -464,6 +578,6 @@ fn print_solve(args: &BakeArgs, sol: &RgbSolution, seconds: f64) {
         seconds
     );
     if let Some(k) = args.bounces {
-        println!("bounces      light limited to {k} bounce(s)");
+        say!("bounces      light limited to {k} bounce(s)");
     }
 }

@@ -27,7 +27,7 @@ use crate::scene::{self, LoadOptions};
 pub enum ReportError {
     #[error("--budget must be a positive number of seconds, got {0}")]
     Budget(f64),
-    #[error("--reference-samples must be at least 16, got {0}")]
+    #[error("--reference-samples must be between 16 and {max}, got {0}", max = max_reference_samples())]
     ReferenceSamples(u32),
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
@@ -48,6 +48,14 @@ pub enum ReportError {
     BadReference { path: PathBuf, reason: String },
     #[error("writing {path}: {reason}")]
     Write { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+}
+
+/// Most samples per pair the reference's `auto` pass can take (whole replicates of the
+/// longest sample stream); more would be silently capped.
+pub fn max_reference_samples() -> u32 {
+    crate::formfactor::samples_per_pair(crate::formfactor::Method::Auto, u32::MAX)
 }
 
 /// Settings of a report.
@@ -72,7 +80,7 @@ impl ReportOptions {
         if !(self.budget.is_finite() && self.budget > 0.0) {
             return Err(ReportError::Budget(self.budget));
         }
-        if self.reference_samples < 16 {
+        if !(16..=max_reference_samples()).contains(&self.reference_samples) {
             return Err(ReportError::ReferenceSamples(self.reference_samples));
         }
         Ok(())
@@ -125,12 +133,29 @@ pub fn run(
     })
 }
 
+/// The files [`write`] makes in `dir`: the CSVs, `report.md` and every plot as SVG and PNG.
+pub fn output_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = ["runs.csv", "solver-history.csv", "report.md"]
+        .iter()
+        .map(|f| dir.join(f))
+        .collect();
+    for chart in plot::CHART_FILES {
+        files.extend(["svg", "png"].map(|ext| dir.join(format!("{chart}.{ext}"))));
+    }
+    files
+}
+
 /// Writes `runs.csv`, `solver-history.csv`, `report.md` and the plots into `dir` (created if
-/// missing); `command` is the command line recorded at the top of `report.md`.
+/// missing), all together or none; `command` is the command line recorded at the top of
+/// `report.md`.
 ///
 /// # Errors
 /// `dir` is a file or cannot be created; a file cannot be written.
 pub fn write(report: &Report, dir: &Path, command: &str) -> Result<Vec<PathBuf>, ReportError> {
+    crate::output::together(|| write_files(report, dir, command))
+}
+
+fn write_files(report: &Report, dir: &Path, command: &str) -> Result<Vec<PathBuf>, ReportError> {
     let err = |path: &Path, reason: String| ReportError::Write {
         path: path.to_path_buf(),
         reason,

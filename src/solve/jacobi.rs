@@ -117,7 +117,10 @@ pub fn bounce_terms(sys: &System, bounces: usize, full: &[f64]) -> (Vec<Vec<f64>
 /// Light limited to `bounces` bounces: `Σ_{k≤bounces} (RF)^k e`.
 ///
 /// Equals the sum of the terms of [`bounce_terms`] and Jacobi's `b^K` from `b⁰ = e`.
-/// `bounces = 0` gives `e`.
+/// `bounces = 0` gives `e`. The sum stops early once a term is below the resolution of the
+/// largest radiosity (2⁻⁶⁰ of it): later terms are smaller still (`‖RF‖∞ ≤ 1` when no row
+/// of `F` sums above 1), so a huge `bounces` costs what the series needs, not `bounces`
+/// products.
 ///
 /// # Panics
 /// On a dimension mismatch.
@@ -127,10 +130,50 @@ pub fn truncated(sys: &System, bounces: usize) -> Vec<f64> {
     let mut term = sys.e.to_vec();
     let mut sum = term.clone();
     let mut next = vec![0.0; sys.n()];
+    let largest = |v: &[f64]| v.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
     for _ in 0..bounces {
         mul_rf(sys, &term, &mut next);
         std::mem::swap(&mut term, &mut next);
         sum.iter_mut().zip(&term).for_each(|(s, t)| *s += t);
+        if largest(&term) <= largest(&sum) * 2f64.powi(-60) {
+            break;
+        }
     }
     sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formfactor::{Entry, FormFactorMatrix};
+
+    #[test]
+    fn an_unbounded_bounce_count_stops_at_the_closed_form() {
+        // Two patches seeing each other with F = f both ways, ρ on both, only patch 0 emits:
+        // b0 = 1 / (1 − (ρf)²), b1 = ρf b0.
+        let (f, rho) = (0.75f32, 0.9);
+        let m = FormFactorMatrix::from_rows(vec![
+            vec![Entry {
+                j: 1,
+                value: f,
+                stderr: 0.0,
+            }],
+            vec![Entry {
+                j: 0,
+                value: f,
+                stderr: 0.0,
+            }],
+        ]);
+        let (area, rhos, e) = ([1.0, 1.0], [rho, rho], [1.0, 0.0]);
+        let sys = System::new(&m, &area, &rhos, &e);
+        let q = rho * f64::from(f);
+        let b0 = 1.0 / (1.0 - q * q);
+        let start = std::time::Instant::now();
+        let b = truncated(&sys, usize::MAX);
+        assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
+        assert!((b[0] - b0).abs() < 1e-14 * b0, "{} vs {b0}", b[0]);
+        assert!((b[1] - q * b0).abs() < 1e-14 * b0, "{} vs {}", b[1], q * b0);
+        // A small bounce count is still the partial sum, not the limit.
+        assert_eq!(truncated(&sys, 1), vec![1.0, q]);
+    }
 }
