@@ -239,6 +239,19 @@ const SET: [&str; 3] = ["box.exr", "box.png", "box.json"];
 /// millisecond), sends `signal`, and checks: the exit status is 128 + the signal, no temporary
 /// is left, and the three outputs are all the earlier ones or all new ones.
 fn interrupt(signal: &str, status: i32, ready: impl Fn(&Path) -> bool) {
+    // The moment `ready` looks for can be short (a temporary that lives a few milliseconds on
+    // a loaded machine): a run that ends before the poll saw it is tried again, up to 8
+    // times; every run that was signalled must leave a whole set.
+    for _attempt in 0..8 {
+        if interrupt_once(signal, status, &ready) {
+            return;
+        }
+    }
+    panic!("the bake ended before the signal in 8 runs");
+}
+
+/// One interrupted run; false if the bake ended before `ready` held.
+fn interrupt_once(signal: &str, status: i32, ready: &impl Fn(&Path) -> bool) -> bool {
     let dir = tempfile::tempdir().expect("tempdir");
     for name in SET {
         fs::write(dir.path().join(name), "earlier run").expect("earlier output");
@@ -246,16 +259,23 @@ fn interrupt(signal: &str, status: i32, ready: impl Fn(&Path) -> bool) {
     let mut child = slow_bake(dir.path()).spawn().expect("spawn");
     let started = Instant::now();
     while !ready(dir.path()) {
-        assert!(
-            child.try_wait().expect("poll").is_none(),
-            "the bake ended before the signal"
-        );
+        if child.try_wait().expect("poll").is_some() {
+            return false;
+        }
         assert!(started.elapsed() < Duration::from_secs(120), "never ready");
         std::thread::sleep(Duration::from_millis(1));
     }
     send(signal, child.id());
     let o = child.wait_with_output().expect("wait");
     let err = String::from_utf8_lossy(&o.stderr);
+    if o.status.success() {
+        // It finished between the poll and the signal: the set must be whole and new.
+        assert_eq!(temporaries(dir.path()), Vec::<String>::new(), "{err}");
+        for n in SET {
+            assert_ne!(fs::read(dir.path().join(n)).expect("there"), b"earlier run");
+        }
+        return false;
+    }
     assert_eq!(o.status.code(), Some(status), "{err}");
     assert!(
         err.contains(&format!("interrupted by SIG{signal}")),
@@ -270,6 +290,7 @@ fn interrupt(signal: &str, status: i32, ready: impl Fn(&Path) -> bool) {
         earlier.iter().all(|&e| e) || earlier.iter().all(|&e| !e),
         "a mixed set (true: the earlier file): {earlier:?}"
     );
+    true
 }
 
 #[test]
