@@ -8,6 +8,7 @@
 pub mod compare;
 pub mod formfactor;
 pub mod generate;
+pub mod hierarchical;
 pub mod output;
 pub mod raytrace;
 pub mod render;

@@ -9,6 +9,7 @@ mod compare;
 mod formfactors;
 mod generate;
 mod hemicube;
+mod hierarchical;
 mod perf;
 mod render;
 mod report;

@@ -50,7 +50,17 @@ impl<'a> Shafts<'a> {
     pub fn is_empty(&self, i: usize, j: usize) -> bool {
         SCRATCH.with(|s| {
             let (faces, stack) = &mut *s.borrow_mut();
-            self.is_empty_with(i, j, faces, stack)
+            self.is_empty_with(&self.corners[i], &self.corners[j], [i, j], faces, stack)
+        })
+    }
+
+    /// True if no patch other than those in `skip` can intersect the shaft between the convex
+    /// polygons `a` and `b` (pieces of patches, e.g. hierarchical elements, whose own patches
+    /// are the ones skipped).
+    pub fn is_empty_between(&self, a: &[DVec3], b: &[DVec3], skip: [usize; 2]) -> bool {
+        SCRATCH.with(|s| {
+            let (faces, stack) = &mut *s.borrow_mut();
+            self.is_empty_with(a, b, skip, faces, stack)
         })
     }
 
@@ -59,12 +69,12 @@ impl<'a> Shafts<'a> {
     /// threads queue on the allocator's lock).
     fn is_empty_with(
         &self,
-        i: usize,
-        j: usize,
+        ci: &[DVec3],
+        cj: &[DVec3],
+        [i, j]: [usize; 2],
         faces: &mut Vec<Face>,
         stack: &mut Vec<usize>,
     ) -> bool {
-        let (ci, cj) = (&self.corners[i], &self.corners[j]);
         let tol = 1e-6 * size(ci, cj);
         hull_faces(ci, cj, tol, faces);
         let faces = &faces[..];

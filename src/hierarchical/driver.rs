@@ -1,0 +1,291 @@
+//! The driver: build the hierarchy, then alternate refinement and solve until no link needs
+//! refining.
+//!
+//! Every input face with some reflectance starts with one link from the root cluster (faces
+//! with `ρ = 0` gather nothing: their radiosity is their emission). A refinement pass takes
+//! every link and, while its transported error ([`super::oracle::transported_error`] with the
+//! source's current radiosity) exceeds `ε`, replaces it by links from the source to the
+//! receiver's children or from the source's children to the receiver — whichever of the two
+//! is larger and can still be split (elements down to the minimum size, clusters down to
+//! faces). Links whose source gives no light are left as they are: they carry nothing, and
+//! the next pass, after the solve, looks at them again. Decisions and new links are computed
+//! in parallel waves; nodes are created in a fixed order between waves, so the result does
+//! not depend on the thread count.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::clusters::Clusters;
+use super::elements::Elements;
+use super::links::{Link, LinkSet, Radiosity};
+use super::node::{Node, NodeId, MAX_NODES};
+use super::oracle::{transported_error, Geometry};
+use super::solve::{solve, FaceData, Operator};
+use super::{HierarchicalError, Settings, Solution, Stats};
+use crate::raytrace::Tracer;
+use crate::scene::Scene;
+
+/// What to do with one link this wave.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Decision {
+    Keep,
+    /// Too much error, but neither end can be split further.
+    Floor,
+    SplitReceiver,
+    SplitSource,
+}
+
+struct State<'a> {
+    geo: Geometry<'a>,
+    faces: FaceData,
+    elements: Elements,
+    clusters: Clusters,
+    min_element: f32,
+    /// ε in radiosity units.
+    epsilon: f64,
+}
+
+/// Runs the method on `scene` (see the module docs).
+pub fn run(
+    scene: &Scene,
+    tracer: Option<&Tracer>,
+    settings: &Settings,
+) -> Result<Solution, HierarchicalError> {
+    settings.check()?;
+    if scene.patches.len() >= MAX_NODES {
+        return Err(HierarchicalError::TooManyFaces(scene.patches.len()));
+    }
+    let t0 = Instant::now();
+    let faces = face_data(scene);
+    let e_max = faces.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+    let scale = if e_max > 0.0 { e_max } else { 1.0 };
+    let mut st = State {
+        geo: Geometry::new(scene, tracer, settings.rays, settings.seed),
+        faces,
+        elements: Elements::roots(scene),
+        clusters: Clusters::build(scene),
+        min_element: settings.min_element,
+        epsilon: settings.epsilon * scale,
+    };
+    let mut stats = Stats {
+        setup_seconds: t0.elapsed().as_secs_f64(),
+        ..Stats::default()
+    };
+    let mut initial = Vec::new();
+    if let Some(root) = st.clusters.root {
+        for f in 0..scene.patches.len() {
+            if scene.patches[f].is_black() {
+                stats.black_receivers += 1;
+            } else {
+                initial.push((f as u32, root));
+            }
+        }
+    }
+    let mut links = LinkSet::default();
+    let mut b = operator(&st, &links).emission();
+    loop {
+        let t = Instant::now();
+        let (set, split) = refine(&mut st, links, &mut b, &initial, &mut stats)?;
+        links = set;
+        initial.clear();
+        stats.refine_seconds += t.elapsed().as_secs_f64();
+        stats.passes += 1;
+        let t = Instant::now();
+        let info = solve(
+            &operator(&st, &links),
+            &mut b,
+            settings.tol * scale,
+            settings.max_iters,
+        )?;
+        stats.solve_seconds += t.elapsed().as_secs_f64();
+        stats.iterations += info.iterations;
+        if split == 0 {
+            break;
+        }
+        if stats.passes >= settings.max_passes {
+            stats.stopped_at_max_passes = true;
+            break;
+        }
+    }
+    count_final(&st, &links, &b, &mut stats);
+    Ok(Solution {
+        faces: st.faces,
+        elements: st.elements,
+        clusters: st.clusters,
+        links,
+        b,
+        stats,
+        e_max: scale,
+    })
+}
+
+fn operator<'s>(st: &'s State, links: &'s LinkSet) -> Operator<'s> {
+    Operator {
+        links,
+        elements: &st.elements,
+        clusters: &st.clusters,
+        faces: &st.faces,
+    }
+}
+
+/// Reflectance and emitted radiosity per face.
+pub fn face_data(scene: &Scene) -> FaceData {
+    let pi = std::f64::consts::PI;
+    FaceData {
+        rho: scene
+            .patches
+            .iter()
+            .map(|p| p.reflectance.map(f64::from))
+            .collect(),
+        e: scene
+            .patches
+            .iter()
+            .map(|p| p.emission.map(|l| pi * l as f64))
+            .collect(),
+    }
+}
+
+/// One refinement pass over `links` plus the `initial` (receiver, source) pairs; returns the
+/// new link set and how many links were split.
+fn refine(
+    st: &mut State,
+    links: LinkSet,
+    b: &mut Radiosity,
+    initial: &[(u32, NodeId)],
+    stats: &mut Stats,
+) -> Result<(LinkSet, usize), HierarchicalError> {
+    let mut work = links.into_links();
+    work.extend(evaluate(st, initial, stats));
+    let mut kept = Vec::with_capacity(work.len());
+    let mut split = 0;
+    while !work.is_empty() {
+        let decisions: Vec<Decision> = work.par_iter().map(|l| decide(st, b, l)).collect();
+        let mut pairs = Vec::new();
+        for (l, d) in work.iter().zip(decisions) {
+            let r = l.receiver as usize;
+            match d {
+                Decision::Keep | Decision::Floor => kept.push(*l),
+                Decision::SplitReceiver => match split_element(st, b, r)? {
+                    Some(kids) => {
+                        split += 1;
+                        pairs.extend(kids.map(|c| (c as u32, l.source)));
+                    }
+                    None => kept.push(*l),
+                },
+                Decision::SplitSource => {
+                    let kids: Vec<NodeId> = match l.source.node() {
+                        Node::Cluster(k) => st.clusters.items[k].children.to_vec(),
+                        Node::Element(e) => match split_element(st, b, e)? {
+                            Some(kids) => kids.map(NodeId::element).collect(),
+                            None => Vec::new(),
+                        },
+                    };
+                    if kids.is_empty() {
+                        kept.push(*l);
+                    } else {
+                        split += 1;
+                        pairs.extend(kids.into_iter().map(|s| (l.receiver, s)));
+                    }
+                }
+            }
+        }
+        work = evaluate(st, &pairs, stats);
+    }
+    Ok((LinkSet::new(kept, st.elements.len()), split))
+}
+
+/// Splits element `e` (children start with its radiosity); its children, or `None` if it
+/// cannot be split.
+fn split_element(
+    st: &mut State,
+    b: &mut Radiosity,
+    e: usize,
+) -> Result<Option<std::ops::Range<usize>>, HierarchicalError> {
+    if !st.elements.split(e) {
+        return Ok(None);
+    }
+    if st.elements.len() >= MAX_NODES {
+        return Err(HierarchicalError::TooManyElements(st.elements.len()));
+    }
+    let kids = st.elements.items[e].children();
+    let v = b.elements[e];
+    b.elements.resize(st.elements.len(), v);
+    Ok(Some(kids))
+}
+
+/// New links for (receiver, source) pairs, culled ones dropped, in the pairs' order.
+fn evaluate(st: &State, pairs: &[(u32, NodeId)], stats: &mut Stats) -> Vec<Link> {
+    let found: Vec<(Link, u32)> = pairs
+        .par_iter()
+        .filter_map(|&(r, s)| {
+            let p = &st.elements.items[r as usize];
+            let eval = match s.node() {
+                Node::Element(q) => st.geo.element_link(r as usize, p, q, &st.elements.items[q]),
+                Node::Cluster(k) => st.geo.cluster_link(p, &st.clusters.items[k]),
+            }?;
+            let link = Link {
+                receiver: r,
+                source: s,
+                f: eval.f,
+                df: eval.df,
+                kind: eval.kind,
+            };
+            Some((link, eval.rays))
+        })
+        .collect();
+    stats.links_evaluated += pairs.len() as u64;
+    stats.rays += found.iter().map(|&(_, r)| r as u64).sum::<u64>();
+    found.into_iter().map(|(l, _)| l).collect()
+}
+
+/// Keep, refine which end, or at the floor (see the module docs).
+fn decide(st: &State, b: &Radiosity, l: &Link) -> Decision {
+    let p = &st.elements.items[l.receiver as usize];
+    let rho = st.faces.rho[p.face as usize];
+    let (bs, bm) = (b.of(l.source), b.max_of(l.source));
+    let err = (0..3)
+        .map(|c| transported_error(l.kind, l.f, l.df, rho[c], bs[c], bm[c]))
+        .fold(0.0, f64::max);
+    if err <= st.epsilon || err.is_nan() {
+        return Decision::Keep;
+    }
+    let recv = (p.size, p.size > st.min_element);
+    let src = match l.source.node() {
+        Node::Cluster(k) => {
+            let c = &st.clusters.items[k];
+            ((c.hi - c.lo).length(), true)
+        }
+        Node::Element(e) => {
+            let q = &st.elements.items[e];
+            (q.size, q.size > st.min_element)
+        }
+    };
+    match (recv.1, src.1) {
+        (true, true) if src.0 > recv.0 => Decision::SplitSource,
+        (true, _) => Decision::SplitReceiver,
+        (false, true) => Decision::SplitSource,
+        (false, false) => Decision::Floor,
+    }
+}
+
+/// Final counts: links by kind, links at the size floor, links from dark sources.
+fn count_final(st: &State, links: &LinkSet, b: &Radiosity, stats: &mut Stats) {
+    use super::oracle::LinkKind;
+    for l in links.links() {
+        match l.kind {
+            LinkKind::Unoccluded => stats.unoccluded_links += 1,
+            LinkKind::Sampled => stats.sampled_links += 1,
+            LinkKind::Cluster => stats.cluster_links += 1,
+        }
+        match decide(st, b, l) {
+            Decision::Floor => stats.floor_links += 1,
+            Decision::Keep => {
+                if b.max_of(l.source).iter().all(|&v| v <= 0.0) {
+                    stats.dark_source_links += 1;
+                }
+            }
+            _ => stats.unrefined_links += 1,
+        }
+    }
+}

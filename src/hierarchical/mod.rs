@@ -1,0 +1,260 @@
+//! Hierarchical radiosity with clustering: links between nodes at any level, refined where
+//! the light they carry may be wrong by more than `ε`, instead of one form factor per pair
+//! of patches.
+//!
+//! The method of Hanrahan, Salzman & Aupperle (1991) with the clusters of Smits, Arvo &
+//! Greenberg (1994) and Sillion (1995), built on this engine's estimators:
+//! - [`elements`]: each input face is the root of an element tree, split on demand down to
+//!   `min_element`;
+//! - [`clusters`]: a binary box hierarchy over the faces, so that no link between every pair
+//!   of faces is ever made;
+//! - [`links`]: the link set, which applies itself to a radiosity vector (the operator);
+//! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
+//!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
+//!   and its error;
+//! - [`solve`]: gather / push-pull and the iteration;
+//! - [`driver`]: alternates refinement and solve until no link needs refining.
+//!
+//! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
+//! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
+//! receiver may be off by more than `ε · max π L_e` (one bounce, one link). The solver's
+//! tolerance `tol` is in the same units.
+
+pub mod clusters;
+pub mod driver;
+pub mod elements;
+pub mod links;
+pub mod node;
+pub mod oracle;
+pub mod solve;
+
+use glam::Vec3;
+
+use crate::raytrace::Tracer;
+use crate::scene::{Patch, Scene};
+
+pub use clusters::Clusters;
+pub use elements::Elements;
+pub use links::{LinkSet, Radiosity};
+pub use solve::{FaceData, NoConvergence, Operator};
+
+/// What can go wrong before or during a hierarchical run.
+#[derive(Debug, thiserror::Error)]
+pub enum HierarchicalError {
+    #[error("--epsilon must be a positive finite number, got {0}")]
+    Epsilon(f64),
+    #[error("--min-element must be a positive finite length, got {0}")]
+    MinElement(f32),
+    #[error("solver tolerance must be a positive finite number, got {0}")]
+    Tolerance(f64),
+    #[error("{0} faces: more than a hierarchy can index")]
+    TooManyFaces(usize),
+    #[error("refinement made {0} elements: more than a hierarchy can index (raise --min-element or --epsilon)")]
+    TooManyElements(usize),
+    #[error(transparent)]
+    Solve(#[from] NoConvergence),
+}
+
+/// How a hierarchical run refines and solves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Largest error a link may carry, as a fraction of the largest emitted radiosity.
+    pub epsilon: f64,
+    /// Elements whose longest edge is at most this are not split (scene units).
+    pub min_element: f32,
+    /// Occlusion rays per link with geometry in its shaft.
+    pub rays: u32,
+    pub seed: u64,
+    /// Solve until no element changes by more than this fraction of the largest emission.
+    pub tol: f64,
+    pub max_iters: usize,
+    /// Refinement passes at most (each followed by a solve).
+    pub max_passes: usize,
+}
+
+impl Settings {
+    /// Defaults for `scene`: ε = 0.01, elements down to [`default_min_element`].
+    pub fn for_scene(scene: &Scene) -> Settings {
+        Settings {
+            epsilon: 0.01,
+            min_element: default_min_element(scene),
+            rays: 16,
+            seed: 0,
+            tol: 1e-6,
+            max_iters: 10_000,
+            max_passes: 12,
+        }
+    }
+
+    fn check(&self) -> Result<(), HierarchicalError> {
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return Err(HierarchicalError::Epsilon(self.epsilon));
+        }
+        if !(self.min_element.is_finite() && self.min_element > 0.0) {
+            return Err(HierarchicalError::MinElement(self.min_element));
+        }
+        if !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(HierarchicalError::Tolerance(self.tol));
+        }
+        Ok(())
+    }
+}
+
+/// The default `--min-element`: one sixty-fourth of the longest side of the scene's box.
+pub fn default_min_element(scene: &Scene) -> f32 {
+    let (lo, hi) = scene.bounds();
+    let side = (hi - lo).max_element();
+    if side.is_finite() && side > 0.0 {
+        side / 64.0
+    } else {
+        1.0
+    }
+}
+
+/// Counts and times of one run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub passes: usize,
+    pub stopped_at_max_passes: bool,
+    /// Solver iterations over all passes.
+    pub iterations: usize,
+    pub rays: u64,
+    /// (receiver, source) pairs whose form factor was evaluated (culled ones included).
+    pub links_evaluated: u64,
+    pub unoccluded_links: u64,
+    pub sampled_links: u64,
+    pub cluster_links: u64,
+    /// Links still above ε with both ends at the size floor.
+    pub floor_links: u64,
+    /// Links from sources with no light, left unrefined.
+    pub dark_source_links: u64,
+    /// Links above ε left when the pass limit was reached.
+    pub unrefined_links: u64,
+    /// Faces with ρ = 0, given no links.
+    pub black_receivers: u64,
+    pub setup_seconds: f64,
+    pub refine_seconds: f64,
+    pub solve_seconds: f64,
+}
+
+/// The error estimate of a run's radiosity, in units of the largest emitted radiosity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorEstimate {
+    /// Area-weighted mean over faces of the one-bounce error the links may carry.
+    pub mean: f64,
+    /// Largest over leaves of the same.
+    pub max: f64,
+    /// `max / (1 − ρ_max)`: a bound over all bounces (infinite if some `ρ_max ≥ 1`).
+    pub all_bounces: f64,
+}
+
+/// The result of a run: the hierarchy, its links and its radiosity.
+pub struct Solution {
+    pub faces: FaceData,
+    pub elements: Elements,
+    pub clusters: Clusters,
+    pub links: LinkSet,
+    pub b: Radiosity,
+    pub stats: Stats,
+    /// The largest emitted radiosity (1 for a dark scene): the unit of ε.
+    pub e_max: f64,
+}
+
+/// Runs hierarchical radiosity on `scene` (the tracer casts the occlusion rays; without one
+/// every link is treated as unoccluded).
+pub fn solve_scene(
+    scene: &Scene,
+    tracer: Option<&Tracer>,
+    settings: &Settings,
+) -> Result<Solution, HierarchicalError> {
+    driver::run(scene, tracer, settings)
+}
+
+impl Solution {
+    /// Radiosity per input face: the area-weighted average of its leaves.
+    pub fn face_radiosity(&self) -> Vec<[f64; 3]> {
+        self.b.elements[..self.faces.e.len()].to_vec()
+    }
+
+    /// Every leaf element, face by face.
+    pub fn leaves(&self) -> Vec<usize> {
+        let mut out = Vec::new();
+        for f in 0..self.faces.e.len() {
+            self.elements.leaves_under(f, &mut out);
+        }
+        out
+    }
+
+    /// The leaves as patches of a scene (same objects and materials as their faces), with
+    /// their radiosity, for rendering and per-leaf output.
+    pub fn leaf_scene(&self, scene: &Scene) -> (Scene, Vec<[f64; 3]>) {
+        let leaves = self.leaves();
+        let mut patches = Vec::with_capacity(leaves.len());
+        let mut b = Vec::with_capacity(leaves.len());
+        for &e in &leaves {
+            let el = &self.elements.items[e];
+            let face = &scene.patches[el.face as usize];
+            let corners: Vec<Vec3> = el.corners.to_vec();
+            let p = Patch {
+                id: 0,
+                object: face.object,
+                face: face.face,
+                area: el.area,
+                centroid: el.centroid,
+                normal: face.normal,
+                vertices: corners,
+                reflectance: face.reflectance,
+                emission: face.emission,
+            };
+            patches.push(p);
+            b.push(self.b.elements[e]);
+        }
+        let s = Scene::from_patches(&scene.name, scene.objects.clone(), patches);
+        (s, b)
+    }
+
+    /// The error the links may carry (see [`ErrorEstimate`]): each link's transported-error
+    /// bound with the final radiosity, pushed down the trees like light.
+    pub fn error_estimate(&self) -> ErrorEstimate {
+        let mut per_link = vec![[0.0; 3]; self.elements.len()];
+        let b = &self.b;
+        self.links.gather_with(&mut per_link, |l| {
+            let (bs, bm) = (b.of(l.source), b.max_of(l.source));
+            [0, 1, 2].map(|c| oracle::transported_error(l.kind, l.f, l.df, 1.0, bs[c], bm[c]))
+        });
+        let dark = FaceData {
+            rho: self.faces.rho.clone(),
+            e: vec![[0.0; 3]; self.faces.e.len()],
+        };
+        let op = Operator {
+            links: &self.links,
+            elements: &self.elements,
+            clusters: &self.clusters,
+            faces: &dark,
+        };
+        let err = op.push_pull(&per_link);
+        let worst = |v: &[f64; 3]| v.iter().copied().fold(0.0, f64::max);
+        let n = self.faces.e.len();
+        let area: f64 = (0..n).map(|f| self.elements.items[f].area).sum();
+        let mean = (0..n)
+            .map(|f| self.elements.items[f].area * worst(&err.elements[f]))
+            .sum::<f64>()
+            / area.max(f64::MIN_POSITIVE);
+        let max = self
+            .leaves()
+            .iter()
+            .map(|&e| worst(&err.elements[e]))
+            .fold(0.0, f64::max);
+        let rho_max = self.faces.rho.iter().flatten().copied().fold(0.0, f64::max);
+        let all = if rho_max < 1.0 {
+            max / (1.0 - rho_max)
+        } else {
+            f64::INFINITY
+        };
+        ErrorEstimate {
+            mean: mean / self.e_max,
+            max: max / self.e_max,
+            all_bounces: all / self.e_max,
+        }
+    }
+}

@@ -1,0 +1,258 @@
+//! The refinement oracle: a link's form factor, and how wrong the light it carries may be.
+//!
+//! A link from source `q` to receiver element `p` carries `ρ_p F_pq B_q`, spread uniformly
+//! over `p`. [`evaluate`] gives `F_pq` and a form factor error `δF`; the driver turns it into
+//! an error in transported radiosity with the source's current radiosity
+//! ([`transported_error`]) and refines the link while that exceeds `ε`.
+//!
+//! **Element to element.** Faces are one-sided: a pair with either wholly behind the other's
+//! plane is culled (`F = 0` exactly). The unoccluded value `F⁰_pq` is the double contour
+//! integral ([`crate::formfactor::contour`]). The error has three parts, added:
+//! - receiver: the spread of the exact point value `F_dx→q` over `x` at `p`'s corners and
+//!   centroid (`p` gets one value where the true light varies that much);
+//! - source: `A_q/A_p` times the spread of `F_dy→p` over `q`'s corners and centroid (light
+//!   leaving different parts of `q` is not weighted alike);
+//! - visibility: zero when the shaft between the two pieces is empty ([`crate::formfactor::
+//!   shaft`], the faces they belong to excluded) — then `F = F⁰` exactly. Otherwise `n` rays
+//!   between stratified point pairs give the visible fraction `v`, each ray weighted by the
+//!   point-to-point kernel `cos θ cos θ' / r²` (a ratio estimator: visibility where the
+//!   kernel is large counts more), and `F = v F⁰`. A partly
+//!   visible link (`0 < v < 1`) gets `max(v, 1 − v) F⁰`, the most it can be off since
+//!   `0 ≤ F ≤ F⁰`, so it is refined, not averaged, and shadow boundaries get small elements.
+//!   A link whose `n` rays all agree gets `3 F⁰ / n` (the rule of three: a blocked or open
+//!   fraction the rays missed is below `3/n` at 95 %).
+//!
+//! **Element to cluster.** Conservative bounds from the boxes alone, no rays. With `D` the
+//! box of `x − y` over `x` in `p`'s box and `y` in the cluster's, `d = min |D|`:
+//! `F_pq ≤ F↑ = min(1, c_p · Σ_a (ω⁺_a P_a + ω⁻_a N_a) / (π d²))`, where `c_p = max(−n_p·v)/d`
+//! over `v ∈ D` bounds the cosine at `p`, `ω⁺_a = max(v_a)/d` and `ω⁻_a = max(−v_a)/d` bound
+//! the direction's components (each clamped to `[0, 1]`), and `P_a`, `N_a` are the cluster's
+//! projected areas ([`super::clusters`]). Visibility only lowers `F`, so `0 ≤ F ≤ F↑`. The
+//! value used is the point-to-cluster estimate from `p`'s centroid to the cluster's
+//! (`c_p(ω) · projected area(ω) / (π r²)`), clamped to `F↑`. Since the cluster's faces may be
+//! unequally bright, its error uses the brightest face below it: `ρ max(F B̄, F↑ B_max − F B̄)`.
+//! Overlapping boxes give `d = 0` and an unbounded `F↑`: such a link is always refined.
+
+use glam::{DVec3, Vec3};
+
+use super::clusters::Cluster;
+use super::elements::Element;
+use crate::formfactor::analytic::point_to_patch;
+use crate::formfactor::contour::area_times_form_factor;
+use crate::formfactor::shaft::Shafts;
+use crate::raytrace::Tracer;
+use crate::sampling::{sobol4, stream_seed, PolygonSampler};
+use crate::scene::Scene;
+
+/// How a link's form factor was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum LinkKind {
+    /// Empty shaft: the exact contour integral.
+    Unoccluded = 0,
+    /// Geometry in the shaft: `v F⁰` from occlusion rays.
+    Sampled = 1,
+    /// Element to cluster: the point estimate within conservative bounds.
+    Cluster = 2,
+}
+
+/// A link's form factor and its error (for cluster links, `df` is the upper bound `F↑`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Eval {
+    pub f: f32,
+    pub df: f32,
+    pub kind: LinkKind,
+    pub rays: u32,
+}
+
+/// What the oracle needs from the scene.
+pub struct Geometry<'a> {
+    pub scene: &'a Scene,
+    pub shafts: Shafts<'a>,
+    pub tracer: Option<&'a Tracer>,
+    /// Occlusion rays per sampled link.
+    pub rays: u32,
+    pub seed: u64,
+}
+
+impl<'a> Geometry<'a> {
+    pub fn new(scene: &'a Scene, tracer: Option<&'a Tracer>, rays: u32, seed: u64) -> Self {
+        Geometry {
+            scene,
+            shafts: Shafts::new(scene),
+            tracer,
+            rays,
+            seed,
+        }
+    }
+
+    fn normal(&self, e: &Element) -> Vec3 {
+        self.scene.patches[e.face as usize].normal
+    }
+
+    /// The link from element `q` to element `p`, `None` if `F_pq = 0` for sure.
+    pub fn element_link(&self, ip: usize, p: &Element, iq: usize, q: &Element) -> Option<Eval> {
+        if p.face == q.face {
+            return None;
+        }
+        let (np, nq) = (self.normal(p), self.normal(q));
+        if !in_front(p, np, q) || !in_front(q, nq, p) {
+            return None;
+        }
+        let cp: Vec<DVec3> = p.corners.iter().map(|v| v.as_dvec3()).collect();
+        let cq: Vec<DVec3> = q.corners.iter().map(|v| v.as_dvec3()).collect();
+        let (npd, nqd) = (np.as_dvec3(), nq.as_dvec3());
+        let (af, _) = area_times_form_factor(&cp, npd, &cq, nqd, 1e-7 * p.area);
+        let f0 = af / p.area;
+        if f0 <= 0.0 {
+            return None;
+        }
+        let recv = spread(&cp, p.centroid, npd, &cq, nqd);
+        let src = q.area / p.area * spread(&cq, q.centroid, nqd, &cp, npd);
+        let (f, vis, kind, rays) = match self.tracer {
+            Some(t)
+                if !self
+                    .shafts
+                    .is_empty_between(&cp, &cq, [p.face as usize, q.face as usize]) =>
+            {
+                let (v, n) = self.visible_fraction(t, ip, p, np, iq, q, nq);
+                let bound = if v > 0.0 && v < 1.0 {
+                    v.max(1.0 - v)
+                } else {
+                    (3.0 / n as f64).min(1.0)
+                };
+                (v * f0, bound * f0, LinkKind::Sampled, n)
+            }
+            _ => (f0, 0.0, LinkKind::Unoccluded, 0),
+        };
+        Some(Eval {
+            f: f as f32,
+            df: (recv + src + vis) as f32,
+            kind,
+            rays,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn visible_fraction(
+        &self,
+        t: &Tracer,
+        ip: usize,
+        p: &Element,
+        np: Vec3,
+        iq: usize,
+        q: &Element,
+        nq: Vec3,
+    ) -> (f64, u32) {
+        let (sp, sq) = (
+            PolygonSampler::new(&p.corners),
+            PolygonSampler::new(&q.corners),
+        );
+        let seed = stream_seed(self.seed, ip as u64, iq as u64, 0x4852);
+        let n = self.rays.max(1);
+        let (mut seen, mut total) = (0.0, 0.0);
+        for k in 0..n {
+            let u = sobol4(k, seed);
+            let x = sp.sample([u[0], u[1]]);
+            let y = sq.sample([u[2], u[3]]);
+            let d = y - x;
+            let r2 = d.length_squared() as f64;
+            let w = (np.dot(d).max(0.0) as f64) * ((-nq.dot(d)).max(0.0) as f64) / (r2 * r2);
+            if !(w > 0.0 && w.is_finite()) {
+                continue;
+            }
+            total += w;
+            if !t.occluded(x, np, y, nq) {
+                seen += w;
+            }
+        }
+        let v = if total > 0.0 { seen / total } else { 1.0 };
+        (v, n)
+    }
+
+    /// The link from cluster `q` to element `p` (see the module docs), `None` if `F_pq = 0`.
+    pub fn cluster_link(&self, p: &Element, q: &Cluster) -> Option<Eval> {
+        let np = self.normal(p).as_dvec3();
+        let (plo, phi) = p.bounds();
+        // D = box of x − y.
+        let lo = (plo - q.hi).as_dvec3();
+        let hi = (phi - q.lo).as_dvec3();
+        // Largest −n_p·v over D: q's box must reach in front of p's plane.
+        let reach = (-np * lo).max(-np * hi);
+        let reach = reach.x + reach.y + reach.z;
+        if reach <= 0.0 {
+            return None;
+        }
+        let gap = DVec3::ZERO.max(lo).max(-hi);
+        let d = gap.length();
+        let estimate = point_estimate(p, np, q);
+        if d <= 0.0 {
+            return Some(Eval {
+                f: estimate as f32,
+                df: f32::INFINITY,
+                kind: LinkKind::Cluster,
+                rays: 0,
+            });
+        }
+        let c = (reach / d).min(1.0);
+        let up = (hi.max(DVec3::ZERO) / d).min(DVec3::ONE);
+        let down = ((-lo).max(DVec3::ZERO) / d).min(DVec3::ONE);
+        let projected = up.dot(q.proj_pos) + down.dot(q.proj_neg);
+        if projected <= 0.0 {
+            return None;
+        }
+        let bound = (c * projected / (std::f64::consts::PI * d * d)).min(1.0);
+        Some(Eval {
+            f: estimate.min(bound) as f32,
+            df: bound as f32,
+            kind: LinkKind::Cluster,
+            rays: 0,
+        })
+    }
+}
+
+/// `F_dp→q` from `p`'s centroid to the cluster's centroid: `cos θ_p · projected area / πr²`.
+fn point_estimate(p: &Element, np: DVec3, q: &Cluster) -> f64 {
+    let v = (p.centroid - q.centroid).as_dvec3();
+    let r2 = v.length_squared();
+    if r2 <= 0.0 {
+        return 0.0;
+    }
+    let w = v / r2.sqrt();
+    let cos_p = (-np.dot(w)).max(0.0);
+    (cos_p * q.projected_area(w) / (std::f64::consts::PI * r2)).min(1.0)
+}
+
+/// True if some corner of `to` is in front of `from`'s plane (beyond rounding).
+fn in_front(from: &Element, n: Vec3, to: &Element) -> bool {
+    let size = from.centroid.abs().max_element() + to.centroid.abs().max_element();
+    let tol = 1e-6 * (size + from.centroid.distance(to.centroid));
+    to.corners.iter().any(|&v| (v - from.centroid).dot(n) > tol)
+}
+
+/// Largest minus smallest unoccluded `F_dx→b` over `a`'s corners and centroid.
+fn spread(a: &[DVec3], centroid: Vec3, na: DVec3, b: &[DVec3], nb: DVec3) -> f64 {
+    let (lo, hi) = a
+        .iter()
+        .copied()
+        .chain(std::iter::once(centroid.as_dvec3()))
+        .map(|x| point_to_patch(x, na, b, nb))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), f| {
+            (lo.min(f), hi.max(f))
+        });
+    hi - lo
+}
+
+/// The error in radiosity a link may carry, for one channel: `ρ δF B` for element sources,
+/// `ρ max(F B̄, F↑ B_max − F B̄)` for clusters (see the module docs). Zero when the source
+/// gives no light.
+pub fn transported_error(kind: LinkKind, f: f32, df: f32, rho: f64, b: f64, b_max: f64) -> f64 {
+    if b <= 0.0 && b_max <= 0.0 {
+        return 0.0;
+    }
+    let (f, df) = (f as f64, df as f64);
+    match kind {
+        LinkKind::Cluster => rho * (f * b).max(df * b_max - f * b),
+        _ => rho * df * b,
+    }
+}

@@ -1,0 +1,181 @@
+//! Hierarchical radiosity against closed forms (two plates, the furnace) and against the full
+//! form factor matrix on a small occluded scene.
+
+use glam::Vec3;
+
+use radiosity::formfactor::Method;
+use radiosity::hierarchical::{solve_scene, Settings};
+use radiosity::raytrace::Tracer;
+use radiosity::scene::{self, LoadOptions, Patch, Scene};
+use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams};
+
+use crate::support::{howell, method_form_factors, scene_path};
+
+const PI: f32 = std::f32::consts::PI;
+
+fn quad(id: u32, v: [Vec3; 4], rho: f32, radiance: f32) -> Patch {
+    Patch::new(id, id, 0, v.to_vec(), [rho; 3], [radiance; 3]).expect("valid quad")
+}
+
+fn settings(scene: &Scene, epsilon: f64, min_element: f32) -> Settings {
+    Settings {
+        epsilon,
+        min_element,
+        tol: 1e-9,
+        ..Settings::for_scene(scene)
+    }
+}
+
+/// A black emitter (E = 1) under a grey unit square 1 above: the square's radiosity is
+/// exactly ρ F with F from Howell's C-11, however it is subdivided, since the exact pieces'
+/// form factors add up to the whole one.
+#[test]
+fn two_plates_match_the_closed_form_at_every_refinement() {
+    let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
+    let bottom = quad(0, [Vec3::ZERO, x, x + y, y], 0.0, 1.0 / PI);
+    let top = quad(1, [z + y, z + x + y, z + x, z], 0.5, 0.0);
+    let scene = Scene::from_patches(
+        "plates",
+        vec!["bottom".into(), "top".into()],
+        vec![bottom, top],
+    );
+    let tracer = Tracer::new(&scene).expect("embree");
+    let exact = 0.5 * howell::parallel_rectangles(1.0, 1.0, 1.0);
+    for (eps, refined) in [(10.0, false), (1e-3, true)] {
+        let sol = solve_scene(&scene, Some(&tracer), &settings(&scene, eps, 0.1)).expect("runs");
+        let b = sol.face_radiosity()[1][0];
+        assert!((b - exact).abs() < 1e-6, "eps {eps}: B {b} vs {exact}");
+        assert_eq!(
+            sol.elements.len() > 2,
+            refined,
+            "eps {eps}: {} elements",
+            sol.elements.len()
+        );
+        // The black emitter gathers nothing.
+        assert_eq!(sol.stats.black_receivers, 1);
+        assert!((sol.face_radiosity()[0][0] - 1.0).abs() < 1e-6);
+    }
+}
+
+/// The closed unit box with ρ = 0.5 and E = 1 on every face: B = E / (1 − ρ) = 2 everywhere.
+#[test]
+fn furnace_gives_e_over_one_minus_rho() {
+    let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let faces = [
+        [c(0., 0., 0.), c(0., 1., 0.), c(1., 1., 0.), c(1., 0., 0.)],
+        [c(0., 0., 1.), c(1., 0., 1.), c(1., 1., 1.), c(0., 1., 1.)],
+        [c(0., 0., 0.), c(1., 0., 0.), c(1., 0., 1.), c(0., 0., 1.)],
+        [c(0., 1., 0.), c(0., 1., 1.), c(1., 1., 1.), c(1., 1., 0.)],
+        [c(0., 0., 0.), c(0., 0., 1.), c(0., 1., 1.), c(0., 1., 0.)],
+        [c(1., 0., 0.), c(1., 1., 0.), c(1., 1., 1.), c(1., 0., 1.)],
+    ];
+    let inward = |k: usize, v: [Vec3; 4]| {
+        let p = quad(k as u32, v, 0.5, 1.0 / PI);
+        let outward = (c(0.5, 0.5, 0.5) - p.centroid).dot(p.normal) < 0.0;
+        match outward {
+            true => quad(k as u32, [v[3], v[2], v[1], v[0]], 0.5, 1.0 / PI),
+            false => p,
+        }
+    };
+    let patches: Vec<Patch> = faces
+        .iter()
+        .enumerate()
+        .map(|(k, v)| inward(k, *v))
+        .collect();
+    for p in &patches {
+        // Inward-facing: the normal points to the box's centre.
+        assert!((c(0.5, 0.5, 0.5) - p.centroid).dot(p.normal) > 0.0);
+    }
+    let objects = (0..6).map(|k| format!("f{k}")).collect();
+    let scene = Scene::from_patches("furnace", objects, patches);
+    let tracer = Tracer::new(&scene).expect("embree");
+    let mut last = f64::INFINITY;
+    for eps in [1e-2, 1e-3] {
+        let sol = solve_scene(&scene, Some(&tracer), &settings(&scene, eps, 0.13)).expect("runs");
+        let est = sol.error_estimate();
+        let worst_face = sol
+            .face_radiosity()
+            .iter()
+            .map(|b| (b[0] - 2.0).abs())
+            .fold(0.0, f64::max);
+        let worst_leaf = sol
+            .leaves()
+            .iter()
+            .map(|&e| (sol.b.elements[e][0] - 2.0).abs())
+            .fold(0.0, f64::max);
+        // Every leaf within the run's own error bound, faces far tighter.
+        assert!(
+            worst_leaf <= est.all_bounces * sol.e_max,
+            "eps {eps}: {worst_leaf} > {est:?}"
+        );
+        assert!(worst_face < 2.0 * eps, "eps {eps}: face error {worst_face}");
+        assert!(
+            worst_leaf < last,
+            "eps {eps}: {worst_leaf} not below {last}"
+        );
+        last = worst_leaf;
+        assert!(sol.stats.cluster_links == 0 || sol.links.len() > 6);
+    }
+}
+
+/// Area-weighted relative error of `b` against `reference` over the first channel.
+fn relative_error(scene: &Scene, b: &[[f64; 3]], reference: &[[f64; 3]]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for (k, p) in scene.patches.iter().enumerate() {
+        for c in 0..3 {
+            num += p.area * (b[k][c] - reference[k][c]).abs();
+            den += p.area * reference[k][c].abs();
+        }
+    }
+    num / den
+}
+
+/// The Cornell box with its blocks at a coarse patch size: with elements no smaller than the
+/// patches, the hierarchy converges to the full matrix's answer as ε shrinks.
+#[test]
+fn cornell_box_approaches_the_full_matrix_as_epsilon_shrinks() {
+    let scene = scene::load(
+        &scene_path("cornell-box"),
+        &LoadOptions {
+            patch_size: Some(150.0),
+        },
+    )
+    .expect("loads");
+    let (f, _) = method_form_factors(&scene, Method::Auto, 256, 1);
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let rho: Vec<[f64; 3]> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance.map(f64::from))
+        .collect();
+    let e: Vec<[f64; 3]> = scene
+        .patches
+        .iter()
+        .map(|p| p.emission.map(|l| std::f64::consts::PI * l as f64))
+        .collect();
+    let params = SolveParams {
+        tol: 1e-9,
+        ..SolveParams::default()
+    };
+    let full = solve_rgb(&f, &area, &rho, &e, &GaussSeidel, &params, &mut |_, _| {})
+        .expect("full solve")
+        .b;
+    let tracer = Tracer::new(&scene).expect("embree");
+    let mut errors = Vec::new();
+    for eps in [1e-1, 1e-2, 1e-5] {
+        let s = Settings {
+            rays: 64,
+            ..settings(&scene, eps, 1e9)
+        };
+        let sol = solve_scene(&scene, Some(&tracer), &s).expect("runs");
+        assert_eq!(sol.elements.len(), scene.patches.len(), "no face is split");
+        errors.push(relative_error(&scene, &sol.face_radiosity(), &full));
+    }
+    // Measured: 19 %, 7.4 %, 0.35 %. What is left at small ε is the two estimators'
+    // sampling of visibility (64 rays per occluded link here, 256 point pairs for auto).
+    assert!(
+        errors[0] > errors[1] && errors[1] > 5.0 * errors[2],
+        "{errors:?}"
+    );
+    assert!(errors[2] < 0.01, "{errors:?}");
+}
