@@ -179,3 +179,106 @@ fn cornell_box_approaches_the_full_matrix_as_epsilon_shrinks() {
     );
     assert!(errors[2] < 0.01, "{errors:?}");
 }
+
+fn path_str(p: &std::path::Path) -> &str {
+    p.to_str().expect("utf8 path")
+}
+
+/// `bake --method hierarchical` on the plates: one `--patches-out` row per input face (the
+/// average of its leaves, matching the exact two-patch system to its ε), one per leaf in
+/// `--leaves-out`, and the summary's counts.
+#[test]
+fn bake_hierarchical_writes_per_face_and_per_leaf_results() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (exr, faces, leaves) = (
+        dir.path().join("p.exr"),
+        dir.path().join("faces.json"),
+        dir.path().join("leaves.csv"),
+    );
+    let scene = scene_path("parallel-squares");
+    let o = crate::support::run_cli(
+        &[
+            "bake",
+            path_str(&scene),
+            "--method",
+            "hierarchical",
+            "--epsilon",
+            "1e-4",
+            "--min-element",
+            "0.2",
+            "--out",
+            path_str(&exr),
+            "--patches-out",
+            path_str(&faces),
+            "--leaves-out",
+            path_str(&leaves),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "1",
+            "--quiet",
+        ],
+        &[],
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains(" clusters"), "{out}");
+    for word in [
+        "elements", "links", "rays", "passes", "time", "memory", "error",
+    ] {
+        assert!(
+            out.lines().any(|l| l.starts_with(word)),
+            "no '{word}' line in\n{out}"
+        );
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&faces).expect("faces")).expect("json");
+    let rows = v["patches"].as_array().expect("rows");
+    assert_eq!(rows.len(), 2);
+    // Both plates ρ = 0.5, bottom E = π L_e = π: B_top = ρ F E / (1 − ρ² F²) for uniform plates; the
+    // refined solution differs from that by the non-uniformity it resolves, well under 1 %.
+    let f = howell::parallel_rectangles(1.0, 1.0, 1.0);
+    let two_patch = std::f64::consts::PI * 0.5 * f / (1.0 - 0.25 * f * f);
+    let top = rows[1]["radiosity"][0].as_f64().expect("number");
+    assert!(
+        (top - two_patch).abs() < 0.01 * two_patch,
+        "{top} vs {two_patch}"
+    );
+    let leaf_rows = std::fs::read_to_string(&leaves)
+        .expect("leaves")
+        .lines()
+        .count()
+        - 1;
+    assert!(leaf_rows > 2, "{leaf_rows} leaves");
+}
+
+#[test]
+fn bake_hierarchical_refuses_a_bad_epsilon_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let exr = dir.path().join("p.exr");
+    let scene = scene_path("parallel-squares");
+    let o = crate::support::run_cli(
+        &[
+            "bake",
+            path_str(&scene),
+            "--method",
+            "hierarchical",
+            "--epsilon",
+            "0",
+            "--out",
+            path_str(&exr),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--epsilon"), "{err}");
+    assert!(!exr.exists());
+}

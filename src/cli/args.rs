@@ -214,16 +214,59 @@ pub struct BakeArgs {
     /// Write per-patch radiosity as JSON or CSV (by extension).
     #[arg(long, value_name = "FILE")]
     pub patches_out: Option<PathBuf>,
+    /// --method hierarchical: also write per-leaf-element radiosity as JSON or CSV.
+    #[arg(long, value_name = "FILE")]
+    pub leaves_out: Option<PathBuf>,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
 }
 
+/// `bake --method`: a form factor method for the full matrix, or `hierarchical`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BakeMethod {
+    Matrix(Method),
+    /// Hierarchical radiosity with clustering (no full matrix).
+    Hierarchical,
+}
+
+impl std::str::FromStr for BakeMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<BakeMethod, String> {
+        match s {
+            "hierarchical" => Ok(BakeMethod::Hierarchical),
+            other => other
+                .parse()
+                .map(BakeMethod::Matrix)
+                .map_err(|e: String| e.replace("auto, hemicube)", "auto, hemicube, hierarchical)")),
+        }
+    }
+}
+
+impl std::fmt::Display for BakeMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BakeMethod::Matrix(m) => m.fmt(f),
+            BakeMethod::Hierarchical => f.write_str("hierarchical"),
+        }
+    }
+}
+
 /// Form factor settings of `bake`, whose defaults favour a quick image over tight error bars.
 #[derive(Args, Clone)]
 pub struct BakeEstimatorArgs {
-    #[arg(long, default_value_t = Method::default())]
-    pub method: Method,
+    /// Form factor method for the full matrix (area, solid-angle, projected, analytic, auto,
+    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix.
+    #[arg(long, default_value_t = BakeMethod::Matrix(Method::default()))]
+    pub method: BakeMethod,
+    /// --method hierarchical: refine every link whose transported radiosity may be off by
+    /// more than E times the largest emitted radiosity (π L_e).
+    #[arg(long, value_name = "E", default_value_t = 0.01)]
+    pub epsilon: f64,
+    /// --method hierarchical: do not split elements whose longest edge is at most L (scene
+    /// units; default: 1/64 of the longest side of the scene's bounding box).
+    #[arg(long, value_name = "L")]
+    pub min_element: Option<f32>,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).
     #[arg(long, value_name = "N", default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]

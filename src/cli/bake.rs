@@ -18,7 +18,7 @@ use radiosity::solve::{
     SolveParams, System,
 };
 
-use super::args::{BakeArgs, CameraArgs, Layer};
+use super::args::{BakeArgs, BakeMethod, CameraArgs, Layer};
 use super::formfactors::load_scene_sized;
 use super::{hemicube, progress};
 
@@ -32,9 +32,13 @@ const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
 };
 
 pub fn run(args: &BakeArgs) -> Result<()> {
+    let method = match args.estimator.method {
+        BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
+        BakeMethod::Matrix(m) => m,
+    };
     check_outputs(args)?;
     let est = &args.estimator;
-    let hemicube_options = match est.method {
+    let hemicube_options = match method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
         _ => None,
     };
@@ -48,7 +52,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         .iter()
         .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
         .collect();
-    let (matrix, ff_stats) = match est.method {
+    let (matrix, ff_stats) = match method {
         Method::Hemicube => hemicube::matrix(
             &scene,
             &hemicube_options.clone().unwrap_or_default(),
@@ -58,7 +62,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             let pass = super::accuracy::run_pass(
                 &scene,
                 Some(&tracer),
-                (est.method, est.samples, est.seed),
+                (method, est.samples, est.seed),
                 &est.accuracy,
                 BAKE_QUADRATURE,
                 Some(&black),
@@ -145,7 +149,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             "radiosity/patches".to_string(),
             scene.patches.len().to_string(),
         ),
-        ("radiosity/method".to_string(), est.method.to_string()),
+        ("radiosity/method".to_string(), method.to_string()),
         ("radiosity/samples".to_string(), est.samples.to_string()),
         ("radiosity/seed".to_string(), est.seed.to_string()),
         ("radiosity/solver".to_string(), args.solver.to_string()),
@@ -191,7 +195,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     };
     println!(
         "form factors {} ({detail}): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
-        est.method,
+        method,
         ff_stats.seconds,
         ff_stats.rays,
         ff_stats.rays_per_second() / 1e6,
@@ -215,7 +219,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
 }
 
 /// Fails before any work if an output cannot be written where asked.
-fn check_outputs(args: &BakeArgs) -> Result<()> {
+pub(super) fn check_outputs(args: &BakeArgs) -> Result<()> {
     let mut outs = vec![(&args.out, "exr")];
     if let Some(p) = &args.preview {
         outs.push((p, "png"));
@@ -298,7 +302,7 @@ pub(super) fn choose_camera(c: &CameraArgs, scene_path: &Path, scene: &Scene) ->
     ))
 }
 
-fn describe_camera(c: &Camera) -> String {
+pub(super) fn describe_camera(c: &Camera) -> String {
     format!(
         "eye {} target {} up {} fov {} size {}x{}",
         c.eye, c.target, c.up, c.fov_y_deg, c.width, c.height

@@ -4,6 +4,7 @@
 mod accuracy;
 mod args;
 mod bake;
+mod bake_hierarchical;
 mod bench;
 mod compare;
 mod formfactors;

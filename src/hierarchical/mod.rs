@@ -13,7 +13,8 @@
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
 //! - [`solve`]: gather / push-pull and the iteration;
-//! - [`driver`]: alternates refinement and solve until no link needs refining.
+//! - [`driver`]: alternates refinement and solve until no link needs refining;
+//! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
@@ -23,15 +24,14 @@
 pub mod clusters;
 pub mod driver;
 pub mod elements;
+pub mod leaves;
 pub mod links;
 pub mod node;
 pub mod oracle;
 pub mod solve;
 
-use glam::Vec3;
-
 use crate::raytrace::Tracer;
-use crate::scene::{Patch, Scene};
+use crate::scene::Scene;
 
 pub use clusters::Clusters;
 pub use elements::Elements;
@@ -183,34 +183,6 @@ impl Solution {
             self.elements.leaves_under(f, &mut out);
         }
         out
-    }
-
-    /// The leaves as patches of a scene (same objects and materials as their faces), with
-    /// their radiosity, for rendering and per-leaf output.
-    pub fn leaf_scene(&self, scene: &Scene) -> (Scene, Vec<[f64; 3]>) {
-        let leaves = self.leaves();
-        let mut patches = Vec::with_capacity(leaves.len());
-        let mut b = Vec::with_capacity(leaves.len());
-        for &e in &leaves {
-            let el = &self.elements.items[e];
-            let face = &scene.patches[el.face as usize];
-            let corners: Vec<Vec3> = el.corners.to_vec();
-            let p = Patch {
-                id: 0,
-                object: face.object,
-                face: face.face,
-                area: el.area,
-                centroid: el.centroid,
-                normal: face.normal,
-                vertices: corners,
-                reflectance: face.reflectance,
-                emission: face.emission,
-            };
-            patches.push(p);
-            b.push(self.b.elements[e]);
-        }
-        let s = Scene::from_patches(&scene.name, scene.objects.clone(), patches);
-        (s, b)
     }
 
     /// The error the links may carry (see [`ErrorEstimate`]): each link's transported-error

@@ -1,0 +1,210 @@
+//! `radiosity bake --method hierarchical`: hierarchical radiosity with clustering instead of
+//! the full form factor matrix, then the same render and outputs as every bake.
+//!
+//! Input faces (or the patches of `--patch-size`) are the roots of the element trees. The
+//! image renders the leaf elements; `--patches-out` keeps its meaning (one row per input
+//! face, the area-weighted average of its leaves), `--leaves-out` adds one row per leaf, and
+//! the EXR's `patch` layer holds leaf indices.
+
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+
+use radiosity::hierarchical::{default_min_element, solve_scene, Settings, Solution};
+use radiosity::output::{patches::write_patch_results, write_exr, write_preview_png};
+use radiosity::raytrace::Tracer;
+use radiosity::render::{self, RenderOptions};
+use radiosity::scene::Scene;
+
+use super::args::{BakeArgs, Layer, PatchSize};
+use super::bake::{check_outputs, choose_camera, describe_camera};
+use super::formfactors::load_scene_sized;
+use super::progress;
+
+pub fn run(args: &BakeArgs) -> Result<()> {
+    check_outputs(args)?;
+    if let Some(p) = &args.leaves_out {
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ext != "json" && ext != "csv" {
+            bail!("{}: --leaves-out must end in .json or .csv", p.display());
+        }
+    }
+    if let Some(l) = args.layers.iter().find(|l| **l != Layer::Patch) {
+        bail!("--layers {l:?} is not available with --method hierarchical (only patch)");
+    }
+    if args.bounces.is_some() {
+        bail!("--bounces is not available with --method hierarchical");
+    }
+    let est = &args.estimator;
+    let load_start = Instant::now();
+    let scene = load_scene_sized(&args.scene, args.scene.patch_size.map(PatchSize::Fixed))?;
+    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
+    let load_seconds = load_start.elapsed().as_secs_f64();
+    let settings = Settings {
+        epsilon: est.epsilon,
+        min_element: est
+            .min_element
+            .unwrap_or_else(|| default_min_element(&scene)),
+        seed: est.seed,
+        tol: args.tol,
+        max_iters: args.max_iters,
+        ..Settings::for_scene(&scene)
+    };
+    let bar = progress::spinner("hierarchical", args.quiet);
+    bar.set_message("refining and solving");
+    let sol = solve_scene(&scene, Some(&tracer), &settings).context("hierarchical radiosity")?;
+    bar.finish_and_clear();
+
+    let render_start = Instant::now();
+    let (leaves, leaf_b) = sol.leaf_scene(&scene);
+    let leaf_tracer = Tracer::new(&leaves).context("building the Embree scene of the leaves")?;
+    let opts = RenderOptions {
+        spp: args.spp,
+        shading: args.shading.into(),
+        seed: est.seed,
+    };
+    let frame = render::render(&leaves, &leaf_tracer, &camera, &opts, &[("rgb", &leaf_b)]);
+    let render_seconds = render_start.elapsed().as_secs_f64();
+    drop(leaf_tracer);
+
+    let face_b = sol.face_radiosity();
+    let error = sol.error_estimate();
+    let attributes = vec![
+        ("radiosity/scene".to_string(), scene.name.clone()),
+        (
+            "radiosity/patches".to_string(),
+            scene.patches.len().to_string(),
+        ),
+        (
+            "radiosity/elements".to_string(),
+            leaves.patches.len().to_string(),
+        ),
+        ("radiosity/method".to_string(), "hierarchical".to_string()),
+        (
+            "radiosity/epsilon".to_string(),
+            settings.epsilon.to_string(),
+        ),
+        (
+            "radiosity/min-element".to_string(),
+            settings.min_element.to_string(),
+        ),
+        ("radiosity/seed".to_string(), est.seed.to_string()),
+        ("radiosity/camera".to_string(), describe_camera(&camera)),
+        (
+            "radiosity/units".to_string(),
+            "radiance B/pi, W m^-2 sr^-1".to_string(),
+        ),
+    ];
+    write_exr(
+        &args.out,
+        &frame,
+        &attributes,
+        args.layers.contains(&Layer::Patch),
+    )
+    .with_context(|| format!("writing {}", args.out.display()))?;
+    if let Some(png) = &args.preview {
+        write_preview_png(png, &frame, f32::NAN)
+            .with_context(|| format!("writing {}", png.display()))?;
+    }
+    if let Some(path) = &args.patches_out {
+        write_patch_results(path, &scene, &face_b)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.leaves_out {
+        write_patch_results(path, &leaves, &leaf_b)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    print_summary(&scene, &settings, &sol, load_seconds, render_seconds);
+    println!(
+        "error        links may carry {:.2e} (area mean) / {:.2e} (worst leaf) of max E per bounce; all bounces <= {:.2e}",
+        error.mean, error.max, error.all_bounces
+    );
+    println!(
+        "render       {}x{}, {} spp, {:?} shading of {} leaves: {:.2} s",
+        camera.width,
+        camera.height,
+        opts.spp,
+        opts.shading,
+        leaves.patches.len(),
+        render_seconds
+    );
+    match peak_memory_bytes() {
+        Some(b) => println!("memory       peak {:.1} MiB", b as f64 / (1 << 20) as f64),
+        None => println!("memory       peak unknown (no /proc/self/status)"),
+    }
+    println!("wrote        {}", args.out.display());
+    for p in [&args.preview, &args.patches_out, &args.leaves_out]
+        .into_iter()
+        .flatten()
+    {
+        println!("wrote        {}", p.display());
+    }
+    Ok(())
+}
+
+fn print_summary(
+    scene: &Scene,
+    settings: &Settings,
+    sol: &Solution,
+    load_seconds: f64,
+    render_seconds: f64,
+) {
+    let s = &sol.stats;
+    let leaves = sol.leaves().len();
+    println!(
+        "scene        {} ({} faces, {} warnings)",
+        scene.name,
+        scene.patches.len(),
+        scene.warnings.len()
+    );
+    println!(
+        "hierarchical epsilon {} of max E ({:.3e} W/m^2), min element {}",
+        settings.epsilon,
+        settings.epsilon * sol.e_max,
+        settings.min_element
+    );
+    println!(
+        "elements     {} ({} leaves), {} clusters",
+        sol.elements.len(),
+        leaves,
+        sol.clusters.items.len()
+    );
+    println!(
+        "links        {}: {} unoccluded (exact), {} through occupied shafts ({} rays each), {} to clusters; {} evaluated",
+        sol.links.len(),
+        s.unoccluded_links,
+        s.sampled_links,
+        settings.rays,
+        s.cluster_links,
+        s.links_evaluated
+    );
+    println!(
+        "             {} at the size floor, {} from dark sources left unrefined, {} black receivers without links{}",
+        s.floor_links,
+        s.dark_source_links,
+        s.black_receivers,
+        if s.stopped_at_max_passes {
+            format!(", {} still above epsilon at the pass limit", s.unrefined_links)
+        } else {
+            String::new()
+        }
+    );
+    println!("rays         {}", s.rays);
+    println!(
+        "passes       {} refinement passes, {} solver iterations",
+        s.passes, s.iterations
+    );
+    println!(
+        "time         load {:.2} s, setup {:.2} s, refine {:.2} s, solve {:.2} s, render {:.2} s",
+        load_seconds, s.setup_seconds, s.refine_seconds, s.solve_seconds, render_seconds
+    );
+}
+
+/// The process's peak resident memory (Linux: `VmHWM`).
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
+}
