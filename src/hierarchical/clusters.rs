@@ -28,6 +28,9 @@ pub struct Cluster {
     /// `N_a`: the same for the negative axes.
     pub proj_neg: DVec3,
     pub children: [NodeId; 2],
+    /// The faces inside are `Clusters::order[first .. first + count]`.
+    pub first: u32,
+    pub count: u32,
 }
 
 impl Cluster {
@@ -55,6 +58,8 @@ struct Summary {
 pub struct Clusters {
     pub items: Vec<Cluster>,
     pub root: Option<NodeId>,
+    /// Face indices in tree order: every cluster's faces are a contiguous range.
+    pub order: Vec<u32>,
 }
 
 impl Clusters {
@@ -64,15 +69,22 @@ impl Clusters {
         let mut c = Clusters {
             items: Vec::new(),
             root: None,
+            order: Vec::new(),
         };
         if !faces.is_empty() {
-            let (root, _) = c.build_range(scene, &mut faces);
+            let (root, _) = c.build_range(scene, &mut faces, 0);
             c.root = Some(root);
         }
+        c.order = faces.iter().map(|&f| f as u32).collect();
         c
     }
 
-    fn build_range(&mut self, scene: &Scene, faces: &mut [usize]) -> (NodeId, Summary) {
+    fn build_range(
+        &mut self,
+        scene: &Scene,
+        faces: &mut [usize],
+        first: usize,
+    ) -> (NodeId, Summary) {
         if faces.len() == 1 {
             let p = &scene.patches[faces[0]];
             let (lo, hi) = p.vertices.iter().fold(
@@ -104,8 +116,8 @@ impl Clusters {
             ca[axis].total_cmp(&cb[axis]).then(a.cmp(&b))
         });
         let (left, right) = faces.split_at_mut(mid);
-        let (l, sl) = self.build_range(scene, left);
-        let (r, sr) = self.build_range(scene, right);
+        let (l, sl) = self.build_range(scene, left, first);
+        let (r, sr) = self.build_range(scene, right, first + mid);
         let s = Summary {
             lo: sl.lo.min(sr.lo),
             hi: sl.hi.max(sr.hi),
@@ -127,6 +139,8 @@ impl Clusters {
             proj_pos: s.pos,
             proj_neg: s.neg,
             children: [l, r],
+            first: first as u32,
+            count: faces.len() as u32,
         });
         (NodeId::cluster(self.items.len() - 1), s)
     }

@@ -222,7 +222,10 @@ fn evaluate(st: &State, pairs: &[(u32, NodeId)], stats: &mut Stats) -> Vec<Link>
             let p = &st.elements.items[r as usize];
             let eval = match s.node() {
                 Node::Element(q) => st.geo.element_link(r as usize, p, q, &st.elements.items[q]),
-                Node::Cluster(k) => st.geo.cluster_link(p, &st.clusters.items[k]),
+                Node::Cluster(k) => {
+                    st.geo
+                        .cluster_link(r as usize, p, k, &st.clusters.items[k], &st.clusters.order)
+                }
             }?;
             let link = Link {
                 receiver: r,

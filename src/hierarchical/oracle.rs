@@ -29,7 +29,9 @@
 //! the direction's components (each clamped to `[0, 1]`), and `P_a`, `N_a` are the cluster's
 //! projected areas ([`super::clusters`]). Visibility only lowers `F`, so `0 ≤ F ≤ F↑`. The
 //! value used is the point-to-cluster estimate from `p`'s centroid to the cluster's
-//! (`c_p(ω) · projected area(ω) / (π r²)`), clamped to `F↑`. Since the cluster's faces may be
+//! (`c_p(ω) · projected area(ω) / (π r²)`) times a visible fraction from [`CLUSTER_RAYS`]
+//! rays to the centroids of faces picked in the cluster (kernel-weighted like above),
+//! clamped to `F↑`; the rays only improve the value, the bound does not rely on them. Since the cluster's faces may be
 //! unequally bright, its error uses the brightest face below it: `ρ max(F B̄, F↑ B_max − F B̄)`.
 //! Overlapping boxes give `d = 0` and an unbounded `F↑`: such a link is always refined.
 
@@ -43,6 +45,9 @@ use crate::formfactor::shaft::Shafts;
 use crate::raytrace::Tracer;
 use crate::sampling::{sobol4, stream_seed, PolygonSampler};
 use crate::scene::Scene;
+
+/// Occlusion rays per element-to-cluster link.
+pub const CLUSTER_RAYS: u32 = 8;
 
 /// How a link's form factor was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -171,7 +176,14 @@ impl<'a> Geometry<'a> {
     }
 
     /// The link from cluster `q` to element `p` (see the module docs), `None` if `F_pq = 0`.
-    pub fn cluster_link(&self, p: &Element, q: &Cluster) -> Option<Eval> {
+    pub fn cluster_link(
+        &self,
+        ip: usize,
+        p: &Element,
+        iq: usize,
+        q: &Cluster,
+        order: &[u32],
+    ) -> Option<Eval> {
         let np = self.normal(p).as_dvec3();
         let (plo, phi) = p.bounds();
         // D = box of x − y.
@@ -202,12 +214,55 @@ impl<'a> Geometry<'a> {
             return None;
         }
         let bound = (c * projected / (std::f64::consts::PI * d * d)).min(1.0);
+        let (v, rays) = match self.tracer {
+            Some(t) => self.cluster_visibility(t, ip, p, iq, q, order),
+            None => (1.0, 0),
+        };
         Some(Eval {
-            f: estimate.min(bound) as f32,
+            f: (v * estimate).min(bound) as f32,
             df: bound as f32,
             kind: LinkKind::Cluster,
-            rays: 0,
+            rays,
         })
+    }
+
+    /// The kernel-weighted visible fraction between points of `p` and the centroids of
+    /// [`CLUSTER_RAYS`] faces of `q` (chosen uniformly by index), each weighted by
+    /// `A_k cos θ_p cos θ_k / r²`; 1 if no chosen face faces `p`.
+    fn cluster_visibility(
+        &self,
+        t: &Tracer,
+        ip: usize,
+        p: &Element,
+        iq: usize,
+        q: &Cluster,
+        order: &[u32],
+    ) -> (f64, u32) {
+        let np = self.normal(p);
+        let sp = PolygonSampler::new(&p.corners);
+        let seed = stream_seed(self.seed, ip as u64, iq as u64, 0x434c);
+        let faces = &order[q.first as usize..(q.first + q.count) as usize];
+        let (mut seen, mut total) = (0.0, 0.0);
+        for k in 0..CLUSTER_RAYS {
+            let u = sobol4(k, seed);
+            let x = sp.sample([u[0], u[1]]);
+            let pick = ((u[2] * faces.len() as f32) as usize).min(faces.len() - 1);
+            let face = &self.scene.patches[faces[pick] as usize];
+            let d = face.centroid - x;
+            let r2 = d.length_squared() as f64;
+            let w =
+                face.area * (np.dot(d).max(0.0) as f64) * ((-face.normal.dot(d)).max(0.0) as f64)
+                    / (r2 * r2);
+            if !(w > 0.0 && w.is_finite()) {
+                continue;
+            }
+            total += w;
+            if !t.occluded(x, np, face.centroid, face.normal) {
+                seen += w;
+            }
+        }
+        let v = if total > 0.0 { seen / total } else { 1.0 };
+        (v, CLUSTER_RAYS)
     }
 }
 
