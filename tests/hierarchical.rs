@@ -282,3 +282,31 @@ fn bake_hierarchical_refuses_a_bad_epsilon_and_writes_nothing() {
     assert!(err.contains("--epsilon"), "{err}");
     assert!(!exr.exists());
 }
+
+/// Same scene, settings and seed on one thread and on two: bit-identical radiosity.
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let scene = scene::load(
+        &scene_path("cornell-box"),
+        &LoadOptions {
+            patch_size: Some(150.0),
+        },
+    )
+    .expect("loads");
+    let tracer = Tracer::new(&scene).expect("embree");
+    let s = settings(&scene, 1e-3, 40.0);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+            .install(|| solve_scene(&scene, Some(&tracer), &s).expect("runs"))
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(
+        one.elements.len() > scene.patches.len(),
+        "some element is split"
+    );
+    assert_eq!(one.links.links(), two.links.links());
+    assert_eq!(one.b.elements, two.b.elements);
+}
