@@ -310,3 +310,48 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(one.links.links(), two.links.links());
     assert_eq!(one.b.elements, two.b.elements);
 }
+
+/// A refinement that would outgrow `--max-memory` stops with the figure, before writing.
+#[test]
+fn bake_hierarchical_refuses_to_outgrow_max_memory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let exr = dir.path().join("p.exr");
+    let scene = scene_path("parallel-squares");
+    let run = |limit: &str| {
+        crate::support::run_cli(
+            &[
+                "bake",
+                path_str(&scene),
+                "--method",
+                "hierarchical",
+                "--epsilon",
+                "1e-4",
+                "--min-element",
+                "0.05",
+                "--max-memory",
+                limit,
+                "--out",
+                path_str(&exr),
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--spp",
+                "1",
+                "--quiet",
+            ],
+            &[],
+        )
+    };
+    let o = run("64K");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--max-memory") && err.contains("bytes"),
+        "{err}"
+    );
+    assert!(!exr.exists());
+    let o = run("1G");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(exr.exists());
+}

@@ -252,6 +252,33 @@ impl std::fmt::Display for BakeMethod {
     }
 }
 
+/// `--max-memory`: a byte count, optionally with a K, M or G (powers of 1024) suffix.
+fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (digits, unit) = match t.char_indices().last() {
+        Some((k, c)) if c.is_ascii_alphabetic() => (&t[..k], c.to_ascii_uppercase()),
+        _ => (t, 'B'),
+    };
+    let shift = match unit {
+        'B' => 0,
+        'K' => 10,
+        'M' => 20,
+        'G' => 30,
+        _ => {
+            return Err(format!(
+                "expected bytes with an optional K, M or G suffix, got '{s}'"
+            ))
+        }
+    };
+    let n: u64 = digits
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected bytes with an optional K, M or G suffix, got '{s}'"))?;
+    n.checked_mul(1u64 << shift)
+        .filter(|&b| b > 0)
+        .ok_or_else(|| format!("--max-memory '{s}' must be positive and fit in 64 bits"))
+}
+
 /// Form factor settings of `bake`, whose defaults favour a quick image over tight error bars.
 #[derive(Args, Clone)]
 pub struct BakeEstimatorArgs {
@@ -267,6 +294,10 @@ pub struct BakeEstimatorArgs {
     /// units; default: 1/64 of the longest side of the scene's bounding box).
     #[arg(long, value_name = "L")]
     pub min_element: Option<f32>,
+    /// --method hierarchical: stop with an error before links and elements take more than
+    /// this (bytes, or with a K, M or G suffix; default: the machine's physical memory).
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub max_memory: Option<u64>,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).
     #[arg(long, value_name = "N", default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]

@@ -49,6 +49,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         seed: est.seed,
         tol: args.tol,
         max_iters: args.max_iters,
+        max_memory: est.max_memory.or_else(physical_memory_bytes),
         ..Settings::for_scene(&scene)
     };
     let bar = progress::spinner("hierarchical", args.quiet);
@@ -199,6 +200,14 @@ fn print_summary(
         "time         load {:.2} s, setup {:.2} s, refine {:.2} s, solve {:.2} s, render {:.2} s",
         load_seconds, s.setup_seconds, s.refine_seconds, s.solve_seconds, render_seconds
     );
+}
+
+/// The machine's physical memory (Linux: `MemTotal`), the default `--max-memory`.
+fn physical_memory_bytes() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
 }
 
 /// The process's peak resident memory (Linux: `VmHWM`).

@@ -44,6 +44,7 @@ struct State<'a> {
     min_element: f32,
     /// ε in radiosity units.
     epsilon: f64,
+    max_memory: Option<u64>,
 }
 
 /// Runs the method on `scene` (see the module docs).
@@ -67,6 +68,7 @@ pub fn run(
         clusters: Clusters::build(scene),
         min_element: settings.min_element,
         epsilon: settings.epsilon * scale,
+        max_memory: settings.max_memory,
     };
     let mut stats = Stats {
         setup_seconds: t0.elapsed().as_secs_f64(),
@@ -190,9 +192,30 @@ fn refine(
                 }
             }
         }
+        check_memory(st, kept.len() + work.len() + pairs.len())?;
         work = evaluate(st, &pairs, stats);
     }
     Ok((LinkSet::new(kept, st.elements.len()), split))
+}
+
+/// Bytes per element: the element with its corners, and its radiosity and gathered sums.
+const ELEMENT_BYTES: u64 =
+    (std::mem::size_of::<super::elements::Element>() + 4 * 12 + 2 * 24) as u64;
+
+/// Fails if `links` links (kept, in work and about to be evaluated) and the elements so far
+/// would exceed the memory limit.
+fn check_memory(st: &State, links: usize) -> Result<(), HierarchicalError> {
+    let Some(limit) = st.max_memory else {
+        return Ok(());
+    };
+    let link = std::mem::size_of::<Link>() as u64 + 1;
+    let needed = (links as u64)
+        .saturating_mul(link)
+        .saturating_add((st.elements.len() as u64).saturating_mul(ELEMENT_BYTES));
+    if needed > limit {
+        return Err(HierarchicalError::Memory { needed, limit });
+    }
+    Ok(())
 }
 
 /// Splits element `e` (children start with its radiosity); its children, or `None` if it

@@ -51,6 +51,8 @@ pub enum HierarchicalError {
     TooManyFaces(usize),
     #[error("refinement made {0} elements: more than a hierarchy can index (raise --min-element or --epsilon)")]
     TooManyElements(usize),
+    #[error("refinement needs at least {needed} bytes for its links and elements, over the limit of {limit} bytes (raise --max-memory or --epsilon)")]
+    Memory { needed: u64, limit: u64 },
     #[error(transparent)]
     Solve(#[from] NoConvergence),
 }
@@ -70,6 +72,9 @@ pub struct Settings {
     pub max_iters: usize,
     /// Refinement passes at most (each followed by a solve).
     pub max_passes: usize,
+    /// Refinement stops with [`HierarchicalError::Memory`] before its links and elements
+    /// would take more than this many bytes (`None`: no limit).
+    pub max_memory: Option<u64>,
 }
 
 impl Settings {
@@ -83,6 +88,7 @@ impl Settings {
             tol: 1e-6,
             max_iters: 10_000,
             max_passes: 12,
+            max_memory: None,
         }
     }
 
