@@ -12,6 +12,7 @@ mod fuzz_input;
 mod generate;
 mod gltf;
 mod hemicube;
+mod hierarchical;
 mod hostile;
 mod outputs;
 mod perf;

@@ -16,8 +16,22 @@ pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
     load_scene_sized(args, args.patch_size.map(PatchSize::Fixed))
 }
 
-/// Loads the scene named by `args` with the given patch size, printing its warnings.
+/// Loads the scene named by `args` with the given patch size, printing its warnings, and
+/// refuses a full-matrix pass too large for `--max-patches` / `--max-memory`.
 pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Scene> {
+    let (scene, patch_size) = load_with_size(args, size)?;
+    super::limits::check_pass(args, scene.patches.len(), patch_size)?;
+    Ok(scene)
+}
+
+/// Loads the scene named by `args` with the given patch size, printing its warnings, with no
+/// limit on the patch count (for methods that make no full matrix).
+pub fn load_scene_unchecked(args: &SceneArgs, size: Option<PatchSize>) -> Result<Scene> {
+    Ok(load_with_size(args, size)?.0)
+}
+
+/// The scene and the patch size it was split with.
+fn load_with_size(args: &SceneArgs, size: Option<PatchSize>) -> Result<(Scene, Option<f32>)> {
     let patch_size = match size {
         None => None,
         Some(PatchSize::Fixed(l)) => Some(l),
@@ -31,8 +45,7 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", args.scene.display());
     }
-    super::limits::check_pass(args, scene.patches.len(), patch_size)?;
-    Ok(scene)
+    Ok((scene, patch_size))
 }
 
 pub fn run(args: &FormFactorArgs) -> Result<()> {

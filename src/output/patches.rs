@@ -28,7 +28,8 @@ struct PatchResults<'a> {
 
 /// Writes `{"patches": [{"id", "object", "area", "radiosity": [r, g, b], "stderr": [r, g,
 /// b]}, …]}` to a `.json` path, or the same columns (`id,object,area,r,g,b,sr,sg,sb`) to any
-/// other path as CSV.
+/// other path as CSV. `stderr` may be empty (no error bar per patch, as with the hierarchical
+/// bake): then it is written as `null` (JSON) or `NaN` (CSV).
 pub fn write_patch_results(
     path: &Path,
     scene: &Scene,
@@ -38,13 +39,14 @@ pub fn write_patch_results(
     let rows: Vec<PatchResult> = scene
         .patches
         .iter()
-        .zip(b.iter().zip(stderr))
-        .map(|(p, (&radiosity, &stderr))| PatchResult {
+        .zip(b)
+        .enumerate()
+        .map(|(k, (p, &radiosity))| PatchResult {
             id: p.id,
             object: scene.object_name(p),
             area: p.area,
             radiosity,
-            stderr,
+            stderr: stderr.get(k).copied().unwrap_or([f64::NAN; 3]),
         })
         .collect();
     let json = path.extension().is_some_and(|e| e == "json");
