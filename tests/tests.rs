@@ -17,3 +17,4 @@ mod report;
 mod scene_input;
 mod solve;
 mod stress;
+mod view3d;

@@ -41,7 +41,7 @@ pub enum Command {
 /// Scene input shared by the commands that read a scene.
 #[derive(Args, Clone)]
 pub struct SceneArgs {
-    /// Wavefront OBJ scene (materials from the MTL files it names).
+    /// Wavefront OBJ scene (materials from the MTL files it names), or View3D `.vs3`.
     pub scene: PathBuf,
     /// Split faces until no patch edge is longer than this (scene units).
     #[arg(long, value_name = "L")]
@@ -73,6 +73,8 @@ pub struct FormFactorArgs {
     pub estimator: EstimatorArgs,
     #[command(flatten)]
     pub hemicube: HemicubeArgs,
+    #[command(flatten)]
+    pub view3d: super::view3d::View3dArgs,
     /// Write patches and nonzero form factors as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,

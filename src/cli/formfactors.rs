@@ -36,7 +36,14 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
 
 pub fn run(args: &FormFactorArgs) -> Result<()> {
     let inputs = radiosity::output::scene_files(&args.scene.scene);
-    radiosity::output::check_outputs(&inputs, args.json.as_slice())?;
+    let outputs: Vec<_> = args
+        .json
+        .iter()
+        .cloned()
+        .chain(args.view3d.outputs())
+        .collect();
+    radiosity::output::check_outputs(&inputs, &outputs)?;
+    let view3d = super::view3d::plan(&args.view3d, &args.scene.scene)?;
     let est = &args.estimator;
     let hemicube_options = match est.method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
@@ -79,19 +86,22 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     if est.method != Method::Hemicube {
         print_accuracy(&pass, &est.accuracy);
     }
-    if let Some(path) = &args.json {
-        let run = RunInfo {
-            scene: &scene.name,
-            method: &est.method.to_string(),
-            samples,
-            seed: est.seed,
-        };
-        radiosity::output::together(|| {
+    let run = RunInfo {
+        scene: &scene.name,
+        method: &est.method.to_string(),
+        samples,
+        seed: est.seed,
+    };
+    let written = radiosity::output::together(|| {
+        let mut written = super::view3d::write(&view3d, &args.view3d, &scene, matrix)?;
+        if let Some(path) = &args.json {
             write_form_factors(path, &run, &scene, matrix, stats)
-                .with_context(|| format!("writing {}", path.display()))
-        })?;
-        println!("wrote        {}", path.display());
-    }
+                .with_context(|| format!("writing {}", path.display()))?;
+            written.push(format!("wrote        {}", path.display()));
+        }
+        anyhow::Ok(written)
+    })?;
+    written.iter().for_each(|line| println!("{line}"));
     Ok(())
 }
 

@@ -12,6 +12,7 @@ mod hemicube;
 mod progress;
 mod report;
 mod stress;
+mod view3d;
 
 use anyhow::{Context, Result};
 use clap::Parser;

@@ -22,6 +22,7 @@ pub mod projected;
 pub mod quadrature;
 pub mod shaft;
 pub mod solid_angle;
+pub mod surfaces;
 
 pub use adaptive::{SampleBudget, TargetError};
 pub use analytic::Analytic;

@@ -22,6 +22,7 @@ pub mod patches;
 pub mod png;
 pub mod set;
 pub mod temp;
+pub mod view3d;
 
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};

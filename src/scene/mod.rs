@@ -1,4 +1,4 @@
-//! Scenes: OBJ + MTL input turned into patches, the unit of the radiosity system.
+//! Scenes: OBJ + MTL (or View3D `.vs3`) input turned into patches, the unit of the radiosity system.
 //!
 //! [`load`] reads a Wavefront OBJ with `tobj`, checks every material and vertex, splits faces
 //! into [`Patch`]es (whole faces by default, smaller with `patch_size`) and collects the
@@ -9,13 +9,25 @@ mod error;
 mod obj;
 mod patch;
 mod subdivide;
+pub mod vs3;
 
 pub use error::{SceneError, Warning};
-pub use obj::{load, LoadOptions};
+pub use obj::LoadOptions;
 pub use patch::{polygon_frame, Patch};
 pub use subdivide::{patch_count, subdivide};
 
+use std::path::Path;
+
 use glam::Vec3;
+
+/// Loads a scene by its extension: View3D's `.vs3` ([`vs3`]), otherwise Wavefront OBJ.
+pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+    if vs3::is_vs3(path) {
+        vs3::load(path, options)
+    } else {
+        obj::load(path, options)
+    }
+}
 
 /// Patches with the names of the objects they came from.
 #[derive(Clone, Debug, Default)]
