@@ -517,3 +517,168 @@ End of data
     assert_eq!(dense.areas, vec![8.0, 1.0]);
     assert_eq!(dense.emit, vec![0.9, 0.5]);
 }
+
+/// The exact cube matrix: 0 on the diagonal, `opposite` for faces k and k + 3.
+fn exact_cube() -> Vec<Vec<f64>> {
+    let (opposite, adjacent) = (
+        parallel_rectangles(1.0, 1.0, 1.0),
+        perpendicular_rectangles(1.0, 1.0, 1.0),
+    );
+    (0..6)
+        .map(|i| {
+            (0..6)
+                .map(|j| match j {
+                    _ if i == j => 0.0,
+                    _ if (i + 3) % 6 == j => opposite,
+                    _ => adjacent,
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// `M⁻¹ B` for dense `M` by Gauss–Jordan elimination with partial pivoting.
+fn solve_dense(mut m: Vec<Vec<f64>>, mut b: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    let n = m.len();
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs()))
+            .expect("rows");
+        m.swap(c, p);
+        b.swap(c, p);
+        for r in 0..n {
+            if r != c {
+                let k = m[r][c] / m[c][c];
+                for q in 0..n {
+                    m[r][q] -= k * m[c][q];
+                    b[r][q] -= k * b[c][q];
+                }
+            }
+        }
+    }
+    (0..n)
+        .map(|r| (0..n).map(|q| b[r][q] / m[r][r]).collect())
+        .collect()
+}
+
+#[test]
+fn enclosure_conditioning_keeps_an_exact_cube_and_closes_a_sampled_room() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cube = write(dir.path(), "cube.vs3", &CUBE.replace("encl=0", "encl=1"));
+    let (dense, sparse) = run_case(dir.path(), &cube, &[]);
+    assert_eq!(dense.header[3], "1", "encl in the header");
+    let exact = exact_cube();
+    for (i, row) in exact.iter().enumerate() {
+        let sum: f64 = sparse.iter().filter(|e| e.0 == i + 1).map(|e| e.2).sum();
+        assert!((sum - 1.0).abs() < 1e-9, "row {i} sums to {sum}");
+        for (j, &want) in row.iter().enumerate() {
+            let (v, s) = sparse_get(&sparse, i + 1, j + 1);
+            assert_close(
+                &format!("conditioned cube F{}{}", i + 1, j + 1),
+                v,
+                s,
+                want,
+                2e-7,
+            );
+        }
+    }
+    // The sampled L room: rows to 1, reciprocal, within [0, unoccluded], the exact
+    // unoccluded pair unchanged within its error bar.
+    let room = write(
+        dir.path(),
+        "l.vs3",
+        &l_room(true).replace("encl=0", "encl=1"),
+    );
+    let (dense, merged) = run_case(dir.path(), &room, &[]);
+    let a = &dense.areas;
+    for i in 1..=8 {
+        let sum: f64 = merged.iter().filter(|e| e.0 == i).map(|e| e.2).sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-8,
+            "conditioned row {i} sums to {sum}"
+        );
+    }
+    for &(i, j, f, _) in &merged {
+        let (back, _) = sparse_get(&merged, j, i);
+        let (x, y) = (a[i - 1] * f, a[j - 1] * back);
+        assert!(
+            (x - y).abs() <= 1e-9 * x.max(y),
+            "A F reciprocal at ({i}, {j}): {x} vs {y}"
+        );
+        assert!((0.0..=1.0).contains(&f));
+    }
+    // The separate run: floor piece 8 sees ceiling piece 7 unobstructed; conditioned, the
+    // combined 8 → 7 keeps that part exact, so it stays ≥ the exact piece's share.
+    let (f87, _) = sparse_get(&merged, 8, 7);
+    assert!(f87 * 5.0 >= parallel_rectangles(1.0, 1.0, 3.0) - 1e-6);
+}
+
+#[test]
+fn an_open_scene_is_refused_as_an_enclosure_with_the_audit() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let case = write(dir.path(), "squares.vs3", SQUARE_OBSTRUCTION);
+    let out_file = dir.path().join("out.vf");
+    let out = run_cli(
+        &[
+            "formfactors",
+            case.to_str().expect("utf-8"),
+            "--quiet",
+            "--enclosure",
+            "--view3d-out",
+            out_file.to_str().expect("utf-8"),
+        ],
+        &[],
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("refuse") && err.contains("error bars from 1"),
+        "{err}"
+    );
+    assert!(!out_file.exists(), "no output written on refusal");
+}
+
+#[test]
+fn exchange_factors_of_a_closed_grey_box_conserve_and_are_reciprocal() {
+    let emissivity = [0.1, 0.3, 0.5, 0.7, 0.9, 0.99];
+    let mut text = CUBE.replace("encl=0", "encl=0 emit=1");
+    for (k, e) in emissivity.iter().enumerate() {
+        let line_start = text.find(&format!("S  {}", k + 1)).expect("surface line");
+        let at = line_start + text[line_start..].find("0.50").expect("emit");
+        text.replace_range(at..at + 4, &format!("{e:.2}"));
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let case = write(dir.path(), "grey.vs3", &text);
+    let (dense, sparse) = run_case(dir.path(), &case, &[]);
+    assert_eq!(dense.header[4], "1", "emit in the header");
+    assert_eq!(dense.emit, emissivity.to_vec());
+    // Independent: Hottel's A_i 𝓕_ij = ε_i ε_j A_i [(I − F R)⁻¹ F]_ij, R = diag(1 − ε),
+    // by dense elimination on the exact cube matrix.
+    let f = exact_cube();
+    let m: Vec<Vec<f64>> = (0..6)
+        .map(|i| {
+            (0..6)
+                .map(|j| f64::from(u8::from(i == j)) - f[i][j] * (1.0 - emissivity[j]))
+                .collect()
+        })
+        .collect();
+    let inv_f = solve_dense(m, f.clone());
+    for i in 0..6 {
+        let row: f64 = sparse.iter().filter(|e| e.0 == i + 1).map(|e| e.2).sum();
+        assert!(
+            (row - emissivity[i]).abs() < 2e-6,
+            "row {i}: Σ_j 𝓕_ij = {row}, ε = {}",
+            emissivity[i]
+        );
+        for j in 0..6 {
+            let (v, _) = sparse_get(&sparse, i + 1, j + 1);
+            let (back, _) = sparse_get(&sparse, j + 1, i + 1);
+            assert!(
+                (v - back).abs() < 1e-6,
+                "reciprocity ({i}, {j}): {v} vs {back}"
+            );
+            let want = emissivity[i] * emissivity[j] * inv_f[i][j];
+            assert_close(&format!("exchange 𝓕{}{}", i + 1, j + 1), v, 0.0, want, 1e-6);
+        }
+    }
+}

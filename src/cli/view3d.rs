@@ -3,14 +3,16 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
 
+use radiosity::formfactor::enclosure;
 use radiosity::formfactor::surfaces::{SurfaceGroups, SurfaceMatrix};
 use radiosity::formfactor::FormFactorMatrix;
 use radiosity::output::view3d::{write_sparse, write_view3d, Header, Selection};
 use radiosity::scene::vs3::{self, Vs3Case};
 use radiosity::scene::Scene;
+use radiosity::solve::exchange::exchange_factors;
 
 #[derive(Args, Clone, Default)]
 pub struct View3dArgs {
@@ -82,9 +84,6 @@ pub fn plan(args: &View3dArgs, scene: &Path) -> Result<Plan> {
             );
         }
     }
-    if header.enclosure || header.exchange {
-        bail!("enclosure conditioning and exchange factors are not available yet");
-    }
     Ok(Plan {
         case,
         header,
@@ -113,14 +112,29 @@ pub fn write(
     m: &FormFactorMatrix,
 ) -> Result<Vec<String>> {
     let mut done = Vec::new();
-    if args.view3d_out.is_none() && args.sparse_out.is_none() {
+    let wanted = args.view3d_out.is_some() || args.sparse_out.is_some();
+    if !(wanted || plan.header.enclosure || plan.header.exchange) {
         return Ok(done);
     }
     let groups = match &plan.case {
         Some(c) => SurfaceGroups::view3d(c, scene),
         None => SurfaceGroups::per_patch(scene),
     };
-    let matrix = SurfaceMatrix::merge(scene, m, &groups);
+    let mut matrix = SurfaceMatrix::merge(scene, m, &groups);
+    if plan.header.enclosure {
+        let bounds = enclosure::unoccluded_bounds(scene, &groups, &matrix);
+        let (conditioned, audit) = enclosure::condition(&matrix, &bounds)?;
+        done.push(audit.summary());
+        matrix = conditioned;
+    }
+    if plan.header.exchange {
+        matrix =
+            exchange_factors(&matrix, &groups.emissivity).context("computing exchange factors")?;
+        done.push(format!(
+            "exchange     Hottel's exchange factors of {} grey surfaces (ρ = 1 − ε), no error bars (NaN in the sparse file)",
+            groups.len()
+        ));
+    }
     let selection = Selection {
         row: plan
             .row

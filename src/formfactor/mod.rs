@@ -14,6 +14,7 @@ mod compute;
 pub mod contour;
 mod counters;
 pub mod diagnostics;
+pub mod enclosure;
 pub mod hemicube;
 pub mod matrix;
 mod montecarlo;

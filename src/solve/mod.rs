@@ -13,6 +13,7 @@ mod blockmax;
 pub mod cg;
 mod csr;
 pub mod dense;
+pub mod exchange;
 pub mod gauss_seidel;
 pub mod jacobi;
 mod kind;
