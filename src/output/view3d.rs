@@ -186,3 +186,30 @@ pub fn write_sparse(
         Ok::<(), std::io::Error>(())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::c_format_g;
+
+    /// C's `%g`, as C99 §7.19.6.1 specifies it (checked against glibc's printf).
+    #[test]
+    fn areas_are_printed_as_c_prints_percent_g() {
+        let cases = [
+            (1.0, "1"),
+            (0.25, "0.25"),
+            (9.0, "9"),
+            (3.14159265, "3.14159"),
+            (0.0001, "0.0001"),
+            (0.00001, "1e-05"),
+            (123456.0, "123456"),
+            (1234567.0, "1.23457e+06"),
+            (999999.5, "1e+06"),
+            (0.000123456789, "0.000123457"),
+            (2.5e-12, "2.5e-12"),
+            (0.0, "0"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(c_format_g(x), want, "{x}");
+        }
+    }
+}

@@ -448,8 +448,8 @@ pub fn subtract(poly: &[DVec3], hole: &[DVec3], n: DVec3) -> Vec<Vec<DVec3>> {
     pieces
 }
 
-/// Surface `s`'s own polygons: its corners minus every direct subsurface.
-fn net_polygons(surfaces: &[Vs3Surface], s: usize) -> Vec<Vec<Vec3>> {
+/// Surface `s`'s own polygons: its corners minus every direct subsurface (`children`).
+fn net_polygons(surfaces: &[Vs3Surface], s: usize, children: &[usize]) -> Vec<Vec<Vec3>> {
     let own = &surfaces[s];
     let Some((_, normal, _)) = polygon_frame(&own.vertices) else {
         return Vec::new();
@@ -457,8 +457,8 @@ fn net_polygons(surfaces: &[Vs3Surface], s: usize) -> Vec<Vec<Vec3>> {
     let n = normal.as_dvec3();
     let scale = size(&dvec(&own.vertices));
     let mut pieces = vec![dvec(&own.vertices)];
-    for sub in surfaces.iter().filter(|t| t.base == Some(s)) {
-        let hole = dvec(&sub.vertices);
+    for &sub in children {
+        let hole = dvec(&surfaces[sub].vertices);
         pieces = pieces.iter().flat_map(|p| subtract(p, &hole, n)).collect();
     }
     pieces
@@ -473,8 +473,14 @@ fn build_scene(
     surfaces: &[Vs3Surface],
     options: &LoadOptions,
 ) -> Result<Scene, SceneError> {
+    let mut children = vec![Vec::new(); surfaces.len()];
+    for (k, s) in surfaces.iter().enumerate() {
+        if let Some(b) = s.base {
+            children[b].push(k);
+        }
+    }
     let nets: Vec<Vec<Vec<Vec3>>> = (0..surfaces.len())
-        .map(|k| net_polygons(surfaces, k))
+        .map(|k| net_polygons(surfaces, k, &children[k]))
         .collect();
     if let Some(size) = options.patch_size {
         let count: u64 = nets.iter().flatten().map(|p| patch_count(p, size)).sum();
