@@ -382,3 +382,69 @@ fn solve_multipliers(pairs: &[Pair], a: &[f64], n: usize, iterations: &mut usize
     }
     mu
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn matrix(f: impl Fn(usize, usize) -> (f64, f64)) -> SurfaceMatrix {
+        SurfaceMatrix {
+            areas: vec![1.0; 4],
+            rows: (0..4)
+                .map(|i| {
+                    (0..4)
+                        .filter(|&j| j != i)
+                        .map(|j| {
+                            let (value, stderr) = f(i, j);
+                            SurfaceEntry {
+                                j: j as u32,
+                                value,
+                                stderr,
+                            }
+                        })
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    /// A regular tetrahedron's faces see each other with F = 1/3 (symmetry and closure).
+    /// Estimates 0.6 for the pairs {1, 2} and {3, 4}, above that unoccluded bound (as
+    /// View3D's F = 1.31 near an obstruction), and 0.2 elsewhere: rows already sum to 1, so
+    /// only the clamp moves anything, and the closed rows then force every entry to 1/3.
+    #[test]
+    fn an_entry_above_its_unoccluded_value_is_clamped_and_the_rows_rebalanced() {
+        let third = 1.0 / 3.0;
+        let est = matrix(|i, j| match (i.min(j), i.max(j)) {
+            (0, 1) | (2, 3) => (0.6, 0.1),
+            _ => (0.2, 0.1),
+        });
+        let bounds = matrix(|_, _| (third, 0.0));
+        let (out, audit) = condition(&est, &bounds).expect("conditions");
+        assert!(audit.clamped >= 1, "{audit:?}");
+        for i in 0..4 {
+            assert!((out.row_sum(i) - 1.0).abs() < 1e-9);
+            for j in (0..4).filter(|&j| j != i) {
+                let v = out.get(i, j);
+                assert!((v - third).abs() < 1e-8, "F{i}{j} = {v}");
+            }
+        }
+        let worst = audit.worst_entry().expect("rows");
+        assert!((worst.entry_sigmas - (0.6 - third) / 0.1f64.hypot(FLOOR)).abs() < 1e-6);
+    }
+
+    /// The same estimates with error bars ten times smaller: moving 0.6 to 1/3 is 27 error
+    /// bars, so the conditioning is refused.
+    #[test]
+    fn changes_beyond_four_error_bars_are_refused() {
+        let est = matrix(|i, j| match (i.min(j), i.max(j)) {
+            (0, 1) | (2, 3) => (0.6, 0.01),
+            _ => (0.2, 0.01),
+        });
+        let bounds = matrix(|_, _| (1.0 / 3.0, 0.0));
+        match condition(&est, &bounds) {
+            Err(EnclosureError::Refused(audit)) => assert!(!audit.acceptable()),
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+    }
+}
