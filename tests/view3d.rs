@@ -682,3 +682,56 @@ fn exchange_factors_of_a_closed_grey_box_conserve_and_are_reciprocal() {
         }
     }
 }
+
+#[test]
+fn an_obstruction_only_surface_blocks_but_has_no_row() {
+    // The blocker of the two-squares case as an `O` surface: the same shadow, two outputs.
+    let top = rect(0.0, 1.0, 0.0, 1.0, 1.0);
+    let f12 = mean_over_square(1.0, |x0, y0| {
+        let x = DVec3::new(x0, y0, 0.0);
+        point_to_polygon(x, DVec3::Z, &top)
+            - point_to_polygon(x, DVec3::Z, &rect(0.0, 1.0 - x0, 0.0, 1.0 - y0, 1.0))
+    });
+    let text = SQUARE_OBSTRUCTION.replace("S  3    9", "O  3    9");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let case = write(dir.path(), "obstructed.vs3", &text);
+    let (dense, sparse) = run_case(dir.path(), &case, &[]);
+    assert_eq!(dense.areas, vec![1.0, 1.0]);
+    let (v, s) = sparse_get(&sparse, 1, 2);
+    assert_close("obstructed F12", v, s, f12, 2e-7);
+}
+
+#[test]
+fn split_patches_merge_back_to_the_cube_and_row_col_restrict_the_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let case = write(
+        dir.path(),
+        "cube.vs3",
+        &CUBE.replace("encl=0", "encl=0 row=1 col=4"),
+    );
+    let (dense, sparse) = run_case(dir.path(), &case, &["--patch-size", "0.5"]);
+    assert_eq!(
+        dense.areas,
+        vec![1.0; 6],
+        "4 patches per face merge to 6 surfaces"
+    );
+    assert_eq!(sparse.len(), 1, "only F(1, 4) is reported: {sparse:?}");
+    let (v, s) = sparse_get(&sparse, 1, 4);
+    assert_close(
+        "cube F14 from 16 patch pairs",
+        v,
+        s,
+        parallel_rectangles(1.0, 1.0, 1.0),
+        1e-6,
+    );
+    for (i, row) in dense.f.iter().enumerate() {
+        for (j, &x) in row.iter().enumerate() {
+            assert!(
+                x == 0.0 || (i, j) == (0, 3),
+                "F{}{} = {x} outside row 1, col 4",
+                i + 1,
+                j + 1
+            );
+        }
+    }
+}
