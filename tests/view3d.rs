@@ -250,6 +250,9 @@ fn the_unit_cube_matches_the_closed_forms_in_view3ds_layout() {
     assert_eq!(dense.lines[8], "0.500 0.500 0.500 0.500 0.500 0.500");
     assert_eq!(dense.areas, vec![1.0; 6]);
     assert_eq!(dense.emit, vec![0.5; 6]);
+    let header = fs::read_to_string(dir.path().join("case.txt")).expect("sparse");
+    assert!(header.contains("# title The unit cube\n"));
+    assert!(header.contains("# surface 4 1e0 0.5 zeq1 (4)\n"));
     // Opposite faces: 1–4, 2–5, 3–6.
     for i in 0..6 {
         for j in 0..6 {

@@ -60,6 +60,7 @@ pub fn plan(args: &View3dArgs, scene: &Path) -> Result<Plan> {
     };
     let control = case.as_ref().map(|c| c.control.clone()).unwrap_or_default();
     let header = Header {
+        title: case.as_ref().map(|c| c.title.clone()).unwrap_or_default(),
         enclosure: args.enclosure || control.enclosure,
         exchange: args.exchange || control.emit,
     };

@@ -24,8 +24,10 @@ use crate::formfactor::surfaces::{SurfaceGroups, SurfaceMatrix};
 use super::{write_atomically, OutputError};
 
 /// What the header says about the run.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Header {
+    /// The case's title (`T` line), written in the sparse file's header.
+    pub title: String,
     /// The matrix was conditioned for an enclosure (`encl`).
     pub enclosure: bool,
     /// The matrix holds exchange factors (`emit`).
@@ -147,6 +149,7 @@ pub fn write_sparse(
             "# radiosity {} sparse view factors",
             env!("CARGO_PKG_VERSION")
         )?;
+        writeln!(w, "# title {}", header.title)?;
         writeln!(
             w,
             "# surfaces {} enclosure {} exchange {}",
