@@ -21,3 +21,4 @@ mod report;
 mod scene_input;
 mod solve;
 mod stress;
+mod view3d;

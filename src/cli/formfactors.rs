@@ -50,7 +50,14 @@ fn load_with_size(args: &SceneArgs, size: Option<PatchSize>) -> Result<(Scene, O
 
 pub fn run(args: &FormFactorArgs) -> Result<()> {
     let inputs = radiosity::output::scene_files(&args.scene.scene);
-    radiosity::output::check_outputs(&inputs, args.json.as_slice())?;
+    let outputs: Vec<_> = args
+        .json
+        .iter()
+        .cloned()
+        .chain(args.view3d.outputs())
+        .collect();
+    radiosity::output::check_outputs(&inputs, &outputs)?;
+    let view3d = super::view3d::plan(&args.view3d, &args.scene.scene)?;
     let est = &args.estimator;
     let hemicube_options = match est.method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
@@ -94,26 +101,31 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     if est.method != Method::Hemicube {
         print_accuracy(&pass, &est.accuracy);
     }
-    if let Some(path) = &args.json {
-        let run = RunInfo {
-            scene: &scene.name,
-            method: &est.method.to_string(),
-            samples,
-            seed: est.seed,
-            target: est
-                .accuracy
-                .target_error
-                .map(|t| radiosity::output::json::TargetRecord {
-                    error: t.to_string(),
-                    min_samples: est.accuracy.min_samples,
-                    max_samples: est.accuracy.max_samples,
-                }),
-        };
-        radiosity::output::together(|| {
+    let run = RunInfo {
+        scene: &scene.name,
+        method: &est.method.to_string(),
+        samples,
+        seed: est.seed,
+        target: est
+            .accuracy
+            .target_error
+            .map(|t| radiosity::output::json::TargetRecord {
+                error: t.to_string(),
+                min_samples: est.accuracy.min_samples,
+                max_samples: est.accuracy.max_samples,
+            }),
+    };
+    let written = radiosity::output::together(|| {
+        let mut written = super::view3d::write(&view3d, &args.view3d, &scene, matrix)?;
+        if let Some(path) = &args.json {
             write_form_factors(path, &run, &scene, matrix, stats)
-                .with_context(|| format!("writing {}", path.display()))
-        })?;
-        say!("wrote        {}", path.display());
+                .with_context(|| format!("writing {}", path.display()))?;
+            written.push(format!("wrote        {}", path.display()));
+        }
+        anyhow::Ok(written)
+    })?;
+    for line in &written {
+        say!("{line}");
     }
     Ok(())
 }

@@ -23,6 +23,7 @@ mod out;
 mod progress;
 mod report;
 mod stress;
+mod view3d;
 
 use anyhow::{Context, Result};
 use clap::Parser;

@@ -14,6 +14,7 @@ mod compute;
 pub mod contour;
 mod counters;
 pub mod diagnostics;
+pub mod enclosure;
 pub mod hemicube;
 pub mod matrix;
 mod montecarlo;
@@ -22,6 +23,7 @@ pub mod projected;
 pub mod quadrature;
 pub mod shaft;
 pub mod solid_angle;
+pub mod surfaces;
 
 pub use adaptive::{SampleBudget, TargetError};
 pub use analytic::Analytic;
