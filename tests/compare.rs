@@ -66,6 +66,8 @@ fn compare_writes_files_whose_numbers_match_a_direct_computation() {
             "48",
             "--spp",
             "1",
+            "--error-range",
+            "0.001,1",
             "--quiet",
             "--out",
             out.to_str().expect("utf8"),
@@ -140,6 +142,78 @@ fn compare_writes_files_whose_numbers_match_a_direct_computation() {
     assert_eq!(summary["monte_carlo"]["rays"].as_u64(), Some(mc_stats.rays));
     assert!(summary["hemicube"]["seconds"].as_f64().expect("seconds") >= 0.0);
     assert!(summary["radiosity"]["max_abs"].as_f64().expect("B error") > 0.0);
+    heat_map_pixels_have_the_colour_of_their_patch_error(&out);
+}
+
+/// Viridis from its definition (plotters' eight sRGB nodes at k/7, linearly interpolated).
+fn viridis(t: f64) -> [f64; 3] {
+    const N: [[f64; 3]; 8] = [
+        [68.0, 1.0, 84.0],
+        [70.0, 50.0, 127.0],
+        [54.0, 92.0, 141.0],
+        [39.0, 127.0, 143.0],
+        [31.0, 162.0, 136.0],
+        [74.0, 194.0, 110.0],
+        [160.0, 219.0, 57.0],
+        [254.0, 232.0, 37.0],
+    ];
+    let x = t.clamp(0.0, 1.0) * 7.0;
+    let k = (x.floor() as usize).min(6);
+    let f = x - k as f64;
+    std::array::from_fn(|c| N[k][c] * (1.0 - f) + N[k + 1][c] * f)
+}
+
+/// Pixels well inside a patch: the patch's relative error, recomputed from the EXR's two
+/// solutions, placed on the stated log scale [0.001, 1], gives the PNG's colour there.
+fn heat_map_pixels_have_the_colour_of_their_patch_error(out: &std::path::Path) {
+    use radiosity::output::exr::PATCH_ID_CHANNEL;
+    use radiosity::output::{read_exr_channel, read_exr_channel_u32};
+    let exr = out.join("radiosity-error.exr");
+    let ch = |name: &str| read_exr_channel(&exr, name).expect(name);
+    let ids = read_exr_channel_u32(&exr, PATCH_ID_CHANNEL).expect("ids");
+    let mc = ["R", "G", "B"].map(|c| ch(&format!("monte_carlo.{c}")));
+    let hc = ["R", "G", "B"].map(|c| ch(&format!("hemicube.{c}")));
+    let front = ch("front.R");
+    let stored = ch("relative_b.R");
+    let decoder = png::Decoder::new(fs::File::open(out.join("radiosity-error.png")).expect("png"));
+    let mut reader = decoder.read_info().expect("header");
+    let mut rgb = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut rgb).expect("pixels");
+    let (w, h, pw) = (48usize, 48usize, info.width as usize);
+    assert!(pw > w, "the colour bar sits beside the image");
+    let mut checked = 0;
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let k = y * w + x;
+            let inside = (-1..=1).all(|dy: isize| {
+                (-1..=1).all(|dx: isize| {
+                    let q = (y as isize + dy) as usize * w + (x as isize + dx) as usize;
+                    ids[q] == ids[k] && front[q] > 0.99
+                })
+            });
+            if !inside || ids[k] == u32::MAX {
+                continue;
+            }
+            let dif: f64 = (0..3).map(|c| f64::from((hc[c][k] - mc[c][k]).abs())).sum();
+            let sum: f64 = (0..3).map(|c| f64::from(mc[c][k])).sum();
+            let rel = dif / sum;
+            assert!((f64::from(stored[k]) - rel).abs() <= 1e-4 * rel + 1e-6);
+            let want = viridis((rel / 1e-3).log10() / 3.0);
+            let at = (y * pw + x) * 3;
+            for c in 0..3 {
+                let got = f64::from(rgb[at + c]);
+                // The solutions are stored as f32: one code of rounding either way.
+                assert!(
+                    (got - want[c]).abs() <= 1.5,
+                    "pixel ({x}, {y}) patch {}: error {rel}, colour {:?} against {want:?}",
+                    ids[k],
+                    &rgb[at..at + 3]
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "only {checked} interior pixels");
 }
 
 #[test]

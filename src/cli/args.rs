@@ -344,13 +344,54 @@ pub struct CompareArgs {
     /// Samples per pixel of the error image.
     #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub spp: u32,
+    /// Colour scale of the heat maps.
+    #[arg(long, value_name = "SCALE", default_value = "log")]
+    pub error_scale: ErrorScaleArg,
+    /// Fixed colour bar range of radiosity-error.png, so runs can be compared (default: the
+    /// range of the values).
+    #[arg(long, value_name = "LO,HI")]
+    pub error_range: Option<RangeArg>,
+    /// Fixed colour bar range of formfactor-error.png (default: the range of the values).
+    #[arg(long, value_name = "LO,HI")]
+    pub row_error_range: Option<RangeArg>,
+    /// radiosity-error.png shows the absolute error mean_c |dB| (W/m²), not the relative one.
+    #[arg(long)]
+    pub absolute_error: bool,
     /// Output directory (created if missing): entries.csv, summary.json,
-    /// radiosity-error.exr, radiosity-error.png.
+    /// radiosity-error.exr, radiosity-error.png, formfactor-error.png.
     #[arg(long, value_name = "DIR", default_value = "compare-out")]
     pub out: PathBuf,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// `--error-scale`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ErrorScaleArg {
+    Linear,
+    Log,
+}
+
+/// A range argument written `lo,hi`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeArg(pub f64, pub f64);
+
+impl std::str::FromStr for RangeArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<RangeArg, String> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        match parts.as_slice() {
+            [a, b] => {
+                let num = |t: &str| {
+                    t.parse::<f64>()
+                        .map_err(|_| format!("`{t}` in `{s}` is not a number"))
+                };
+                Ok(RangeArg(num(a)?, num(b)?))
+            }
+            _ => Err(format!("expected LO,HI (two numbers), got `{s}`")),
+        }
+    }
 }
 
 #[derive(Args)]

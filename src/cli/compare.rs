@@ -5,7 +5,11 @@
 //! ([`radiosity::compare`]), both are solved with Gauss–Seidel and the per-patch radiosity
 //! error is rendered from the scene's camera. Files in `--out DIR`: `entries.csv`,
 //! `summary.json`, `radiosity-error.exr` (main layer `|B_h − B_mc|/π` per channel, layers
-//! `relative`, `monte_carlo`, `hemicube`) and `radiosity-error.png` (the main layer).
+//! `relative`, `monte_carlo`, `hemicube`, the per-patch scalars `relative_b`, `absolute_b`,
+//! `row_error` and `front`, and the `patch` id of every pixel), and two heat maps with a
+//! colour bar ([`radiosity::compare::heatmap`]): `radiosity-error.png` (per-patch relative
+//! error of B, or with `--absolute-error` the absolute one) and `formfactor-error.png` (the
+//! row error `Σ_j |ΔF_ij|`).
 
 use std::io::{self, Write};
 use std::path::Path;
@@ -14,23 +18,23 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
+use radiosity::compare::heatmap::{write_heatmap_png, ColourScale, HeatMap, ScaleKind};
 use radiosity::compare::{
-    entry_errors, entry_pairs, radiosity_errors, row_sum_errors, write_entries_csv, EntryErrors,
-    RadiosityErrors, RowSumErrors,
+    entry_errors, entry_pairs, patch_absolute_errors, patch_relative_errors, radiosity_errors,
+    row_errors, row_sum_errors, write_entries_csv, EntryErrors, RadiosityErrors, RowSumErrors,
 };
 use radiosity::formfactor::{
     build_estimator, compute, samples_per_pair, EstimatorSettings, FormFactorMatrix, Method,
 };
 use radiosity::output::{
-    check_outputs, create_out_dir, scene_files, together, write_atomically, write_exr,
-    write_preview_png, OutDir,
+    check_outputs, create_out_dir, scene_files, together, write_atomically, write_exr, OutDir,
 };
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions, Shading};
 use radiosity::scene::Scene;
 use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams, Start};
 
-use super::args::CompareArgs;
+use super::args::{CompareArgs, ErrorScaleArg, RangeArg};
 use super::bake::choose_camera;
 use super::formfactors::load_scene;
 use super::{hemicube, progress};
@@ -56,6 +60,21 @@ struct Summary {
     entries: EntryErrors,
     row_sums: RowSumErrors,
     radiosity: RadiosityErrors,
+    heat_maps: HeatMaps,
+}
+
+/// What each heat map shows and on which scale.
+#[derive(Serialize)]
+struct HeatMaps {
+    radiosity: HeatMapInfo,
+    form_factor_rows: HeatMapInfo,
+}
+
+#[derive(Serialize)]
+struct HeatMapInfo {
+    file: &'static str,
+    quantity: &'static str,
+    scale: ColourScale,
 }
 
 pub fn run(args: &CompareArgs) -> Result<()> {
@@ -81,6 +100,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let pairs = entry_pairs(&mc, &hc);
     let b_mc = solve(&scene, &mc).context("solving with the Monte Carlo form factors")?;
     let b_hc = solve(&scene, &hc).context("solving with the hemicube form factors")?;
+    let values = PatchErrors {
+        relative: patch_relative_errors(&b_mc, &b_hc),
+        absolute: patch_absolute_errors(&b_mc, &b_hc),
+        rows: row_errors(&pairs, scene.patches.len()),
+    };
+    let heat_maps = heat_maps(args, &values)?;
     let summary = Summary {
         scene: scene.name.clone(),
         patches: scene.patches.len(),
@@ -104,10 +129,11 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         entries: entry_errors(&pairs, &area, K),
         row_sums: row_sum_errors(&mc, &hc),
         radiosity: radiosity_errors(&b_mc, &b_hc, &area),
+        heat_maps,
     };
 
     let started = Instant::now();
-    let layers = error_layers(&b_mc, &b_hc);
+    let layers = error_layers(&b_mc, &b_hc, &values);
     let refs: Vec<(&str, &[[f64; 3]])> = layers.iter().map(|(n, v)| (*n, v.as_slice())).collect();
     let opts = RenderOptions {
         spp: args.spp,
@@ -116,8 +142,38 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     };
     let frame = render::render(&scene, &tracer, &camera, &opts, &refs);
     let render_seconds = started.elapsed().as_secs_f64();
+    let front: Vec<bool> = frame
+        .layer("front")
+        .map(|l| l.iter().map(|p| p[0] > 0.5).collect())
+        .unwrap_or_default();
+    let (hb, hr) = (
+        &summary.heat_maps.radiosity,
+        &summary.heat_maps.form_factor_rows,
+    );
+    let b_map = HeatMap {
+        title: hb.quantity,
+        formula: if args.absolute_error {
+            "mean over RGB of |B_hc - B_mc| (W/m2)"
+        } else {
+            "sum_RGB |B_hc - B_mc| / sum_RGB B_mc"
+        },
+        scale: hb.scale,
+        values: if args.absolute_error {
+            &values.absolute
+        } else {
+            &values.relative
+        },
+        front: &front,
+    };
+    let row_map = HeatMap {
+        title: hr.quantity,
+        formula: "sum_j |F_hc,ij - F_mc,ij| of the patch's row",
+        scale: hr.scale,
+        values: &values.rows,
+        front: &front,
+    };
 
-    let [csv, json, exr, png] = &files;
+    let [csv, json, exr, png, row_png] = &files;
     let attributes = vec![
         ("radiosity/scene".to_string(), scene.name.clone()),
         ("radiosity/compare".to_string(), describe_main_layer()),
@@ -138,10 +194,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         })
         .map_err(|e: io::Error| e)
         .with_context(|| format!("writing {}", json.display()))?;
-        write_exr(exr, &frame, &attributes, false)
+        write_exr(exr, &frame, &attributes, true)
             .with_context(|| format!("writing {}", exr.display()))?;
-        write_preview_png(png, &frame, f32::NAN)
-            .with_context(|| format!("writing {}", png.display()))?;
+        for (path, map) in [(png, &b_map), (row_png, &row_map)] {
+            write_heatmap_png(path, &frame, map)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
         Ok(())
     })?;
     out_dir.keep();
@@ -154,16 +212,19 @@ pub fn run(args: &CompareArgs) -> Result<()> {
 }
 
 /// The files `compare` writes into `--out`.
-const OUT_FILES: [&str; 4] = [
+const OUT_FILES: [&str; 5] = [
     "entries.csv",
     "summary.json",
     "radiosity-error.exr",
     "radiosity-error.png",
+    "formfactor-error.png",
 ];
 
 fn describe_main_layer() -> String {
     "main layer |B_hemicube - B_mc| / pi per channel; layers relative (|dB|/B_mc), \
-     monte_carlo and hemicube (B/pi)"
+     monte_carlo and hemicube (B/pi); per-patch scalars in all three channels: relative_b \
+     (sum_c |dB_c| / sum_c B_mc,c), absolute_b (mean_c |dB_c|), row_error (sum_j |dF_ij|), \
+     front (1 on front faces)"
         .to_string()
 }
 
@@ -198,32 +259,79 @@ fn solve(scene: &Scene, f: &FormFactorMatrix) -> Result<Vec<[f64; 3]>> {
     Ok(solve_rgb(f, &area, &rho, &e, &GaussSeidel, &params, &mut |_, _| {})?.b)
 }
 
-/// Layers of the error image: absolute error (main), relative error, both solutions.
-fn error_layers(b_mc: &[[f64; 3]], b_hc: &[[f64; 3]]) -> Vec<(&'static str, Vec<[f64; 3]>)> {
+/// Per-patch errors shown by the heat maps.
+struct PatchErrors {
+    relative: Vec<f64>,
+    absolute: Vec<f64>,
+    rows: Vec<f64>,
+}
+
+/// The quantity and colour scale of each heat map (`--error-range` etc. or fitted).
+fn heat_maps(args: &CompareArgs, v: &PatchErrors) -> Result<HeatMaps> {
+    let kind = match args.error_scale {
+        ErrorScaleArg::Linear => ScaleKind::Linear,
+        ErrorScaleArg::Log => ScaleKind::Log,
+    };
+    let scale = |range: Option<RangeArg>, values: &[f64], flag: &str| -> Result<ColourScale> {
+        match range {
+            Some(RangeArg(lo, hi)) => {
+                ColourScale::new(kind, lo, hi).with_context(|| format!("invalid {flag}"))
+            }
+            None => Ok(ColourScale::fit(kind, values)),
+        }
+    };
+    let (quantity, b) = if args.absolute_error {
+        ("absolute error of B", &v.absolute)
+    } else {
+        ("relative error of B", &v.relative)
+    };
+    Ok(HeatMaps {
+        radiosity: HeatMapInfo {
+            file: OUT_FILES[3],
+            quantity,
+            scale: scale(args.error_range, b, "--error-range")?,
+        },
+        form_factor_rows: HeatMapInfo {
+            file: OUT_FILES[4],
+            quantity: "form factor row error",
+            scale: scale(args.row_error_range, &v.rows, "--row-error-range")?,
+        },
+    })
+}
+
+/// Layers of the error image: absolute error (main), relative error, both solutions, and
+/// the per-patch scalars of the heat maps.
+fn error_layers(
+    b_mc: &[[f64; 3]],
+    b_hc: &[[f64; 3]],
+    v: &PatchErrors,
+) -> Vec<(&'static str, Vec<[f64; 3]>)> {
+    let pi = std::f64::consts::PI;
     let abs: Vec<[f64; 3]> = b_mc
         .iter()
         .zip(b_hc)
         .map(|(m, h)| std::array::from_fn(|c| (h[c] - m[c]).abs()))
         .collect();
-    // The renderer divides by π (radiance); relative errors are pre-multiplied to survive it.
+    // The renderer divides by π (radiance); raw values are pre-multiplied to survive it.
     let rel: Vec<[f64; 3]> = b_mc
         .iter()
         .zip(&abs)
-        .map(|(m, d)| {
-            std::array::from_fn(|c| {
-                if m[c] > 0.0 {
-                    std::f64::consts::PI * d[c] / m[c]
-                } else {
-                    0.0
-                }
-            })
-        })
+        .map(|(m, d)| std::array::from_fn(|c| if m[c] > 0.0 { pi * d[c] / m[c] } else { 0.0 }))
         .collect();
+    let scalar = |x: &[f64]| -> Vec<[f64; 3]> {
+        x.iter()
+            .map(|&x| [if x.is_finite() { pi * x } else { 0.0 }; 3])
+            .collect()
+    };
     vec![
         ("rgb", abs),
         ("relative", rel),
         ("monte_carlo", b_mc.to_vec()),
         ("hemicube", b_hc.to_vec()),
+        ("relative_b", scalar(&v.relative)),
+        ("absolute_b", scalar(&v.absolute)),
+        ("row_error", scalar(&v.rows)),
+        ("front", vec![[pi; 3]; b_mc.len()]),
     ]
 }
 
@@ -256,5 +364,13 @@ fn print_summary(s: &Summary, render_seconds: f64) {
         "radiosity    |dB| max {:.3e}, rms {:.3e}, area-weighted {:.3e}; relative max {:.3e}, area-weighted {:.3e}",
         b.max_abs, b.rms, b.area_weighted_abs, b.max_rel, b.area_weighted_rel
     );
+    for m in [&s.heat_maps.radiosity, &s.heat_maps.form_factor_rows] {
+        println!(
+            "heat map     {}: {}, {}",
+            m.file,
+            m.quantity,
+            m.scale.describe()
+        );
+    }
     println!("render       {render_seconds:.2} s");
 }

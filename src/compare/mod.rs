@@ -13,6 +13,8 @@
 //!   (`F_ref > k σ_ref`), and `area_weighted_rel = Σ A_i |d_ij| / Σ A_i F_ref,ij`: the
 //!   misdirected power over the power exchanged, which tiny entries cannot dominate.
 
+pub mod heatmap;
+
 use std::io::{self, Write};
 
 use serde::Serialize;
@@ -206,6 +208,54 @@ pub fn radiosity_errors(
     e.area_weighted_abs = ratio(weighted / 3.0, total_area);
     e.area_weighted_rel = ratio(weighted, weighted_ref);
     e
+}
+
+/// Per patch, the relative radiosity error `Σ_c |ΔB_c| / Σ_c B_ref,c` over the three
+/// channels (NaN for a patch the reference leaves black).
+///
+/// # Panics
+/// If the slices differ in length.
+#[track_caller]
+pub fn patch_relative_errors(reference: &[[f64; 3]], test: &[[f64; 3]]) -> Vec<f64> {
+    assert_eq!(reference.len(), test.len());
+    reference
+        .iter()
+        .zip(test)
+        .map(|(r, t)| {
+            let d: f64 = (0..3).map(|c| (t[c] - r[c]).abs()).sum();
+            let b: f64 = r.iter().sum();
+            if b > 0.0 {
+                d / b
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+/// Per patch, the absolute radiosity error `mean_c |ΔB_c|` (W/m²).
+///
+/// # Panics
+/// If the slices differ in length.
+#[track_caller]
+pub fn patch_absolute_errors(reference: &[[f64; 3]], test: &[[f64; 3]]) -> Vec<f64> {
+    assert_eq!(reference.len(), test.len());
+    reference
+        .iter()
+        .zip(test)
+        .map(|(r, t)| (0..3).map(|c| (t[c] - r[c]).abs()).sum::<f64>() / 3.0)
+        .collect()
+}
+
+/// Per patch `i`, the row error `Σ_j |F_test,ij − F_ref,ij|` of `pairs` (`n` patches).
+pub fn row_errors(pairs: &[EntryPair], n: usize) -> Vec<f64> {
+    let mut out = vec![0.0; n];
+    for p in pairs {
+        if let Some(r) = out.get_mut(p.i as usize) {
+            *r += p.difference().abs();
+        }
+    }
+    out
 }
 
 /// Writes `pairs` as CSV: `i,j,f_mc,stderr_mc,f_hemicube,difference,stderr_hemicube`

@@ -224,7 +224,7 @@ fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     Ok(vec![png_path, svg_path])
 }
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The bytes are a valid TTF shipped by the crate; failure would only lose the labels.
