@@ -236,3 +236,122 @@ fn compare_rejects_an_odd_resolution_before_writing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("even"));
     assert!(!out.exists());
 }
+
+/// A unit square `name` at height `z` facing up (`up`) or down, with corners `(x0, y0)` and
+/// side `s`, as OBJ text (vertex indices from `base + 1`).
+fn square(name: &str, mtl: &str, [x0, y0, z]: [f64; 3], s: f64, up: bool, base: usize) -> String {
+    let c = [(x0, y0), (x0 + s, y0), (x0 + s, y0 + s), (x0, y0 + s)];
+    let mut t = format!("o {name}\nusemtl {mtl}\n");
+    for (x, y) in c {
+        t += &format!("v {x} {y} {z}\n");
+    }
+    let (a, b, c, d) = (base + 1, base + 2, base + 3, base + 4);
+    t += &if up {
+        format!("f {a} {b} {c} {d}\n")
+    } else {
+        format!("f {d} {c} {b} {a}\n")
+    };
+    t
+}
+
+/// Runs `compare` on the OBJ `body` and returns the summary and the printed text.
+fn compare_scene(body: &str, extra: &[&str]) -> (Value, String, String) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = dir.path().join("s.obj");
+    fs::write(
+        dir.path().join("s.mtl"),
+        "newmtl light\nKd 0.5 0.5 0.5\nKe 10 10 10\nnewmtl grey\nKd 0.5 0.5 0.5\n",
+    )
+    .expect("mtl");
+    fs::write(&obj, format!("mtllib s.mtl\n{body}")).expect("obj");
+    let out = dir.path().join("cmp");
+    let mut args = vec![
+        "compare",
+        obj.to_str().expect("utf8"),
+        "--samples",
+        "4096",
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--spp",
+        "1",
+        "--quiet",
+        "--out",
+        out.to_str().expect("utf8"),
+    ];
+    args.extend_from_slice(extra);
+    let o = run_cli(&args, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).expect("json"))
+            .expect("parses");
+    let csv = fs::read_to_string(out.join("causes.csv")).expect("causes.csv");
+    (
+        summary,
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        csv,
+    )
+}
+
+/// The dominant cause is `want` by both measures, and the CSV agrees with the JSON.
+fn assert_dominant(summary: &Value, stdout: &str, csv: &str, want: &str) {
+    assert_eq!(summary["dominant_cause"].as_str(), Some(want), "{stdout}");
+    assert!(stdout.contains(&format!("dominant     {want}")), "{stdout}");
+    let causes = summary["causes"].as_array().expect("causes");
+    let get = |c: &Value, k: &str| c[k].as_f64().expect(k);
+    let best = causes
+        .iter()
+        .max_by(|a, b| get(a, "area_weighted_abs").total_cmp(&get(b, "area_weighted_abs")))
+        .expect("a cause");
+    assert_eq!(best["cause"].as_str(), Some(want), "{causes:?}");
+    let shares: f64 = causes.iter().map(|c| get(c, "radiosity_share")).sum();
+    assert!((shares - 1.0).abs() < 1e-9, "{causes:?}");
+    // The causes split the entries and the area-weighted |dF| of the whole comparison.
+    let count: u64 = causes.iter().map(|c| c["count"].as_u64().expect("n")).sum();
+    assert_eq!(Some(count), summary["entries"]["entries"].as_u64());
+    let sum: f64 = causes.iter().map(|c| get(c, "area_weighted_abs")).sum();
+    let all = summary["entries"]["area_weighted_abs"]
+        .as_f64()
+        .expect("all");
+    assert!((sum - all).abs() <= 1e-9 * all, "{sum} against {all}");
+    let line = csv
+        .lines()
+        .find(|l| l.starts_with(&format!("{want},")))
+        .expect("row of the cause");
+    let count_csv: u64 = line.split(',').nth(1).expect("count").parse().expect("n");
+    let entry = causes.iter().find(|c| c["cause"] == want).expect("cause");
+    assert_eq!(Some(count_csv), entry["count"].as_u64());
+    assert!(get(entry, "radiosity_share") > 0.5, "{causes:?}");
+}
+
+#[test]
+fn two_close_parallel_plates_err_by_proximity() {
+    // Unit plates 0.1 apart, split 2 × 2: every centroid is within 2 diameters of every
+    // patch of the other plate, and nothing blocks.
+    let body = square("bottom", "light", [0.0, 0.0, 0.0], 1.0, true, 0)
+        + &square("top", "grey", [0.0, 0.0, 0.1], 1.0, false, 4);
+    let (s, out, csv) = compare_scene(&body, &["--patch-size", "0.5", "--resolution", "64"]);
+    assert_dominant(&s, &out, &csv, "proximity");
+}
+
+#[test]
+fn a_small_far_light_errs_by_aliasing() {
+    // A 0.02 light 5 above a unit floor covers ~0.02 pixels of the floor's R = 64 hemicube.
+    let body = square("floor", "grey", [0.0, 0.0, 0.0], 1.0, true, 0)
+        + &square("light", "light", [0.49, 0.49, 5.0], 0.02, false, 4);
+    let (s, out, csv) = compare_scene(&body, &["--resolution", "64"]);
+    assert_dominant(&s, &out, &csv, "aliasing");
+}
+
+#[test]
+fn a_blocker_that_hides_only_the_centroid_errs_by_visibility() {
+    // Unit floor and light 3 apart; a 0.56 square halfway covers the light from each
+    // centroid (0.28 / 1.5 > 0.5 / 3) but only part of it from most of the patch.
+    let body = square("floor", "grey", [0.0, 0.0, 0.0], 1.0, true, 0)
+        + &square("light", "light", [0.0, 0.0, 3.0], 1.0, false, 4)
+        + &square("under", "grey", [0.22, 0.22, 1.5], 0.56, false, 8)
+        + &square("over", "grey", [0.22, 0.22, 1.5], 0.56, true, 12);
+    let (s, out, csv) = compare_scene(&body, &["--resolution", "64"]);
+    assert_dominant(&s, &out, &csv, "visibility");
+}

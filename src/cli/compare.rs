@@ -18,11 +18,15 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
+use radiosity::compare::causes::{
+    cause_totals, classify, dominant, set_shares, with_cause, write_causes_csv, CauseTotal, Rule,
+};
 use radiosity::compare::heatmap::{write_heatmap_png, ColourScale, HeatMap, ScaleKind};
 use radiosity::compare::{
     entry_errors, entry_pairs, patch_absolute_errors, patch_relative_errors, radiosity_errors,
     row_errors, row_sum_errors, write_entries_csv, EntryErrors, RadiosityErrors, RowSumErrors,
 };
+use radiosity::formfactor::hemicube::HemicubePass;
 use radiosity::formfactor::{
     build_estimator, compute, samples_per_pair, EstimatorSettings, FormFactorMatrix, Method,
 };
@@ -60,6 +64,10 @@ struct Summary {
     entries: EntryErrors,
     row_sums: RowSumErrors,
     radiosity: RadiosityErrors,
+    /// Per cause (see `radiosity::compare::causes`): count, area-weighted |dF|, radiosity.
+    causes: Vec<CauseTotal>,
+    /// The cause with the largest share of the radiosity error.
+    dominant_cause: Option<String>,
     heat_maps: HeatMaps,
 }
 
@@ -106,6 +114,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         rows: row_errors(&pairs, scene.patches.len()),
     };
     let heat_maps = heat_maps(args, &values)?;
+    let causes = causes(&scene, &options, &pairs, &b_mc)?;
     let summary = Summary {
         scene: scene.name.clone(),
         patches: scene.patches.len(),
@@ -129,6 +138,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         entries: entry_errors(&pairs, &area, K),
         row_sums: row_sum_errors(&mc, &hc),
         radiosity: radiosity_errors(&b_mc, &b_hc, &area),
+        dominant_cause: dominant(&causes).map(|t| t.cause.name().to_string()),
+        causes,
         heat_maps,
     };
 
@@ -173,7 +184,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         front: &front,
     };
 
-    let [csv, json, exr, png, row_png] = &files;
+    let [csv, json, exr, png, row_png, causes_csv] = &files;
     let attributes = vec![
         ("radiosity/scene".to_string(), scene.name.clone()),
         ("radiosity/compare".to_string(), describe_main_layer()),
@@ -196,6 +207,9 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .with_context(|| format!("writing {}", json.display()))?;
         write_exr(exr, &frame, &attributes, true)
             .with_context(|| format!("writing {}", exr.display()))?;
+        write_atomically(causes_csv, |w| write_causes_csv(w, &summary.causes))
+            .map_err(|e: io::Error| e)
+            .with_context(|| format!("writing {}", causes_csv.display()))?;
         for (path, map) in [(png, &b_map), (row_png, &row_map)] {
             write_heatmap_png(path, &frame, map)
                 .with_context(|| format!("writing {}", path.display()))?;
@@ -212,13 +226,45 @@ pub fn run(args: &CompareArgs) -> Result<()> {
 }
 
 /// The files `compare` writes into `--out`.
-const OUT_FILES: [&str; 5] = [
+const OUT_FILES: [&str; 6] = [
     "entries.csv",
     "summary.json",
     "radiosity-error.exr",
     "radiosity-error.png",
     "formfactor-error.png",
+    "causes.csv",
 ];
+
+/// Every entry's cause, and per cause its totals with the radiosity error of the solution
+/// that takes only that cause's entries from the hemicube.
+fn causes(
+    scene: &Scene,
+    options: &radiosity::formfactor::HemicubeOptions,
+    pairs: &[radiosity::compare::EntryPair],
+    b_mc: &[[f64; 3]],
+) -> Result<Vec<CauseTotal>> {
+    let pass = HemicubePass::new(scene, options).context("invalid hemicube settings")?;
+    let eyes: Vec<_> = (0..scene.patches.len()).map(|i| pass.eyes(i)).collect();
+    let rule = Rule {
+        resolution: options.resolution,
+        eyes: &eyes,
+        k: K,
+    };
+    let measures = classify(scene, pairs, &rule);
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let mut totals = cause_totals(pairs, &measures, &area);
+    for t in &mut totals {
+        if t.count == 0 {
+            continue;
+        }
+        let f = with_cause(pairs, &measures, t.cause, scene.patches.len());
+        let b = solve(scene, &f)
+            .with_context(|| format!("solving with the {} entries", t.cause.name()))?;
+        t.radiosity_error = radiosity_errors(b_mc, &b, &area).area_weighted_rel;
+    }
+    set_shares(&mut totals);
+    Ok(totals)
+}
 
 fn describe_main_layer() -> String {
     "main layer |B_hemicube - B_mc| / pi per channel; layers relative (|dB|/B_mc), \
@@ -364,6 +410,23 @@ fn print_summary(s: &Summary, render_seconds: f64) {
         "radiosity    |dB| max {:.3e}, rms {:.3e}, area-weighted {:.3e}; relative max {:.3e}, area-weighted {:.3e}",
         b.max_abs, b.rms, b.area_weighted_abs, b.max_rel, b.area_weighted_rel
     );
+    println!(
+        "causes       {:<11} {:>8} {:>12} {:>12} {:>7}",
+        "", "entries", "A|dF|", "B error", "share"
+    );
+    for t in &s.causes {
+        println!(
+            "             {:<11} {:>8} {:>12.3e} {:>12.3e} {:>6.1}%",
+            t.cause.name(),
+            t.count,
+            t.area_weighted_abs,
+            t.radiosity_error,
+            100.0 * t.radiosity_share
+        );
+    }
+    if let Some(d) = &s.dominant_cause {
+        println!("dominant     {d}");
+    }
     for m in [&s.heat_maps.radiosity, &s.heat_maps.form_factor_rows] {
         println!(
             "heat map     {}: {}, {}",

@@ -13,6 +13,7 @@
 //!   (`F_ref > k σ_ref`), and `area_weighted_rel = Σ A_i |d_ij| / Σ A_i F_ref,ij`: the
 //!   misdirected power over the power exchanged, which tiny entries cannot dominate.
 
+pub mod causes;
 pub mod heatmap;
 
 use std::io::{self, Write};

@@ -143,6 +143,13 @@ impl<'a> HemicubePass<'a> {
         self.cube.buffers()
     }
 
+    /// The eye points of the hemicubes over patch `i` (lifted off the surface), in order.
+    pub fn eyes(&self, i: usize) -> Vec<DVec3> {
+        (0..self.options.samples)
+            .map(|k| self.frame(i, k).origin)
+            .collect()
+    }
+
     /// The hemicube frame of sample point `k` over patch `i`.
     fn frame(&self, i: usize, k: u32) -> Frame {
         let p = &self.scene.patches[i];
