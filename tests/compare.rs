@@ -355,3 +355,66 @@ fn a_blocker_that_hides_only_the_centroid_errs_by_visibility() {
     let (s, out, csv) = compare_scene(&body, &["--resolution", "64"]);
     assert_dominant(&s, &out, &csv, "visibility");
 }
+
+#[test]
+fn a_resolution_sweep_matches_single_runs_and_draws_its_plot() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = scene_path("cornell-box");
+    let run = |out: &std::path::Path, r: &str, s: &str| {
+        let o = run_cli(
+            &[
+                "compare",
+                scene.to_str().expect("utf8"),
+                "--samples",
+                "64",
+                "--resolution",
+                r,
+                "--hemicube-samples",
+                s,
+                "--width",
+                "16",
+                "--height",
+                "16",
+                "--spp",
+                "1",
+                "--quiet",
+                "--out",
+                out.to_str().expect("utf8"),
+            ],
+            &[],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let sweep = dir.path().join("sweep");
+    run(&sweep, "16,32", "4");
+    let single = dir.path().join("single");
+    run(&single, "32", "1");
+    let csv = fs::read_to_string(sweep.join("causes-vs-resolution.csv")).expect("csv");
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    // S = 1 and S = 4, two resolutions, four causes.
+    assert_eq!(rows.len(), 16, "{csv}");
+    assert_eq!(
+        rows.iter().filter(|r| r[0] == "4" && r[1] == "16").count(),
+        4
+    );
+    // The sweep's S = 1, R = 32 rows are the single run's cause table.
+    let table = fs::read_to_string(single.join("causes.csv")).expect("causes");
+    for line in table.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        let row = rows
+            .iter()
+            .find(|r| r[0] == "1" && r[1] == "32" && r[3] == c[0])
+            .expect("row");
+        assert_eq!(&row[4..], &c[1..], "{line}");
+    }
+    for ext in ["png", "svg"] {
+        let len = fs::metadata(sweep.join(format!("causes-vs-resolution.{ext}")))
+            .expect("plot")
+            .len();
+        assert!(len > 1000, "{ext}: {len} bytes");
+    }
+}

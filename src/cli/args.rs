@@ -337,8 +337,25 @@ pub struct CompareArgs {
     /// Seed of every random stream.
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
-    #[command(flatten)]
-    pub hemicube: HemicubeArgs,
+    /// Hemicube resolution R (even); several (`32,64,128`) sweep R and plot each cause's
+    /// error against it.
+    #[arg(
+        long,
+        value_name = "R,...",
+        value_delimiter = ',',
+        default_value = "128"
+    )]
+    pub resolution: Vec<u32>,
+    /// Hemicubes per patch (1: the centroid); in a sweep, each S > 1 is a second series
+    /// beside S = 1.
+    #[arg(long, value_name = "S,...", value_delimiter = ',', default_value = "1")]
+    pub hemicube_samples: Vec<u32>,
+    /// Pixel weights: delta form factors, or the source text's unweighted count n/M.
+    #[arg(long, value_name = "W", default_value = "delta")]
+    pub hemicube_weights: HemicubeWeightsArg,
+    /// Turn every hemicube about the normal by a random angle (breaks aliasing).
+    #[arg(long)]
+    pub hemicube_rotate: bool,
     #[command(flatten)]
     pub camera: CameraArgs,
     /// Samples per pixel of the error image.

@@ -38,13 +38,13 @@ use radiosity::render::{self, RenderOptions, Shading};
 use radiosity::scene::Scene;
 use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams, Start};
 
-use super::args::{CompareArgs, ErrorScaleArg, RangeArg};
+use super::args::{CompareArgs, ErrorScaleArg, HemicubeArgs, RangeArg};
 use super::bake::choose_camera;
 use super::formfactors::load_scene;
 use super::{hemicube, progress};
 
 /// The error-bar multiple of the "exceeds the Monte Carlo error bar" count.
-const K: f64 = 3.0;
+pub(super) const K: f64 = 3.0;
 
 #[derive(Serialize)]
 struct MethodRun {
@@ -86,7 +86,10 @@ struct HeatMapInfo {
 }
 
 pub fn run(args: &CompareArgs) -> Result<()> {
-    let options = hemicube::options(&args.hemicube, args.seed)?;
+    if args.resolution.len() > 1 || args.hemicube_samples.len() > 1 {
+        return super::compare_sweep::run(args);
+    }
+    let options = hemicube::options(&hemicube_args(args, 0, 0), args.seed)?;
     let files = OUT_FILES.map(|f| args.out.join(f));
     check_outputs(&scene_files(&args.scene.scene), &files)?;
     let out_dir = prepare_out_dir(&args.out)?;
@@ -225,6 +228,16 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     Ok(())
 }
 
+/// The hemicube settings of `args` with its `r`-th resolution and `s`-th sample count.
+pub(super) fn hemicube_args(args: &CompareArgs, r: usize, s: usize) -> HemicubeArgs {
+    HemicubeArgs {
+        resolution: args.resolution.get(r).copied().unwrap_or(128),
+        hemicube_samples: args.hemicube_samples.get(s).copied().unwrap_or(1),
+        hemicube_weights: args.hemicube_weights,
+        hemicube_rotate: args.hemicube_rotate,
+    }
+}
+
 /// The files `compare` writes into `--out`.
 const OUT_FILES: [&str; 6] = [
     "entries.csv",
@@ -237,7 +250,7 @@ const OUT_FILES: [&str; 6] = [
 
 /// Every entry's cause, and per cause its totals with the radiosity error of the solution
 /// that takes only that cause's entries from the hemicube.
-fn causes(
+pub(super) fn causes(
     scene: &Scene,
     options: &radiosity::formfactor::HemicubeOptions,
     pairs: &[radiosity::compare::EntryPair],
@@ -275,7 +288,7 @@ fn describe_main_layer() -> String {
 }
 
 /// Creates `dir` if needed (removed again if the command fails); fails if it is a file.
-fn prepare_out_dir(dir: &Path) -> Result<OutDir> {
+pub(super) fn prepare_out_dir(dir: &Path) -> Result<OutDir> {
     if dir.exists() && !dir.is_dir() {
         bail!("{}: --out must be a directory", dir.display());
     }
@@ -283,7 +296,7 @@ fn prepare_out_dir(dir: &Path) -> Result<OutDir> {
 }
 
 /// Radiosity of every patch with Gauss–Seidel, to 1e-9 of the largest emitted radiosity.
-fn solve(scene: &Scene, f: &FormFactorMatrix) -> Result<Vec<[f64; 3]>> {
+pub(super) fn solve(scene: &Scene, f: &FormFactorMatrix) -> Result<Vec<[f64; 3]>> {
     let pi = std::f64::consts::PI;
     let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
     let rho: Vec<[f64; 3]> = scene

@@ -6,6 +6,7 @@ mod args;
 mod bake;
 mod bench;
 mod compare;
+mod compare_sweep;
 mod formfactors;
 mod generate;
 mod hemicube;

@@ -191,7 +191,8 @@ fn sqrt_guide(series: &[Series]) -> Series {
     }
 }
 
-fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+/// Writes `chart` into `dir` as `<file>.svg` and `<file>.png` (atomically); returns both paths.
+pub fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     // Both backends lay text out with the registered font.
     register_font();
     let svg_path = dir.join(format!("{}.svg", chart.file));
