@@ -346,12 +346,13 @@ fn a_small_far_light_errs_by_aliasing() {
 
 #[test]
 fn a_blocker_that_hides_only_the_centroid_errs_by_visibility() {
-    // Unit floor and light 3 apart; a 0.56 square halfway covers the light from each
-    // centroid (0.28 / 1.5 > 0.5 / 3) but only part of it from most of the patch.
+    // Unit floor and light 10 apart; a 0.12 square (two faces 0.001 apart) 1 above the
+    // floor's centre covers the light from the centroid (0.06 / 1 > 0.5 / 10) but from
+    // only a few per cent of the floor.
     let body = square("floor", "grey", [0.0, 0.0, 0.0], 1.0, true, 0)
-        + &square("light", "light", [0.0, 0.0, 3.0], 1.0, false, 4)
-        + &square("under", "grey", [0.22, 0.22, 1.5], 0.56, false, 8)
-        + &square("over", "grey", [0.22, 0.22, 1.5], 0.56, true, 12);
+        + &square("light", "light", [0.0, 0.0, 10.0], 1.0, false, 4)
+        + &square("under", "grey", [0.44, 0.44, 1.0], 0.12, false, 8)
+        + &square("over", "grey", [0.44, 0.44, 1.001], 0.12, true, 12);
     let (s, out, csv) = compare_scene(&body, &["--resolution", "64"]);
     assert_dominant(&s, &out, &csv, "visibility");
 }
