@@ -235,6 +235,24 @@ fn compare_rejects_an_odd_resolution_before_writing() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("even"));
     assert!(!out.exists());
+    let o = run_cli(
+        &[
+            "compare",
+            scene.to_str().expect("utf8"),
+            "--error-range",
+            "0,1",
+            "--out",
+            out.to_str().expect("utf8"),
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--error-range") && err.contains("LO > 0"),
+        "{err}"
+    );
+    assert!(!out.exists());
 }
 
 /// A unit square `name` at height `z` facing up (`up`) or down, with corners `(x0, y0)` and

@@ -90,6 +90,15 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         return super::compare_sweep::run(args);
     }
     let options = hemicube::options(&hemicube_args(args, 0, 0), args.seed)?;
+    // A bad colour range fails before any work.
+    heat_maps(
+        args,
+        &PatchErrors {
+            relative: Vec::new(),
+            absolute: Vec::new(),
+            rows: Vec::new(),
+        },
+    )?;
     let files = OUT_FILES.map(|f| args.out.join(f));
     check_outputs(&scene_files(&args.scene.scene), &files)?;
     let out_dir = prepare_out_dir(&args.out)?;
