@@ -15,6 +15,7 @@ mod bake;
 mod bake_hierarchical;
 mod bench;
 mod compare;
+mod compare_sweep;
 mod formfactors;
 mod generate;
 mod hemicube;

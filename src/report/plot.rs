@@ -191,7 +191,8 @@ fn sqrt_guide(series: &[Series]) -> Series {
     }
 }
 
-fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+/// Writes `chart` into `dir` as `<file>.svg` and `<file>.png` (atomically); returns both paths.
+pub fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     // Both backends lay text out with the registered font.
     register_font();
     let svg_path = dir.join(format!("{}.svg", chart.file));
@@ -224,7 +225,7 @@ fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     Ok(vec![png_path, svg_path])
 }
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The bytes are a valid TTF shipped by the crate; failure would only lose the labels.
