@@ -12,7 +12,7 @@ use crate::support::{area_form_factors, howell, load};
 /// `K = (1/3) π^{-3/2} ∫ (x z)^{3/2} dΩ ≈ 0.0218` (integral over the quarter sphere x, z > 0,
 /// evaluated once by Monte Carlo). An average of `N` such samples has infinite variance and
 /// converges like a stable law of index 3/2: its error is of order `K^{2/3} N^{-1/3}`, whatever
-/// error bar the sample spread suggests (DESIGN.md §3, the "stiff" case).
+/// error bar the sample spread suggests (ARCHITECTURE.md §3, the "stiff" case).
 fn touching_error_scale(n: u32) -> f64 {
     0.0218f64.powf(2.0 / 3.0) * (n as f64).powf(-1.0 / 3.0)
 }

@@ -1,5 +1,5 @@
 //! Hemicube form factors against closed forms: weights, convergence in R, area values,
-//! occlusion, and the error of the source text's unweighted count.
+//! occlusion, and the error of the radiosity note's unweighted count.
 
 use std::f64::consts::PI;
 

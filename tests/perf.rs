@@ -1,4 +1,4 @@
-//! Work a scene does not need (DESIGN.md §4): each omission is counted and changes no result.
+//! Work a scene does not need (ARCHITECTURE.md §4): each omission is counted and changes no result.
 
 use radiosity::formfactor::{
     all_shafts_empty, build_estimator, build_estimator_without_tracer, compute, compute_rows,

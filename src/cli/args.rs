@@ -360,7 +360,7 @@ pub struct HemicubeArgs {
     /// Hemicubes per patch (1: one at the centroid; more: stratified points over the patch).
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub hemicube_samples: u32,
-    /// Pixel weights: delta form factors, or the source text's unweighted count n/M.
+    /// Pixel weights: delta form factors, or the radiosity note's unweighted count n/M.
     #[arg(long, value_name = "W", default_value = "delta")]
     pub hemicube_weights: HemicubeWeightsArg,
     /// Turn every hemicube about the normal by a random angle (breaks aliasing).
@@ -373,7 +373,7 @@ pub struct HemicubeArgs {
 pub enum HemicubeWeightsArg {
     /// Delta form factors (correct).
     Delta,
-    /// 1/M per pixel (the source text's formula, kept to measure its error).
+    /// 1/M per pixel (the radiosity note's formula, kept to measure its error).
     Uniform,
 }
 
@@ -404,7 +404,7 @@ pub struct CompareArgs {
     /// beside S = 1.
     #[arg(long, value_name = "S,...", value_delimiter = ',', default_value = "1")]
     pub hemicube_samples: Vec<u32>,
-    /// Pixel weights: delta form factors, or the source text's unweighted count n/M.
+    /// Pixel weights: delta form factors, or the radiosity note's unweighted count n/M.
     #[arg(long, value_name = "W", default_value = "delta")]
     pub hemicube_weights: HemicubeWeightsArg,
     /// Turn every hemicube about the normal by a random angle (breaks aliasing).

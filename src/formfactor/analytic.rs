@@ -1,6 +1,6 @@
 //! Exact point-to-polygon form factors (Lambert's contour formula) and the analytic estimator.
 //!
-//! `F_dx→j = 1/(2π) Σ_k γ_k n·(R_k × R_{k+1}) / |R_k × R_{k+1}|` (DESIGN.md §3.3), with `R_k`
+//! `F_dx→j = 1/(2π) Σ_k γ_k n·(R_k × R_{k+1}) / |R_k × R_{k+1}|` (ARCHITECTURE.md §3.3), with `R_k`
 //! the polygon's corners relative to `x` and `γ_k` the angle between consecutive corners, after
 //! clipping the polygon to the hemisphere above `x` (the half-space in front of `x`'s tangent
 //! plane), so the clamped cosine `max(cos θ_x, 0)` is integrated exactly. Everything is f64.

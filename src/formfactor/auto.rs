@@ -6,7 +6,7 @@
 //! geometry in its shaft goes to [`Projected`] with its control variate (the exact
 //! unoccluded value, so only the occluded part is sampled) when its patches are close for
 //! their size, where the area kernel `cos θ cos θ' / r²` is unbounded (touching patches,
-//! DESIGN.md §3) and the exact per-point value pays for itself. Without the control variate a
+//! ARCHITECTURE.md §3) and the exact per-point value pays for itself. Without the control variate a
 //! facade standing on a ground patch it overlaps by 0.15 % of the ground's width was 5 error
 //! bars off (the integrand over the facade peaks at its foot); with it, that pair is exact.
 //! When they are [`well_separated`] the kernel is bounded, and the area estimator

@@ -2,7 +2,7 @@
 //!
 //! Rows are independent, so rayon runs over rows and each row is a pure function of (scene,
 //! row, method, samples, seed): bit-identical output for any thread count, and a row range is
-//! the natural unit for splitting the work across machines (DESIGN.md §6).
+//! the natural unit for splitting the work across machines (ARCHITECTURE.md §6).
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -101,7 +101,7 @@ pub fn compute(
 /// counted as `rows_skipped`. The rows computed are exactly those [`compute`] gives.
 ///
 /// A patch with reflectance 0 in every channel needs no row to solve for B (`b_i = e_i`),
-/// which is what `bake` uses this for (DESIGN.md §4).
+/// which is what `bake` uses this for (ARCHITECTURE.md §4).
 ///
 /// # Panics
 /// If `skip` is given and its length is not the number of patches.

@@ -1,7 +1,7 @@
 //! Form factors: the estimators, the pass over all patch pairs, and the sparse matrix.
 //!
 //! `F_ij` is the fraction of the power leaving patch `i` (diffusely) that arrives at patch
-//! `j` (DESIGN.md §2). Every estimator implements [`Estimator`] for one pair; [`compute`] runs
+//! `j` (ARCHITECTURE.md §2). Every estimator implements [`Estimator`] for one pair; [`compute`] runs
 //! one over all pairs that can exchange light (rayon over rows), and [`FormFactorMatrix`]
 //! stores the result with an error bar on every entry.
 
@@ -109,7 +109,7 @@ impl Default for Method {
 /// The form factor methods selectable with `--method`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
-    /// Area-to-area Monte Carlo with occlusion rays (DESIGN.md §3 estimator 1).
+    /// Area-to-area Monte Carlo with occlusion rays (ARCHITECTURE.md §3 estimator 1).
     Area,
     /// Points on i, directions uniform in j's solid angle (Arvo), one ray each.
     SolidAngle,

@@ -1,4 +1,4 @@
-//! Area-to-area Monte Carlo form factors with Embree occlusion rays (DESIGN.md §3, item 1).
+//! Area-to-area Monte Carlo form factors with Embree occlusion rays (ARCHITECTURE.md §3, item 1).
 //!
 //! For a pair (i, j) the estimator averages `A_j cos θ_i cos θ_j V(x, y) / (π r²)` over point
 //! pairs `x ∈ A_i`, `y ∈ A_j` taken from a 4-D Owen-scrambled Sobol sequence (stratified and
@@ -7,7 +7,7 @@
 //! replicate means and its standard error is their spread, `sd / √R`. That error bar is
 //! honest for the low-discrepancy points, which the i.i.d. formula is not.
 //!
-//! Trap (DESIGN.md §3): for patches that touch along an edge and are not coplanar, the
+//! Trap (ARCHITECTURE.md §3): for patches that touch along an edge and are not coplanar, the
 //! kernel's second moment diverges near the edge; the estimate converges slowly and its error
 //! bar understates the error.
 //!

@@ -10,7 +10,7 @@
 //!
 //! The known errors of the method are kept visible, not hidden: aliasing of patch edges on
 //! the pixel grid, visibility decided at a few points only, and (with
-//! [`Weighting::Uniform`]) the source text's unweighted pixel count.
+//! [`Weighting::Uniform`]) the radiosity note's unweighted pixel count.
 
 mod pass;
 pub mod raster;

@@ -1,6 +1,6 @@
 //! The hemicube pass: one row of `F` per patch from hemicubes at sample points over it.
 //!
-//! Row `i` is `F_ij = Σ_ρ (A_iρ/A_i) F_{iρ→j}`, the source text's sub-patch sum, with the
+//! Row `i` is `F_ij = Σ_ρ (A_iρ/A_i) F_{iρ→j}`, the radiosity note's sub-patch sum, with the
 //! hemicube standing at `S` sample points `x_ρ` over patch `i`: the centroid for `S = 1`
 //! (the classic single hemicube), otherwise `S` points of a 2-D Owen-scrambled Sobol
 //! sequence mapped uniformly by area, so each stands for `A_iρ/A_i = 1/S` of the patch. The

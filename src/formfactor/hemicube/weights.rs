@@ -9,7 +9,7 @@
 //! sum to 1 up to rounding (the midpoint values miss 1 by about `1/R²`) and differ from
 //! the midpoint values by a relative `O(1/R²)`.
 //!
-//! [`Weighting::Uniform`] is the source text's unweighted count: every pixel `1/M`,
+//! [`Weighting::Uniform`] is the radiosity note's unweighted count: every pixel `1/M`,
 //! `M = 3R²`, which is right only if every pixel subtended the same projected solid angle.
 
 use std::f64::consts::PI;
@@ -20,7 +20,7 @@ pub enum Weighting {
     /// Delta form factors (the correct hemicube).
     #[default]
     Delta,
-    /// `1/M` per pixel: the source text's `n_ijρ / M`, kept so its error can be measured.
+    /// `1/M` per pixel: the radiosity note's `n_ijρ / M`, kept so its error can be measured.
     Uniform,
 }
 
