@@ -178,36 +178,17 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if let Some(o) = &hemicube_options {
         attributes.push(("radiosity/hemicube".to_string(), hemicube::describe(o)));
     }
-    // EXR, preview, patch results and glTF appear together or not at all.
-    together(|| -> Result<()> {
-        write_exr(
-            &args.out,
-            &frame,
-            &attributes,
-            args.layers.contains(&Layer::Patch),
-        )
-        .with_context(|| format!("writing {}", args.out.display()))?;
-        if let Some(png) = &args.preview {
-            write_preview_png(png, &frame, f32::NAN)
-                .with_context(|| format!("writing {}", png.display()))?;
-        }
-        if let Some(path) = &args.patches_out {
-            write_patch_results(path, &scene, &b, stderr.as_deref().unwrap_or_default())
-                .with_context(|| format!("writing {}", path.display()))?;
-        }
-        if let Some(path) = &args.gltf {
-            let input = GltfInput {
-                radiosity: &b,
-                smooth: args.shading == super::args::ShadingArg::Smooth,
-                exposure: auto_exposure(&frame.layers[0].1),
-                attributes: &attributes,
-                camera: Some(&camera),
-            };
-            write_gltf(path, &scene, &input)
-                .with_context(|| format!("writing {}", path.display()))?;
-        }
-        Ok(())
-    })?;
+    write_outputs(
+        args,
+        &BakeOutputs {
+            frame: &frame,
+            attributes: &attributes,
+            camera: &camera,
+            per_face: (&scene, &b, stderr.as_deref().unwrap_or_default()),
+            leaves: None,
+            mesh: (&scene, &b),
+        },
+    )?;
 
     say!(
         "scene        {} ({} patches, {} warnings)",
@@ -267,6 +248,58 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         say!("wrote        {}", p.display());
     }
     Ok(())
+}
+
+/// What a bake writes, for [`write_outputs`].
+pub(super) struct BakeOutputs<'a> {
+    pub frame: &'a render::Frame,
+    pub attributes: &'a [(String, String)],
+    pub camera: &'a Camera,
+    /// `--patches-out`: the scene's patches, their B and B's error bars (may be empty).
+    pub per_face: (&'a Scene, &'a [[f64; 3]], &'a [[f64; 3]]),
+    /// `--leaves-out` (hierarchical only): the leaf elements and their B.
+    pub leaves: Option<(&'a Scene, &'a [[f64; 3]])>,
+    /// `--gltf`: the mesh whose B is written (patches, or the hierarchy's leaves).
+    pub mesh: (&'a Scene, &'a [[f64; 3]]),
+}
+
+/// Writes the EXR and every output asked for; they appear together or not at all.
+pub(super) fn write_outputs(args: &BakeArgs, o: &BakeOutputs) -> Result<()> {
+    together(|| -> Result<()> {
+        write_exr(
+            &args.out,
+            o.frame,
+            o.attributes,
+            args.layers.contains(&Layer::Patch),
+        )
+        .with_context(|| format!("writing {}", args.out.display()))?;
+        if let Some(png) = &args.preview {
+            write_preview_png(png, o.frame, f32::NAN)
+                .with_context(|| format!("writing {}", png.display()))?;
+        }
+        if let Some(path) = &args.patches_out {
+            let (scene, b, stderr) = o.per_face;
+            write_patch_results(path, scene, b, stderr)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if let (Some(path), Some((leaves, b))) = (&args.leaves_out, o.leaves) {
+            write_patch_results(path, leaves, b, &[])
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if let Some(path) = &args.gltf {
+            let (mesh, b) = o.mesh;
+            let input = GltfInput {
+                radiosity: b,
+                smooth: args.shading == super::args::ShadingArg::Smooth,
+                exposure: auto_exposure(&o.frame.layers[0].1),
+                attributes: o.attributes,
+                camera: Some(o.camera),
+            };
+            write_gltf(path, mesh, &input)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        Ok(())
+    })
 }
 
 /// Fails before any work if an output cannot be written where asked.

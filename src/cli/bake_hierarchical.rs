@@ -11,16 +11,12 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 
 use radiosity::hierarchical::{default_min_element, solve_scene, Settings, Solution};
-use radiosity::output::{
-    auto_exposure, patches::write_patch_results, together, write_exr, write_gltf,
-    write_preview_png, GltfInput,
-};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions};
 use radiosity::scene::Scene;
 
 use super::args::{BakeArgs, Layer, PatchSize};
-use super::bake::{check_outputs, choose_camera, describe_camera};
+use super::bake::{check_outputs, choose_camera, describe_camera, write_outputs, BakeOutputs};
 use super::formfactors::load_scene_unchecked;
 use super::progress;
 
@@ -100,41 +96,18 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             "radiance B/pi, W m^-2 sr^-1".to_string(),
         ),
     ];
-    // EXR, preview, per-face and per-leaf results and glTF appear together or not at all.
-    together(|| -> Result<()> {
-        write_exr(
-            &args.out,
-            &frame,
-            &attributes,
-            args.layers.contains(&Layer::Patch),
-        )
-        .with_context(|| format!("writing {}", args.out.display()))?;
-        if let Some(png) = &args.preview {
-            write_preview_png(png, &frame, f32::NAN)
-                .with_context(|| format!("writing {}", png.display()))?;
-        }
-        if let Some(path) = &args.patches_out {
-            write_patch_results(path, &scene, &face_b, &[])
-                .with_context(|| format!("writing {}", path.display()))?;
-        }
-        if let Some(path) = &args.leaves_out {
-            write_patch_results(path, &leaves, &leaf_b, &[])
-                .with_context(|| format!("writing {}", path.display()))?;
-        }
-        if let Some(path) = &args.gltf {
-            // The leaf elements, shaded as the image is.
-            let input = GltfInput {
-                radiosity: &leaf_b,
-                smooth: args.shading == super::args::ShadingArg::Smooth,
-                exposure: auto_exposure(&frame.layers[0].1),
-                attributes: &attributes,
-                camera: Some(&camera),
-            };
-            write_gltf(path, &leaves, &input)
-                .with_context(|| format!("writing {}", path.display()))?;
-        }
-        Ok(())
-    })?;
+    // The glTF holds the leaf elements, shaded as the image is.
+    write_outputs(
+        args,
+        &BakeOutputs {
+            frame: &frame,
+            attributes: &attributes,
+            camera: &camera,
+            per_face: (&scene, &face_b, &[]),
+            leaves: Some((&leaves, &leaf_b)),
+            mesh: (&leaves, &leaf_b),
+        },
+    )?;
     print_summary(&scene, &settings, &sol, load_seconds, render_seconds);
     say!(
         "error        links may carry {:.2e} (area mean) / {:.2e} (worst leaf) of max E per bounce; all bounces <= {:.2e}",

@@ -480,19 +480,7 @@ impl RayScene {
     /// The closest triangle on `origin + t·dir` for `tnear < t < tfar`, if any.
     #[inline]
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tnear: f32, tfar: f32) -> Option<Hit> {
-        let mut rh = sys::RayHit {
-            ray: make_ray(origin, dir, tnear, tfar),
-            hit: sys::Hit {
-                ng_x: 0.0,
-                ng_y: 0.0,
-                ng_z: 0.0,
-                u: 0.0,
-                v: 0.0,
-                prim_id: sys::INVALID_GEOMETRY_ID,
-                geom_id: sys::INVALID_GEOMETRY_ID,
-                instance_tail: [sys::INVALID_GEOMETRY_ID; 2 * sys::MAX_INSTANCE_LEVELS],
-            },
-        };
+        let mut rh = ray_hit(make_ray(origin, dir, tnear, tfar), sys::INVALID_GEOMETRY_ID);
         // SAFETY: `rh` is laid out as `RTCRayHit` (checked in `ffi`) with room for a library
         // built with up to `MAX_INSTANCE_LEVELS` instance levels, so Embree writes only inside
         // it; it is exclusively borrowed; the scene is committed; null selects the defaults.
@@ -521,6 +509,24 @@ impl Drop for RayScene {
             sys::rtcReleaseScene(self.scene);
             sys::rtcReleaseDevice(self.device);
         }
+    }
+}
+
+/// A ray with an empty hit: no geometry, the instance tail filled with `tail`.
+#[inline]
+fn ray_hit(ray: sys::Ray, tail: u32) -> sys::RayHit {
+    sys::RayHit {
+        ray,
+        hit: sys::Hit {
+            ng_x: 0.0,
+            ng_y: 0.0,
+            ng_z: 0.0,
+            u: 0.0,
+            v: 0.0,
+            prim_id: sys::INVALID_GEOMETRY_ID,
+            geom_id: sys::INVALID_GEOMETRY_ID,
+            instance_tail: [tail; 2 * sys::MAX_INSTANCE_LEVELS],
+        },
     }
 }
 
@@ -701,19 +707,10 @@ mod tests {
         assert!(std::mem::size_of::<sys::Hit>() >= 28 + 8 * sys::MAX_INSTANCE_LEVELS);
         let s = quad_scene();
         const CANARY: u32 = 0xDEAD_BEEF;
-        let mut rh = sys::RayHit {
-            ray: make_ray(Vec3::new(0.25, 0.75, 0.0), Vec3::Z, 0.0, 10.0),
-            hit: sys::Hit {
-                ng_x: 0.0,
-                ng_y: 0.0,
-                ng_z: 0.0,
-                u: 0.0,
-                v: 0.0,
-                prim_id: sys::INVALID_GEOMETRY_ID,
-                geom_id: sys::INVALID_GEOMETRY_ID,
-                instance_tail: [CANARY; 2 * sys::MAX_INSTANCE_LEVELS],
-            },
-        };
+        let mut rh = ray_hit(
+            make_ray(Vec3::new(0.25, 0.75, 0.0), Vec3::Z, 0.0, 10.0),
+            CANARY,
+        );
         // SAFETY: as in `RayScene::intersect`.
         unsafe { sys::rtcIntersect1(s.scene, &mut rh, ptr::null_mut()) };
         assert_eq!(rh.hit.geom_id, 0);
