@@ -142,17 +142,9 @@ fn cornell_box_approaches_the_full_matrix_as_epsilon_shrinks() {
     )
     .expect("loads");
     let (f, _) = method_form_factors(&scene, Method::Auto, 256, 1);
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    let rho: Vec<[f64; 3]> = scene
-        .patches
-        .iter()
-        .map(|p| p.reflectance.map(f64::from))
-        .collect();
-    let e: Vec<[f64; 3]> = scene
-        .patches
-        .iter()
-        .map(|p| p.emission.map(|l| std::f64::consts::PI * l as f64))
-        .collect();
+    let area: Vec<f64> = scene.areas();
+    let rho: Vec<[f64; 3]> = scene.reflectances();
+    let e: Vec<[f64; 3]> = scene.emitted_radiosity();
     let params = SolveParams {
         tol: 1e-9,
         ..SolveParams::default()

@@ -102,17 +102,9 @@ fn black_rows_left_out_give_exactly_the_same_radiosity() {
             assert_eq!(a, b, "row {i}");
         }
     }
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    let rho: Vec<[f64; 3]> = scene
-        .patches
-        .iter()
-        .map(|p| p.reflectance.map(f64::from))
-        .collect();
-    let e: Vec<[f64; 3]> = scene
-        .patches
-        .iter()
-        .map(|p| p.emission.map(|v| std::f64::consts::PI * v as f64))
-        .collect();
+    let area: Vec<f64> = scene.areas();
+    let rho: Vec<[f64; 3]> = scene.reflectances();
+    let e: Vec<[f64; 3]> = scene.emitted_radiosity();
     for solver in [&Jacobi as &dyn Solver, &GaussSeidel] {
         let p = SolveParams::default();
         let a = solve_rgb(&full, &area, &rho, &e, solver, &p, &mut |_, _| {}).expect("full");

@@ -489,20 +489,11 @@ struct RgbSystem<'a> {
 
 impl<'a> RgbSystem<'a> {
     fn new(scene: &Scene, f: &'a FormFactorMatrix) -> RgbSystem<'a> {
-        let pi = std::f64::consts::PI;
         RgbSystem {
             f,
-            area: scene.patches.iter().map(|p| p.area).collect(),
-            rho: scene
-                .patches
-                .iter()
-                .map(|p| p.reflectance.map(f64::from))
-                .collect(),
-            e: scene
-                .patches
-                .iter()
-                .map(|p| p.emission.map(|l| pi * l as f64))
-                .collect(),
+            area: scene.areas(),
+            rho: scene.reflectances(),
+            e: scene.emitted_radiosity(),
         }
     }
 

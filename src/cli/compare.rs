@@ -116,7 +116,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     bar.finish_and_clear();
     let (hc, hc_stats) = hemicube::matrix(&scene, &options, args.quiet)?;
 
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let area: Vec<f64> = scene.areas();
     let pairs = entry_pairs(&mc, &hc);
     let b_mc = solve(&scene, &mc).context("solving with the Monte Carlo form factors")?;
     let b_hc = solve(&scene, &hc).context("solving with the hemicube form factors")?;
@@ -273,7 +273,7 @@ pub(super) fn causes(
         k: K,
     };
     let measures = classify(scene, pairs, &rule);
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let area: Vec<f64> = scene.areas();
     let mut totals = cause_totals(pairs, &measures, &area);
     for t in &mut totals {
         if t.count == 0 {
@@ -306,18 +306,9 @@ pub(super) fn prepare_out_dir(dir: &Path) -> Result<OutDir> {
 
 /// Radiosity of every patch with Gauss–Seidel, to 1e-9 of the largest emitted radiosity.
 pub(super) fn solve(scene: &Scene, f: &FormFactorMatrix) -> Result<Vec<[f64; 3]>> {
-    let pi = std::f64::consts::PI;
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    let rho: Vec<[f64; 3]> = scene
-        .patches
-        .iter()
-        .map(|p| p.reflectance.map(f64::from))
-        .collect();
-    let e: Vec<[f64; 3]> = scene
-        .patches
-        .iter()
-        .map(|p| p.emission.map(|l| pi * f64::from(l)))
-        .collect();
+    let area: Vec<f64> = scene.areas();
+    let rho: Vec<[f64; 3]> = scene.reflectances();
+    let e: Vec<[f64; 3]> = scene.emitted_radiosity();
     let scale = e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
     let params = SolveParams {
         tol: 1e-9 * if scale > 0.0 { scale } else { 1.0 },

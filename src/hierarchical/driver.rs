@@ -133,18 +133,9 @@ fn operator<'s>(st: &'s State, links: &'s LinkSet) -> Operator<'s> {
 
 /// Reflectance and emitted radiosity per face.
 pub fn face_data(scene: &Scene) -> FaceData {
-    let pi = std::f64::consts::PI;
     FaceData {
-        rho: scene
-            .patches
-            .iter()
-            .map(|p| p.reflectance.map(f64::from))
-            .collect(),
-        e: scene
-            .patches
-            .iter()
-            .map(|p| p.emission.map(|l| pi * l as f64))
-            .collect(),
+        rho: scene.reflectances(),
+        e: scene.emitted_radiosity(),
     }
 }
 

@@ -133,8 +133,8 @@ impl MaterialKey {
 }
 
 /// Identifies a shareable vertex: object, material, owning patch (flat shading only, else
-/// `u32::MAX`), the f32 bits of position, normal and radiance, and the f64 bits of the value.
-type VertexKey = (u32, usize, u32, [u32; 9], [u64; 3]);
+/// `u32::MAX`), the f32 bits of position and normal, and the f64 bits of the radiance.
+type VertexKey = (u32, usize, u32, [[u32; 3]; 2], [u64; 3]);
 
 /// An object's vertices and, per material, its triangles.
 #[derive(Default)]
@@ -175,17 +175,8 @@ fn build(scene: &Scene, input: &GltfInput) -> Result<Document, String> {
                 radiance,
             };
             let owner = if input.smooth { u32::MAX } else { p as u32 };
-            let bits = [
-                v.position[0].to_bits(),
-                v.position[1].to_bits(),
-                v.position[2].to_bits(),
-                v.normal[0].to_bits(),
-                v.normal[1].to_bits(),
-                v.normal[2].to_bits(),
-                v.radiance[0].to_bits(),
-                v.radiance[1].to_bits(),
-                v.radiance[2].to_bits(),
-            ];
+            // The f32 radiance follows from the exact f64 value, so it is not keyed.
+            let bits = [v.position, v.normal].map(|a| a.map(f32::to_bits));
             let exact = l.map(f64::to_bits);
             let next = object.vertices.len();
             if next >= u32::MAX as usize {

@@ -46,18 +46,9 @@ impl<'a> Truth<'a> {
     /// # Errors
     /// The reference system does not converge.
     pub fn new(scene: &Scene, reference: &'a FormFactorMatrix) -> Result<Truth<'a>, ReportError> {
-        let pi = std::f64::consts::PI;
-        let area = scene.patches.iter().map(|p| p.area).collect();
-        let rho = scene
-            .patches
-            .iter()
-            .map(|p| p.reflectance.map(f64::from))
-            .collect();
-        let e = scene
-            .patches
-            .iter()
-            .map(|p| p.emission.map(|l| pi * f64::from(l)))
-            .collect();
+        let area = scene.areas();
+        let rho = scene.reflectances();
+        let e = scene.emitted_radiosity();
         let mut t = Truth {
             reference,
             area,

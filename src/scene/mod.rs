@@ -83,6 +83,28 @@ impl Scene {
             .map_or("", String::as_str)
     }
 
+    /// Patch areas, in patch order.
+    pub fn areas(&self) -> Vec<f64> {
+        self.patches.iter().map(|p| p.area).collect()
+    }
+
+    /// Reflectance ρ of every patch per RGB channel, in f64 (the solvers' precision).
+    pub fn reflectances(&self) -> Vec<[f64; 3]> {
+        self.patches
+            .iter()
+            .map(|p| p.reflectance.map(f64::from))
+            .collect()
+    }
+
+    /// Emitted radiosity `E = π L_e` of every patch per RGB channel.
+    pub fn emitted_radiosity(&self) -> Vec<[f64; 3]> {
+        let pi = std::f64::consts::PI;
+        self.patches
+            .iter()
+            .map(|p| p.emission.map(|l| pi * f64::from(l)))
+            .collect()
+    }
+
     /// True if any patch emits.
     pub fn has_emitters(&self) -> bool {
         self.patches.iter().any(Patch::is_emitter)
