@@ -20,7 +20,6 @@
 
 use rayon::prelude::*;
 
-use super::adaptive::T_FACTOR;
 use super::analytic::exact_estimate;
 use super::counters::CounterCells;
 use super::projected::Projected;
@@ -134,9 +133,8 @@ impl Estimator for Auto<'_> {
     fn estimate(&self, i: usize, j: usize) -> Estimate {
         if !self.shafts.is_empty(i, j) {
             if let Some(area) = self.area_for(i, j) {
-                // Student-t calibrated like the other estimators' bars (adaptive.rs).
-                let mut e = area.estimate(i, j);
-                e.stderr *= T_FACTOR;
+                // Student-t calibrated like the other estimators' bars (montecarlo.rs).
+                let e = area.estimate(i, j);
                 self.cells.area();
                 self.cells.stderr(e.stderr);
                 return e;

@@ -4,8 +4,12 @@
 //! pairs `x ∈ A_i`, `y ∈ A_j` taken from a 4-D Owen-scrambled Sobol sequence (stratified and
 //! low-discrepancy on both patches at once). The `N` pairs are split into `R` independently
 //! scrambled replicates (randomised quasi-Monte Carlo): the estimate is the mean of the
-//! replicate means and its standard error is their spread, `sd / √R`. That error bar is
-//! honest for the low-discrepancy points, which the i.i.d. formula is not.
+//! replicate means and its standard error is their spread, `t · sd / √R`, with the Student-t
+//! factor of the other estimators ([`T_FACTOR`], for 16 replicates) so that ±3 bars are the
+//! 99.73 % interval (with the plain `sd / √R`, 1.0 % of the entries of the calibration tests
+//! fell beyond 3 bars at 256 samples). That error bar is honest for the low-discrepancy
+//! points, which the i.i.d. formula is not. Below 16 samples there are fewer replicates and
+//! the plain `sd / √R` is reported.
 //!
 //! Trap (ARCHITECTURE.md §3): for patches that touch along an edge and are not coplanar, the
 //! kernel's second moment diverges near the edge; the estimate converges slowly and its error
@@ -16,6 +20,7 @@
 
 use glam::Vec3;
 
+use super::matrix::T_FACTOR;
 use super::point_sets::{PointSets, Role, CACHE_BYTES};
 use super::{Estimate, Estimator};
 use crate::raytrace::{Segment, Tracer, VisibilityBatch};
@@ -131,10 +136,15 @@ impl Estimator for AreaSampling<'_> {
         for s in sums.iter_mut() {
             *s *= scale;
         }
-        let (value, stderr) = mean_and_stderr(sums);
+        let (value, se) = mean_and_stderr(sums);
+        let t = if sums.len() == REPLICATES as usize {
+            T_FACTOR
+        } else {
+            1.0
+        };
         Estimate {
             value,
-            stderr,
+            stderr: t * se,
             rays,
             replicates: Estimate::deviations(sums, value),
         }
