@@ -25,7 +25,8 @@ pub struct FormFactorStats {
     pub pairs: u64,
     /// Pairs skipped because one patch lies wholly behind the other's plane.
     pub culled: u64,
-    /// Entries stored with an estimate > 0.
+    /// Entries stored with an estimate, all but the unresolved (a control variate's estimate
+    /// below 0 is one of them, stored as 0 with its bar).
     pub nonzero: u64,
     /// Pairs none of whose rays got through: stored as 0 with the bound of what the rays may
     /// have missed as error bar ([`unresolved_bound`]).
@@ -150,7 +151,8 @@ pub fn compute_rows_keeping(
     let unresolved = rows
         .iter()
         .flatten()
-        .filter(|(e, _)| e.value == 0.0)
+        // Every ray blocked: 0 with a bound and no replicates.
+        .filter(|(e, d)| e.value == 0.0 && d.is_none())
         .count() as u64;
     let matrix = FormFactorMatrix::from_replicated_rows(rows, keep);
     let c = estimator.counters();

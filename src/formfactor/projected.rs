@@ -382,6 +382,15 @@ impl Estimator for Projected<'_> {
                 ..e
             };
         }
+        if e.value < 0.0 {
+            // F⁰ − mean(Fx) + mean(Fx·V) falls below 0 now and then where most rays are
+            // blocked (seeds 52 and 72 of the deep shadow in the calibration tests, at 32
+            // samples); F does not. Such an entry used to be dropped with no error bar; it is
+            // kept as 0 with its bar, which covers F from 0 whenever it covered it from the
+            // estimate (0 lies between the estimate and F). The replicates still show the
+            // spread.
+            return Estimate { value: 0.0, ..e };
+        }
         e
     }
 
