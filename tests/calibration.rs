@@ -1,30 +1,143 @@
-//! Two-sided calibration of the row sums' error bars against an independent reference
-//! (about 15 s on 2 cores).
+//! Two-sided calibration of the error bars: of every estimator's entries, row sums and
+//! radiosity on scenes known in closed form ([`support::exact`]), and of `auto`'s row sums on
+//! the Cornell box against an independent reference (about 40 s in all on 2 cores).
 //!
-//! The reference is plain cosine rays from uniform points of each patch (the fraction whose
-//! first hit is a patch's front, [`support::hemisphere`]), which shares no sampling with the
-//! engine; its own agreement with a closed form is tested first.
+//! **What is counted** ([`support::coverage`]): a trial is a value, its reported bar `σ` and
+//! its true error `e`; it misses when `|e| > 3σ`. Coverage is the share that does not miss,
+//! the σ-ratio the RMS bar over the RMS error (per entry, row or patch over the seeds, then
+//! averaged). Each is required in [97 %, 99.95 %] and [0.7, 1.6].
 //!
-//! **Bounds.** Over `N` independent trials of calibrated bars, the number beyond ±3 bars is
-//! binomial with `p = 0.27 %`. With `N` = 4 seeds × every row (see the test for the count),
-//! coverage above 99.95 % means fewer than `0.0005 N` misses and below 97 % more than
-//! `0.03 N`; for `N` = 1,672 (418 rows × 4 seeds) 4.5 misses are expected, so a calibrated bar
-//! fails the upper bound (0 misses) with probability e^-4.5 ≈ 1.1 % and the lower one (more
-//! than 50) practically never (10⁻³⁰). Measured: 8 misses (99.52 %), σ-ratio 1.19; the old
-//! bar (entries as independent) misses 51 (96.9 %) and fails, the bar × 1.6 gives a
-//! σ-ratio of 1.91 and fails. Coverage alone cannot see bars inflated by 1.5 (they still miss now and then), so
-//! the σ-ratio carries the upper check: RMS bar over RMS true error (the reference's binomial
-//! variance taken out of the squared error). Over `N` trials its relative spread is about
-//! `1/√(2N)` ≈ 1.6 % for comparable rows (more where a few rows dominate), so [0.7, 1.6]
-//! fails for bars off by those factors.
-//! The seeds and rows are fixed, so the test is deterministic; the bounds say how unlikely a
-//! pass of a wrong bar, or a failure of a right one, would be on another seed set.
+//! **Bounds.** Over `N` independent trials of calibrated bars the misses are binomial with
+//! `p = 0.27 %`, `0.0027 N` expected. Coverage above 99.95 % means fewer than `0.0005 N`
+//! misses: for `N` = 1,800 (the smallest tally here) none at all, which a calibrated bar gives
+//! with probability e^-4.9 ≈ 0.7 %; for `N` = 4,800 at most two, probability 2·10⁻⁴. Below
+//! 97 % means more than `0.03 N` misses, eleven times the mean, which a calibrated bar
+//! practically never gives (below 10⁻³⁰). So the lower bound fails bars too narrow by a
+//! factor 0.7 or more (±3 such bars are ±2.1σ: 3.6 % miss), and the upper one bars so wide
+//! that nothing ever misses. Coverage cannot tell bars inflated by 1.5 from right ones (they
+//! still miss now and then), so the σ-ratio carries the upper check: Student-t bars give
+//! about 1.2 (the factor `T = t₁₅/3` widens the bar for its tails), and over `N` trials its
+//! relative spread is about `1/√(2N)` ≈ 2 %, so bars inflated by 1.35 or more (σ-ratio 1.6)
+//! fail, as do bars below 0.6 of the truth. The trials of one seed are not independent (a
+//! row's entries share their sample points, every B shares the matrix), so these
+//! probabilities are indicative. The seeds are fixed, so the tests are deterministic; the
+//! bounds say how unlikely a pass of a wrong bar, or a failure of a right one, would be on
+//! another seed set.
+//!
+//! The Cornell reference is plain cosine rays from uniform points of each patch (the
+//! fraction whose first hit is a patch's front, [`support::hemisphere`]), which shares no
+//! sampling with the engine; its own agreement with a closed form is tested first. With
+//! `N` = 1,672 (418 rows × 4 seeds) 4.5 misses are expected. Measured: 8 misses (99.52 %),
+//! σ-ratio 1.19; the old bar (entries as independent) misses 51 (96.9 %) and fails, the bar
+//! × 1.6 gives a σ-ratio of 1.91 and fails. The reference's binomial variance is taken out
+//! of the squared error.
 
 use radiosity::formfactor::{build_estimator, compute, EstimatorSettings, Method};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions};
 
-use crate::support::{hemisphere, howell, scene_path};
+use crate::support::coverage::{self, Under};
+use crate::support::{exact, hemisphere, howell, scene_path};
+
+/// Asserts coverage in [97 %, 99.95 %] and σ-ratio in [0.7, 1.6] for the entries, row sums
+/// and B of `under` on every closed-form scene it is valid on, at each `(samples, seeds)`.
+fn assert_calibrated(under: Under, runs: &[(u32, std::ops::Range<u64>)]) {
+    let scenes = exact::all();
+    for (samples, seeds) in runs {
+        let t = coverage::run(under, &scenes, *samples, seeds.clone());
+        assert!(
+            t.exact_off.is_empty(),
+            "{under} at {samples}: not exact where it claims to be: {:?}",
+            t.exact_off
+        );
+        assert!(
+            t.dropped.is_empty(),
+            "{under} at {samples}: pairs left out with no bar: {:?}",
+            t.dropped
+        );
+        for (what, tally) in [("entries", &t.entries), ("rows", &t.rows), ("B", &t.b)] {
+            let at = format!("{under} at {samples} samples, {what}");
+            assert!(tally.trials >= 1500, "{at}: {} trials", tally.trials);
+            assert!(
+                (0.97..=0.9995).contains(&tally.coverage()),
+                "{at}: {}",
+                tally.summary()
+            );
+            assert!(
+                (0.7..=1.6).contains(&tally.sigma_ratio()),
+                "{at}: {}",
+                tally.summary()
+            );
+        }
+    }
+}
+
+#[test]
+fn area_bars_are_calibrated_where_its_kernel_is_bounded() {
+    // Not on touching patches (the unit box, the touching squares): there the kernel's
+    // second moment is infinite and no sample spread bounds the error (tests/formfactors.rs).
+    assert_calibrated(Under::Method(Method::Area), &[(32, 0..150), (256, 0..150)]);
+}
+
+#[test]
+fn solid_angle_bars_are_calibrated_also_on_touching_patches() {
+    assert_calibrated(
+        Under::Method(Method::SolidAngle),
+        &[(32, 0..100), (256, 0..100)],
+    );
+}
+
+#[test]
+fn projected_bars_are_calibrated_on_occluded_pairs_and_exact_elsewhere() {
+    assert_calibrated(
+        Under::Method(Method::Projected),
+        &[(32, 0..300), (256, 0..300)],
+    );
+}
+
+#[test]
+fn auto_bars_are_calibrated_by_projected_and_by_area_sampling() {
+    // The near and deep shadows go to projected sampling, the far one to area sampling.
+    let far = exact::far_shadow();
+    let tracer = Tracer::new(&far.scene).expect("embree");
+    let est = build_estimator(
+        Method::Auto,
+        &far.scene,
+        &tracer,
+        &EstimatorSettings::new(32, 0),
+    )
+    .expect("auto");
+    let (_, stats) = compute(&far.scene, est.as_ref(), &|| {});
+    assert_eq!(stats.area_sampled, 2, "the far pair (0, 2), (2, 0)");
+    assert_eq!(stats.unoccluded_without_rays, 2, "source and blocker");
+    assert_calibrated(Under::Method(Method::Auto), &[(32, 0..300), (256, 0..300)]);
+}
+
+/// The hemicube's bar is not calibrated, and says so: it is the spread of the values at its
+/// `S` stratified points, `sd/√S` (src/formfactor/hemicube/pass.rs), which treats them as
+/// independent and so overstates the error of their mean. Measured here at R = 32: σ-ratio
+/// 2.8 (entries), 2.7 (rows), 3.0 (B) at 16 points, 3.6, 3.2, 3.7 at 64, and 4.4 for entries
+/// at 256 (R = 64); coverage 99.96 % to 100 %. So this tests what it does claim, an upper
+/// estimate: coverage at least 99.5 % (a calibrated bar would be below it with probability
+/// 0.3 % over these 4,800 entries, an upper estimate essentially never) and a σ-ratio from 1
+/// (below, the bar would understate on average) to 5, which a bar inflated 1.4 times more
+/// than now exceeds. Rows and B combine the entries' bars as independent; the overstated
+/// entries cover that.
+#[test]
+fn hemicube_bars_are_upper_estimates_by_a_bounded_factor() {
+    let scenes = exact::all();
+    for (samples, seeds) in [(16, 0..100), (64, 0..40)] {
+        let t = coverage::run(Under::Hemicube(32), &scenes, samples, seeds);
+        assert!(t.exact_off.is_empty(), "{:?}", t.exact_off);
+        assert!(t.dropped.is_empty(), "{:?}", t.dropped);
+        for (what, tally) in [("entries", &t.entries), ("rows", &t.rows), ("B", &t.b)] {
+            let at = format!("hemicube at {samples} points, {what}: {}", tally.summary());
+            assert!(tally.trials >= 800, "{at}");
+            assert!(tally.coverage() >= 0.995, "{at}");
+            assert!((1.0..=5.0).contains(&tally.sigma_ratio()), "{at}");
+        }
+    }
+}
 
 #[test]
 fn the_cosine_ray_reference_agrees_with_a_closed_form() {

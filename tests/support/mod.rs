@@ -1,5 +1,7 @@
 //! Shared fixtures: shipped scenes, closed-form answers, running the CLI.
 
+pub mod coverage;
+pub mod exact;
 pub mod hemisphere;
 pub mod howell;
 pub mod lambert;

@@ -1,0 +1,204 @@
+//! Coverage and σ-ratio of the error bars of entries, row sums and radiosity against the
+//! exact values of [`super::exact`], over seeds.
+//!
+//! A *trial* is one value with its reported error bar `σ` and its true error `e` (value minus
+//! the closed form). It *misses* when `|e| > 3σ`; coverage is the share that does not. The
+//! *σ-ratio* is RMS bar over RMS error, taken per *group* (one entry, one row or one patch's B,
+//! over the seeds) and combined as `1/√(mean_g Σe²/Σσ²)`, so that every group weighs the same
+//! whatever the size of its values: 1 for calibrated bars, above for inflated ones.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+
+use radiosity::formfactor::hemicube::Weighting;
+use radiosity::formfactor::{
+    build_estimator, compute_hemicube, compute_rows_keeping, EstimatorSettings, FormFactorMatrix,
+    HemicubeOptions, Method,
+};
+use radiosity::raytrace::Tracer;
+use radiosity::solve::{uncertainty, GaussSeidel, SolveParams, Solver, System};
+
+use super::exact::Exact;
+
+/// A bar below this claims an exact value (up to the f32 rounding of the entries).
+const EXACT: f64 = 1e-6;
+
+/// The estimator under test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Under {
+    Method(Method),
+    /// Hemicubes of this resolution at `samples` rotated points per patch.
+    Hemicube(u32),
+}
+
+impl std::fmt::Display for Under {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Under::Method(m) => write!(f, "{m}"),
+            Under::Hemicube(r) => write!(f, "hemicube R = {r}"),
+        }
+    }
+}
+
+impl Under {
+    /// Whether the scene's bars are claimed to hold: not the area estimator's on touching
+    /// patches (infinite second moment, [`Exact::touching`]).
+    pub fn valid_on(&self, s: &Exact) -> bool {
+        !(s.touching && *self == Under::Method(Method::Area))
+    }
+
+    /// Whether `(i, j)` of `s` is sampled: `projected` (control variate) and `auto` are
+    /// exact on a pair with nothing between its patches.
+    fn samples(&self, s: &Exact, i: usize, j: usize) -> bool {
+        match self {
+            Under::Method(Method::Projected | Method::Auto) => s.occluded.contains(&(i, j)),
+            _ => true,
+        }
+    }
+
+    /// The matrix of `s` at `samples` and `seed`, keeping the replicates.
+    pub fn matrix(&self, s: &Exact, tracer: &Tracer, samples: u32, seed: u64) -> FormFactorMatrix {
+        match *self {
+            Under::Method(m) => {
+                let settings = EstimatorSettings::new(samples, seed);
+                let est = build_estimator(m, &s.scene, tracer, &settings).expect("estimator");
+                compute_rows_keeping(&s.scene, est.as_ref(), None, true, &|| {}).0
+            }
+            Under::Hemicube(resolution) => {
+                let options = HemicubeOptions {
+                    resolution,
+                    samples,
+                    weighting: Weighting::Delta,
+                    rotate: true,
+                    seed,
+                };
+                compute_hemicube(&s.scene, &options, &|| {})
+                    .expect("hemicube")
+                    .0
+            }
+        }
+    }
+}
+
+/// Trials of one kind (entries, rows or B).
+#[derive(Clone, Debug, Default)]
+pub struct Tally {
+    pub trials: usize,
+    pub misses: usize,
+    /// Per group: Σσ², Σe².
+    groups: BTreeMap<String, (f64, f64)>,
+}
+
+impl Tally {
+    pub fn add(&mut self, group: String, err: f64, bar: f64) {
+        self.trials += 1;
+        self.misses += usize::from(!(err.abs() <= 3.0 * bar));
+        let g = self.groups.entry(group).or_default();
+        g.0 += bar * bar;
+        g.1 += err * err;
+    }
+
+    /// Share of trials within 3 bars (NaN with none).
+    pub fn coverage(&self) -> f64 {
+        1.0 - self.misses as f64 / self.trials as f64
+    }
+
+    /// `1/√(mean_g Σe²/Σσ²)` (module doc).
+    pub fn sigma_ratio(&self) -> f64 {
+        let inv: f64 = self.groups.values().map(|(b, e)| e / b).sum::<f64>();
+        (self.groups.len() as f64 / inv).sqrt()
+    }
+
+    /// `coverage, σ-ratio (misses of trials)` for messages and tables.
+    pub fn summary(&self) -> String {
+        format!(
+            "coverage {:.2} %, σ-ratio {:.2} ({} of {} beyond 3 bars)",
+            100.0 * self.coverage(),
+            self.sigma_ratio(),
+            self.misses,
+            self.trials
+        )
+    }
+}
+
+/// The trials of one estimator over scenes and seeds.
+#[derive(Clone, Debug, Default)]
+pub struct Tallies {
+    pub entries: Tally,
+    pub rows: Tally,
+    pub b: Tally,
+    /// Entries claimed exact (not sampled) that are off by more than 3 bars or whose bar is
+    /// above 1e-6, and rows with a bar below 1e-6 off by more than 3 bars + 1e-6: each one
+    /// described.
+    pub exact_off: Vec<String>,
+    /// Sampled pairs with an exact value above 0 left out of the matrix (no value, no bar).
+    pub dropped: Vec<String>,
+}
+
+/// Runs `under` at `samples` over `seeds` on every scene it is valid on.
+pub fn run(under: Under, scenes: &[Exact], samples: u32, seeds: Range<u64>) -> Tallies {
+    let mut t = Tallies::default();
+    for s in scenes.iter().filter(|s| under.valid_on(s)) {
+        let tracer = Tracer::new(&s.scene).expect("embree");
+        let n = s.f.len();
+        let exact_b = s.radiosity();
+        let sampled_any = (0..n).any(|i| (0..n).any(|j| i != j && under.samples(s, i, j)));
+        let area = s.scene.areas();
+        let rho: Vec<f64> = s.scene.reflectances().iter().map(|r| r[0]).collect();
+        let e: Vec<f64> = s.scene.emitted_radiosity().iter().map(|r| r[0]).collect();
+        // Where nothing is sampled the values do not depend on the seed: one is checked.
+        let seeds = if sampled_any {
+            seeds.clone()
+        } else {
+            seeds.start..seeds.end.min(seeds.start + 1)
+        };
+        for seed in seeds {
+            let m = under.matrix(s, &tracer, samples, seed);
+            for i in 0..n {
+                let mut row_sampled = false;
+                for j in (0..n).filter(|&j| j != i) {
+                    let (v, bar) = m
+                        .entry(i, j)
+                        .map_or((0.0, 0.0), |e| (e.value as f64, e.stderr as f64));
+                    let err = v - s.f[i][j];
+                    if s.f[i][j] == 0.0 && v == 0.0 {
+                        continue;
+                    }
+                    if under.samples(s, i, j) {
+                        row_sampled = true;
+                        if m.entry(i, j).is_none() {
+                            t.dropped.push(format!("{} F{i}{j} seed {seed}", s.name));
+                        }
+                        t.entries.add(format!("{} F{i}{j}", s.name), err, bar);
+                    } else if !(err.abs() <= 3.0 * bar && bar <= EXACT) {
+                        t.exact_off.push(format!(
+                            "{} F{i}{j} seed {seed}: {v} ± {bar:.1e}, exact {}",
+                            s.name, s.f[i][j]
+                        ));
+                    }
+                }
+                let (err, bar) = (m.row_sum(i) - s.row_sum(i), m.row_sum_stderr(i));
+                if row_sampled && bar >= EXACT {
+                    t.rows.add(format!("{} row {i}", s.name), err, bar);
+                } else if row_sampled && !(err.abs() <= 3.0 * bar + EXACT) {
+                    // A row exact by construction (a hemicube in a closed box sees every
+                    // pixel covered): its error is the entries' f32 rounding.
+                    t.exact_off
+                        .push(format!("{} row {i} seed {seed}: off by {err:.1e}", s.name));
+                }
+            }
+            if sampled_any {
+                let sys = System::new(&m, &area, &rho, &e);
+                let b = GaussSeidel
+                    .solve(&sys, &SolveParams::default(), &mut |_| {})
+                    .expect("solves")
+                    .b;
+                let bar = uncertainty(&sys, &b);
+                for i in 0..n {
+                    t.b.add(format!("{} B{i}", s.name), b[i] - exact_b[i], bar[i]);
+                }
+            }
+        }
+    }
+    t
+}
