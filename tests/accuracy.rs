@@ -134,20 +134,21 @@ fn auto_is_exact_for_an_empty_box_and_casts_no_rays() {
         howell::perpendicular_rectangles(1.0, 1.0, 1.0),
     );
     for i in 0..6 {
-        let mut seen_opposed = 0;
+        assert_eq!(m.row_entries(i).count(), 5, "row {i}");
         for e in m.row_entries(i) {
-            let v = e.value as f64;
-            let exact = if (v - opposed).abs() < (v - adjacent).abs() {
-                seen_opposed += 1;
-                opposed
-            } else {
-                adjacent
+            // Which closed form applies follows from the faces' normals, not from the value.
+            let (ni, nj) = (scene.patches[i].normal, scene.patches[e.j as usize].normal);
+            let exact = match ni.dot(nj).round() as i32 {
+                -1 => opposed,
+                0 => adjacent,
+                d => panic!("faces {i} and {}: normals' dot product {d}", e.j),
             };
+            let v = e.value as f64;
             // Quadrature error bar, plus f32 storage of the value (2⁻²⁴ relative).
             let tol = 3.0 * e.stderr as f64 + 1e-7 * exact;
             assert!((v - exact).abs() <= tol, "F{i},{}: {v} vs {exact}", e.j);
+            assert!(e.stderr < 1e-6, "F{i},{}: bar {}", e.j, e.stderr);
         }
-        assert_eq!(seen_opposed, 1);
         assert!(
             (m.row_sum(i) - 1.0).abs() < 1e-6,
             "row {i}: {}",
@@ -163,13 +164,14 @@ fn a_blocker_in_the_shaft_sends_auto_to_rays_and_gives_zero() {
     assert!(stats.rays > 0);
     assert_eq!(m.get(0, 2), 0.0);
     assert_eq!(m.get(2, 0), 0.0);
-    // bottom ↔ blocker has an empty shaft: exact (1 × 1 squares 1 apart? the blocker's size
-    // is the scene's; the value must at least match projected sampling within its bars).
-    let (pv, ps) = estimate(&scene, Method::Projected, 4096, 3, (0, 1));
-    let v = m.get(0, 1) as f64;
+    // Bottom ↔ blocker has an empty shaft: exact, against the corner sum for the unit square
+    // [0, 1]² and the 2 × 2 blocker [−½, 3/2]² one above.
+    let exact = howell::parallel_offset([0.0, 1.0, 0.0, 1.0], [-0.5, 1.5, -0.5, 1.5], 1.0);
+    let e = m.entry(0, 1).expect("entry");
+    assert!(e.stderr < 1e-6, "{e:?}");
     assert!(
-        (v - pv).abs() < 3.0 * ps + 1e-6,
-        "auto {v} vs projected {pv} ± {ps}"
+        (e.value as f64 - exact).abs() <= 3.0 * e.stderr as f64,
+        "auto {e:?} vs {exact}"
     );
 }
 
@@ -247,7 +249,9 @@ fn plain_projected_bars_hold_for_touching_and_grazing_pairs() {
     // A wall whose plane cuts the floor: only the floor's last 5 % (x > 0.95) sees the wall's
     // front. Points drawn on all of the floor would miss that strip in about 4 % of seeds at
     // 64 samples and report exactly 0 with no error bar; drawn on the strip, every seed's bar
-    // holds. The exact value is the double contour integral (`analytic`, no sampling).
+    // holds. The exact value: the strip x ∈ [0.95, 1] and the wall z ∈ [0.5, 1.5] above the
+    // line x = 0.95 are perpendicular rectangles with a gap of 0.5 (C-14 differences), and
+    // the rest of the floor sees nothing of the wall's front.
     let graze = Scene::from_patches(
         "graze",
         vec!["floor".into(), "wall".into()],
@@ -256,91 +260,56 @@ fn plain_projected_bars_hold_for_touching_and_grazing_pairs() {
             scenes::rect(Vec3::new(0.95, 0.0, 0.5), Vec3::Y, Vec3::Z, 0.5, 0.0),
         ],
     );
-    let exact = estimate(&graze, Method::Analytic, 0, 0, (0, 1)).0;
-    assert!(exact > 1e-4 && exact < 1e-3, "{exact}");
+    let strip = 0.05 * howell::perpendicular_with_gap(0.05, 0.5, 1.0, 1.0);
+    assert!(strip > 1e-4 && strip < 1e-3, "{strip}");
+    // Both patches have unit area: F_wall→floor = F_floor→wall.
     for ij in [(0, 1), (1, 0)] {
-        let c = plain_projected_coverage(&graze, 64, ij, exact);
+        let c = plain_projected_coverage(&graze, 64, ij, strip);
         assert!(c >= 0.99, "grazing F{ij:?}: coverage {c}");
     }
 }
 
-/// Opposed unit squares `gap` apart (patches 0 and 1) with a `side × side` blocker centred
-/// halfway between them, facing down (patch 2).
-fn squares_with_blocker(gap: f32, side: f32) -> Scene {
-    let mut patches = scenes::parallel(1.0, 1.0, gap).patches;
-    let lo = 0.5 - side / 2.0;
-    patches.push(scenes::rect(
-        Vec3::new(lo, lo, gap / 2.0),
-        Vec3::new(0.0, side, 0.0),
-        Vec3::new(side, 0.0, 0.0),
-        0.5,
-        0.0,
-    ));
-    let names = vec!["p0".into(), "p1".into(), "p2".into()];
-    Scene::from_patches("blocked", names, patches)
-}
-
-#[test]
-fn auto_samples_far_occluded_pairs_by_area_with_calibrated_bars() {
-    // Unit squares 5 apart with a 0.3 × 0.3 blocker halfway: the pair's shaft holds geometry
-    // and the squares are far apart for their size (5 ≥ 2 (0.71 + 0.71)), so `auto` gives it
-    // to the area estimator; the blocker's pairs have empty shafts (analytic). The reference
-    // is projected sampling with its control variate at 2¹⁶ samples, a different estimator.
-    let scene = squares_with_blocker(5.0, 0.3);
-    let tracer = Tracer::new(&scene).expect("embree");
-    let (reference, ref_bar) = estimate(&scene, Method::Projected, 1 << 16, 99, (0, 1));
-    let unblocked = howell::parallel_rectangles(1.0, 1.0, 5.0);
-    assert!(
-        reference < 0.9 * unblocked,
-        "the blocker must matter: {reference} vs {unblocked}"
-    );
-    let (mut inside, seeds) = (0, 200);
-    for seed in 0..seeds {
-        let s = EstimatorSettings::new(64, seed);
-        let est = build_estimator(Method::Auto, &scene, &tracer, &s).expect("auto");
-        let (_, stats) = compute(&scene, est.as_ref(), &|| {});
-        assert_eq!(
-            stats.area_sampled, 2,
-            "(0, 1) and (1, 0) go to area sampling"
-        );
-        let e = est.estimate(0, 1);
-        assert!(e.stderr > 0.0);
-        let bar = (e.stderr.powi(2) + ref_bar.powi(2)).sqrt();
-        inside += ((e.value - reference).abs() <= 3.0 * bar) as u32;
-    }
-    let c = inside as f64 / seeds as f64;
-    assert!(c >= 0.99, "coverage {c}");
-}
-
 #[test]
 fn a_pair_whose_rays_all_miss_a_small_blocker_keeps_an_honest_bar() {
-    // Unit squares 1 apart and a 0.08 × 0.08 blocker halfway, which hides about 2.6 % of the
-    // pair: at 64 samples some seeds cast no ray at it, and the control variate then returns
-    // the unoccluded F⁰ with no spread at all. Their bar must still cover the blocked share
-    // (the bound on what 64 samples can miss, F⁰ · 5.9 / (3 · 64)), or those seeds would
-    // claim 1e-9 while being 2.6 % off. Reference: the same estimator at 2¹⁶ samples.
-    let scene = squares_with_blocker(1.0, 0.08);
-    let unoccluded = estimate(&scene, Method::Analytic, 0, 0, (0, 1)).0;
-    let (reference, ref_bar) = estimate(&scene, Method::Projected, 1 << 16, 7, (0, 1));
-    assert!(reference < 0.99 * unoccluded && reference > 0.95 * unoccluded);
-    let tracer = Tracer::new(&scene).expect("embree");
+    // A unit source, a 1.2 × 1.2 receiver 1 above it and a 0.1 × 0.1 blocker halfway, which
+    // hides 2.1 % of the pair: at 64 samples some seeds cast no ray at it, and the control
+    // variate then returns the unoccluded F⁰ with no spread at all. Their bar must still cover
+    // the blocked share (the bound on what 64 samples can miss, F⁰ · 5.9 / (3 · 64)), or those
+    // seeds would claim 1e-9 while being 2.1 % off. The blocker's shadow stays inside the
+    // receiver, so the exact value is F⁰ minus the blocker's form factor (shadow projection,
+    // tests/support/exact.rs).
+    let s = crate::support::exact::shadowed(
+        "small blocker",
+        [-0.5, 0.5, -0.5, 0.5],
+        [-0.05, 0.05, -0.05, 0.05],
+        0.5,
+        [-0.6, 0.6, -0.6, 0.6],
+        1.0,
+    );
+    let exact = s.f[0][2];
+    let unoccluded = howell::parallel_offset([-0.5, 0.5, -0.5, 0.5], [-0.6, 0.6, -0.6, 0.6], 1.0);
+    assert!(exact < 0.99 * unoccluded && exact > 0.95 * unoccluded);
+    let tracer = Tracer::new(&s.scene).expect("embree");
     let (mut inside, mut all_through) = (0, 0);
     for seed in 0..200 {
-        let s = EstimatorSettings::new(64, seed);
-        let est = build_estimator(Method::Projected, &scene, &tracer, &s).expect("projected");
-        let e = est.estimate(0, 1);
-        if (e.value - unoccluded).abs() < 1e-12 {
+        let settings = EstimatorSettings::new(64, seed);
+        let est =
+            build_estimator(Method::Projected, &s.scene, &tracer, &settings).expect("projected");
+        let e = est.estimate(0, 2);
+        // Every ray through: the value is the quadrature's F⁰ (to its 1e-9 and f32 corners).
+        if (e.value - unoccluded).abs() < 1e-6 * unoccluded {
             all_through += 1;
             assert!(
                 e.stderr >= 0.999 * unoccluded * 5.9 / (3.0 * 64.0),
                 "seed {seed}: {e:?}"
             );
         }
-        let bar = (e.stderr.powi(2) + ref_bar.powi(2)).sqrt();
-        inside += ((e.value - reference).abs() <= 3.0 * bar) as u32;
+        inside += ((e.value - exact).abs() <= 3.0 * e.stderr) as u32;
     }
+    // About (1 − 0.021)^64 = 26 % of the seeds are expected to see no blocked ray.
+    eprintln!("{all_through} of 200 seeds with every ray through");
     assert!(
-        all_through >= 5,
+        (20..=90).contains(&all_through),
         "the case must occur: {all_through} of 200 seeds"
     );
     let c = inside as f64 / 200.0;

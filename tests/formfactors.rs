@@ -124,17 +124,23 @@ fn reciprocity_holds_within_the_combined_error_bars() {
 
 #[test]
 fn rows_of_a_closed_box_sum_to_one() {
+    // By solid-angle sampling, whose bar holds on touching patches (the area estimator's does
+    // not: above), so the tolerance is the row's own bar: 4 bars (a calibrated bar misses
+    // that 6·10⁻⁵ of the time per row), plus the f32 storage of five entries. At 4096 samples
+    // the bar is a few 1e-4 (the old area tolerance of tail scales was ±6 %).
     let scene = load("unit-box");
-    let n = 1 << 16;
-    let (m, stats) = area_form_factors(&scene, n, 5);
+    let (m, stats) = crate::support::method_form_factors(
+        &scene,
+        radiosity::formfactor::Method::SolidAngle,
+        DEFAULT_SAMPLES,
+        5,
+    );
     assert_eq!(stats.culled, 0);
     assert_eq!(m.nnz(), 30);
-    // Each face has one opposed neighbour (smooth integrand: its standard error holds) and
-    // four touching ones, each wrong by up to ~8 tail scales (see above).
-    let tol_touching = 4.0 * 8.0 * touching_error_scale(n);
     for i in 0..6 {
-        let tol = 4.0 * m.row_sum_stderr(i) + tol_touching;
-        let s = m.row_sum(i);
+        let (s, bar) = (m.row_sum(i), m.row_sum_stderr(i));
+        assert!(bar > 0.0 && bar < 1e-3, "row {i}: bar {bar:.2e}");
+        let tol = 4.0 * bar + 5.0 * f32::EPSILON as f64;
         assert!(
             (s - 1.0).abs() < tol,
             "row {i} sums to {s}, tolerance {tol:.3e}"
@@ -160,25 +166,12 @@ fn a_complete_blocker_gives_exactly_zero() {
     );
     assert_eq!(stats.unresolved, 2);
     // The blocker itself is seen: the pass did cast rays between the squares and the blocker.
-    // Its exact value: Lambert's closed form from each point of the bottom to the 2 × 2
-    // blocker one above, averaged by the midpoint rule (error ~1e-6, far below the bar).
-    let blocker = [(-0.5, 1.5), (1.5, 1.5), (1.5, -0.5), (-0.5, -0.5)]
-        .map(|(x, y)| glam::DVec3::new(x, y, 1.0));
-    let k = 200;
-    let exact = (0..k * k)
-        .map(|q| {
-            let x = glam::DVec3::new(
-                ((q % k) as f64 + 0.5) / k as f64,
-                ((q / k) as f64 + 0.5) / k as f64,
-                0.0,
-            );
-            crate::support::lambert::point_to_polygon(x, glam::DVec3::Z, &blocker)
-        })
-        .sum::<f64>()
-        / (k * k) as f64;
+    // Its exact value: the corner sum from the bottom [0, 1]² to the 2 × 2 blocker [−½, 3/2]²
+    // one above.
+    let exact = howell::parallel_offset([0.0, 1.0, 0.0, 1.0], [-0.5, 1.5, -0.5, 1.5], 1.0);
     let e = m.entry(bottom, 1).expect("entry");
     assert!(
-        (e.value as f64 - exact).abs() < 4.0 * e.stderr as f64 + 1e-6,
+        (e.value as f64 - exact).abs() < 4.0 * e.stderr as f64,
         "{e:?} vs {exact}"
     );
 }

@@ -203,8 +203,16 @@ fn a_blocker_occludes_and_back_faces_block_without_receiving() {
     assert_eq!(m.get(2, 0), 0.0);
     // The top sees only the blocker's back: nothing at all.
     assert_eq!(m.row_sum(2), 0.0);
-    // Not vacuous: the bottom does see the blocker's front (a 2 × 2 square 1 above).
-    assert!(m.get(0, 1) > 0.4, "{}", m.get(0, 1));
+    // Not vacuous: the bottom does see the blocker's front, the 2 × 2 square [−½, 3/2]² one
+    // above: its exact value is the corner sum, within 4 of the entry's bar (the spread of
+    // its 16 rotated hemicubes, an upper estimate: tests/calibration.rs).
+    let exact = howell::parallel_offset([0.0, 1.0, 0.0, 1.0], [-0.5, 1.5, -0.5, 1.5], 1.0);
+    let e = m.entry(0, 1).expect("seen");
+    assert!(e.stderr > 0.0 && e.stderr < 0.01, "{e:?}");
+    assert!(
+        (e.value as f64 - exact).abs() < 4.0 * e.stderr as f64,
+        "{e:?} vs {exact}"
+    );
 }
 
 #[test]
