@@ -1,11 +1,16 @@
 //! Two-sided calibration of the error bars: of every estimator's entries, row sums and
 //! radiosity on scenes known in closed form ([`support::exact`]), and of `auto`'s row sums on
-//! the Cornell box against an independent reference (about 40 s in all on 2 cores).
+//! the Cornell box against an independent reference. The hemicube's bar is an upper
+//! estimate and is tested as one.
 //!
 //! **What is counted** ([`support::coverage`]): a trial is a value, its reported bar `σ` and
 //! its true error `e`; it misses when `|e| > 3σ`. Coverage is the share that does not miss,
 //! the σ-ratio the RMS bar over the RMS error (per entry, row or patch over the seeds, then
-//! averaged). Each is required in [97 %, 99.95 %] and [0.7, 1.6].
+//! averaged). Each is required in [97 %, 99.95 %] and [0.7, 1.6]. Pooled over many groups
+//! both dilute one wrong group (a closed form 8 % off for one pair passed them), so every
+//! group's bias, its summed error over the root of its summed variance, must also stay
+//! below 4.5: unit normal for unbiased values with honest bars, so about 100 groups per
+//! estimator exceed 4.5 with probability 10⁻³; measured largest 1.0 to 2.5.
 //!
 //! **Bounds.** Over `N` independent trials of calibrated bars the misses are binomial with
 //! `p = 0.27 %`, `0.0027 N` expected. Coverage above 99.95 % means fewer than `0.0005 N`
@@ -68,6 +73,8 @@ fn assert_calibrated(under: Under, runs: &[(u32, std::ops::Range<u64>)]) {
                 "{at}: {}",
                 tally.summary()
             );
+            let (group, bias) = tally.largest_bias();
+            assert!(bias < 4.5, "{at}: {group} biased by {bias:.1} of its bar");
         }
     }
 }
@@ -77,6 +84,31 @@ fn area_bars_are_calibrated_where_its_kernel_is_bounded() {
     // Not on touching patches (the unit box, the touching squares): there the kernel's
     // second moment is infinite and no sample spread bounds the error (tests/formfactors.rs).
     assert_calibrated(Under::Method(Method::Area), &[(32, 0..150), (256, 0..150)]);
+}
+
+/// The area estimator shares a patch's points across its row, and the side tiles' form
+/// factors from the source rise and fall together as its points move, so the errors of row 0
+/// and of `B₀` are correlated across the row. Their bars come from the replicates; alone,
+/// over 300 seeds, row 0's σ-ratio at 32 samples and `B₀`'s at 256 must be in [0.85, 1.6].
+/// Combined as independent entries they were 0.71 (the row: understated) and 1.91 (`B₀`:
+/// the independent part is carried through the bounces with magnitudes added), measured.
+/// One group's σ-ratio over `K` seeds has a relative spread of about `1/√(2K)` = 4 %: the
+/// bounds lie 4σ or more from the 1.1 to 1.2 of calibrated bars, and from 0.71 and 1.91.
+#[test]
+fn bars_of_a_row_that_shares_its_points_see_the_correlation() {
+    let tiles = [exact::side_tiles()];
+    let area = Under::Method(Method::Area);
+    let row = coverage::run(area, &tiles, 32, 0..300).rows;
+    let b = coverage::run(area, &tiles, 256, 0..300).b;
+    for (group, ratio) in [
+        ("row 0 at 32", row.group_ratio("side tiles row 0")),
+        ("B0 at 256", b.group_ratio("side tiles B0")),
+    ] {
+        assert!(
+            ratio.is_some_and(|r| (0.85..=1.6).contains(&r)),
+            "side tiles {group}: σ-ratio {ratio:?}"
+        );
+    }
 }
 
 #[test]
@@ -135,6 +167,8 @@ fn hemicube_bars_are_upper_estimates_by_a_bounded_factor() {
             assert!(tally.trials >= 800, "{at}");
             assert!(tally.coverage() >= 0.995, "{at}");
             assert!((1.0..=5.0).contains(&tally.sigma_ratio()), "{at}");
+            let (group, bias) = tally.largest_bias();
+            assert!(bias < 4.5, "{at}: {group} biased by {bias:.1} of its bar");
         }
     }
 }

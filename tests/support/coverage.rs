@@ -5,7 +5,11 @@
 //! the closed form). It *misses* when `|e| > 3σ`; coverage is the share that does not. The
 //! *σ-ratio* is RMS bar over RMS error, taken per *group* (one entry, one row or one patch's B,
 //! over the seeds) and combined as `1/√(mean_g Σe²/Σσ²)`, so that every group weighs the same
-//! whatever the size of its values: 1 for calibrated bars, above for inflated ones.
+//! whatever the size of its values: 1 for calibrated bars, above for inflated ones. A
+//! group's *bias* is its summed error over its summed variance, `|Σe| / √(Σσ²)`: about
+//! normal with unit spread for an unbiased estimator with honest bars over independent seeds,
+//! and large for a systematic error (or a wrong closed form) that coverage alone dilutes
+//! among the other groups.
 
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -85,8 +89,8 @@ impl Under {
 pub struct Tally {
     pub trials: usize,
     pub misses: usize,
-    /// Per group: Σσ², Σe².
-    groups: BTreeMap<String, (f64, f64)>,
+    /// Per group: Σσ², Σe², Σe.
+    groups: BTreeMap<String, (f64, f64, f64)>,
 }
 
 impl Tally {
@@ -96,6 +100,7 @@ impl Tally {
         let g = self.groups.entry(group).or_default();
         g.0 += bar * bar;
         g.1 += err * err;
+        g.2 += err;
     }
 
     /// Share of trials within 3 bars (NaN with none).
@@ -105,8 +110,22 @@ impl Tally {
 
     /// `1/√(mean_g Σe²/Σσ²)` (module doc).
     pub fn sigma_ratio(&self) -> f64 {
-        let inv: f64 = self.groups.values().map(|(b, e)| e / b).sum::<f64>();
+        let inv: f64 = self.groups.values().map(|(b, e, _)| e / b).sum::<f64>();
         (self.groups.len() as f64 / inv).sqrt()
+    }
+
+    /// The σ-ratio of one group alone (`None` if it has no trial).
+    pub fn group_ratio(&self, name: &str) -> Option<f64> {
+        self.groups.get(name).map(|(b, e, _)| (b / e).sqrt())
+    }
+
+    /// The group with the largest bias `|Σe| / √(Σσ²)` (module doc), and that bias.
+    pub fn largest_bias(&self) -> (String, f64) {
+        self.groups
+            .iter()
+            .map(|(g, (b, _, e))| (g.clone(), e.abs() / b.sqrt()))
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap_or_default()
     }
 
     /// `coverage, σ-ratio (misses of trials)` for messages and tables.

@@ -234,6 +234,33 @@ pub fn far_shadow() -> Exact {
     )
 }
 
+/// A unit source and, one above and off to its side, four 0.5 × 0.5 tiles of a unit square
+/// facing down (corner sums): the tiles' form factors rise and fall together as a point moves
+/// over the source, so a row that shares its points has correlated entries.
+pub fn side_tiles() -> Exact {
+    let tiles = [
+        [1.0, 1.5, -0.5, 0.0],
+        [1.5, 2.0, -0.5, 0.0],
+        [1.0, 1.5, 0.0, 0.5],
+        [1.5, 2.0, 0.0, 0.5],
+    ];
+    let mut patches = vec![axis_rect(UNIT, 0.0, true)];
+    patches.extend(tiles.iter().map(|&t| axis_rect(t, 1.0, false)));
+    let n = patches.len();
+    let mut f = vec![vec![0.0; n]; n];
+    for (k, &t) in tiles.iter().enumerate() {
+        f[0][k + 1] = parallel_offset(UNIT, t, 1.0);
+        f[k + 1][0] = f[0][k + 1] / 0.25;
+    }
+    Exact {
+        name: "side tiles",
+        scene: lit("tiles", patches),
+        f,
+        occluded: vec![],
+        touching: false,
+    }
+}
+
 /// The closed unit cube seen from inside, the floor emitting: opposite faces C-11, adjacent
 /// faces C-14, every row sums to 1.
 pub fn unit_box() -> Exact {
@@ -282,6 +309,7 @@ pub fn all() -> Vec<Exact> {
         near_shadow(),
         deep_shadow(),
         far_shadow(),
+        side_tiles(),
         unit_box(),
     ]
 }
