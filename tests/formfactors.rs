@@ -126,13 +126,14 @@ fn reciprocity_holds_within_the_combined_error_bars() {
 fn rows_of_a_closed_box_sum_to_one() {
     // By solid-angle sampling, whose bar holds on touching patches (the area estimator's does
     // not: above), so the tolerance is the row's own bar: 4 bars (a calibrated bar misses
-    // that 6·10⁻⁵ of the time per row), plus the f32 storage of five entries. At 4096 samples
-    // the bar is a few 1e-4 (the old area tolerance of tail scales was ±6 %).
+    // that 6·10⁻⁵ of the time per row), plus the f32 storage of five entries. At 2¹⁵ samples
+    // the bar is 3e-4 to 6e-4, so the tolerance is about 0.2 % (the old area tolerance of tail
+    // scales was ±6 %).
     let scene = load("unit-box");
     let (m, stats) = crate::support::method_form_factors(
         &scene,
         radiosity::formfactor::Method::SolidAngle,
-        DEFAULT_SAMPLES,
+        1 << 15,
         5,
     );
     assert_eq!(stats.culled, 0);
