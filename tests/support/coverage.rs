@@ -24,6 +24,11 @@ use radiosity::solve::{uncertainty, GaussSeidel, SolveParams, Solver, System};
 
 use super::exact::Exact;
 
+/// `|err| ≤ tol`, false for a NaN error or tolerance (which counts as a miss).
+fn within(err: f64, tol: f64) -> bool {
+    err.abs() <= tol
+}
+
 /// A bar below this claims an exact value (up to the f32 rounding of the entries).
 const EXACT: f64 = 1e-6;
 
@@ -96,7 +101,7 @@ pub struct Tally {
 impl Tally {
     pub fn add(&mut self, group: String, err: f64, bar: f64) {
         self.trials += 1;
-        self.misses += usize::from(!(err.abs() <= 3.0 * bar));
+        self.misses += usize::from(!within(err, 3.0 * bar));
         let g = self.groups.entry(group).or_default();
         g.0 += bar * bar;
         g.1 += err * err;
@@ -189,7 +194,7 @@ pub fn run(under: Under, scenes: &[Exact], samples: u32, seeds: Range<u64>) -> T
                             t.dropped.push(format!("{} F{i}{j} seed {seed}", s.name));
                         }
                         t.entries.add(format!("{} F{i}{j}", s.name), err, bar);
-                    } else if !(err.abs() <= 3.0 * bar && bar <= EXACT) {
+                    } else if !(within(err, 3.0 * bar) && bar <= EXACT) {
                         t.exact_off.push(format!(
                             "{} F{i}{j} seed {seed}: {v} ± {bar:.1e}, exact {}",
                             s.name, s.f[i][j]
@@ -199,7 +204,7 @@ pub fn run(under: Under, scenes: &[Exact], samples: u32, seeds: Range<u64>) -> T
                 let (err, bar) = (m.row_sum(i) - s.row_sum(i), m.row_sum_stderr(i));
                 if row_sampled && bar >= EXACT {
                     t.rows.add(format!("{} row {i}", s.name), err, bar);
-                } else if row_sampled && !(err.abs() <= 3.0 * bar + EXACT) {
+                } else if row_sampled && !within(err, 3.0 * bar + EXACT) {
                     // A row exact by construction (a hemicube in a closed box sees every
                     // pixel covered): its error is the entries' f32 rounding.
                     t.exact_off

@@ -58,10 +58,12 @@ impl Exact {
                 .max_by(|&x, &y| a[x][k].abs().total_cmp(&a[y][k].abs()))
                 .expect("rows");
             a.swap(k, pivot);
-            for r in k + 1..n {
-                let m = a[r][k] / a[k][k];
-                for c in k..=n {
-                    a[r][c] -= m * a[k][c];
+            let (top, below) = a.split_at_mut(k + 1);
+            let p = &top[k];
+            for row in below {
+                let m = row[k] / p[k];
+                for (x, y) in row[k..].iter_mut().zip(&p[k..]) {
+                    *x -= m * y;
                 }
             }
         }
