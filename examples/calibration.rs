@@ -15,13 +15,28 @@
 //! warning (a row sum above 1 + 4 bars) on the Cornell box at the bake's defaults over SEEDS
 //! seeds (20): how many rows fire per seed.
 //!
+//! `cargo run --release --example calibration -- table [SEEDS] [SEEDS_4096]`: coverage and
+//! σ-ratio of every estimator's entries, row sums and B (red) on the scenes known in closed
+//! form (tests/support/exact.rs) at 32, 256 and 4096 samples (hemicube: points per patch,
+//! R = 32), over SEEDS seeds (300) and SEEDS_4096 at 4096 (50; the hemicube a fifth of
+//! each), as the Markdown table of docs/error-bars.md.
+//!
 //! `cargo run --release --example calibration -- entries SCENE.obj SAMPLES [ROWS] [RAYS]`:
 //! entries and row sums of ROWS rows (60, spread over the scene) against the cosine-ray
 //! reference with RAYS rays per row (200,000): ±3-bar coverage, RMS z-score, σ-ratio, and
 //! the pairs with every ray blocked against their bound.
 
+#[path = "../tests/support/coverage.rs"]
+#[allow(dead_code)]
+mod coverage;
+#[path = "../tests/support/exact.rs"]
+#[allow(dead_code)]
+mod exact;
 #[path = "../tests/support/hemisphere.rs"]
 mod hemisphere;
+#[path = "../tests/support/howell.rs"]
+#[allow(dead_code)]
+mod howell;
 
 use radiosity::formfactor::{build_estimator, compute_rows, EstimatorSettings, Method};
 use radiosity::raytrace::Tracer;
@@ -34,13 +49,19 @@ fn main() {
         "rows" => rows(arg(1, "20").parse().expect("SEEDS")),
         "b" => radiosity_spread(arg(1, "20").parse().expect("SEEDS")),
         "warnings" => warnings(arg(1, "20").parse().expect("SEEDS")),
+        "table" => table(
+            arg(1, "300").parse().expect("SEEDS"),
+            arg(2, "50").parse().expect("SEEDS_4096"),
+        ),
         "entries" => entries(
             &arg(1, "scene.obj"),
             arg(2, "32").parse().expect("SAMPLES"),
             arg(3, "60").parse().expect("ROWS"),
             arg(4, "200000").parse().expect("RAYS"),
         ),
-        _ => eprintln!("usage: calibration rows [SEEDS] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"),
+        _ => eprintln!(
+            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] | table [SEEDS] [SEEDS_4096] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
+        ),
     }
 }
 
@@ -273,4 +294,47 @@ fn radiosity_spread(seeds: u64) {
         (new2 / spread2).sqrt(),
         (old2 / spread2).sqrt()
     );
+}
+
+fn table(seeds: u64, seeds_4096: u64) {
+    use coverage::{Tally, Under};
+    use radiosity::formfactor::Method;
+    let scenes = exact::all();
+    let cell = |t: &Tally| {
+        format!(
+            "{:.2} % | {:.2} | {}",
+            100.0 * t.coverage(),
+            t.sigma_ratio(),
+            t.trials
+        )
+    };
+    println!("| estimator | samples | seeds | entries: coverage | σ-ratio | trials | rows: coverage | σ-ratio | trials | B: coverage | σ-ratio | trials | seconds |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let under = [
+        Under::Method(Method::Area),
+        Under::Method(Method::SolidAngle),
+        Under::Method(Method::Projected),
+        Under::Method(Method::Auto),
+        Under::Hemicube(32),
+    ];
+    for u in under {
+        for samples in [32u32, 256, 4096] {
+            let mut k = if samples == 4096 { seeds_4096 } else { seeds };
+            if matches!(u, Under::Hemicube(_)) {
+                k = (k / 5).max(2);
+            }
+            let start = std::time::Instant::now();
+            let t = coverage::run(u, &scenes, samples, 0..k);
+            let secs = start.elapsed().as_secs_f64();
+            println!(
+                "| {u} | {samples} | {k} | {} | {} | {} | {secs:.1} |",
+                cell(&t.entries),
+                cell(&t.rows),
+                cell(&t.b)
+            );
+            for w in t.exact_off.iter().chain(&t.dropped) {
+                eprintln!("  {u} at {samples}: {w}");
+            }
+        }
+    }
 }
