@@ -11,6 +11,7 @@ mod formfactors;
 mod fuzz_input;
 mod generate;
 mod gltf;
+mod golden;
 mod hemicube;
 mod hierarchical;
 mod hostile;
