@@ -6,9 +6,9 @@
 //! with smooth-shading vertex sharing, atomically; the file size is printed once.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use radiosity::generate::{generate, SceneKind};
 use radiosity::output::{write_gltf, GltfInput};
 use radiosity::scene::{self, LoadOptions};
+use radiosity::tools::generate::{generate, SceneKind};
 
 fn bench(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("tempdir");

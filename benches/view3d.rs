@@ -10,10 +10,10 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use radiosity::formfactor::surfaces::{SurfaceEntry, SurfaceGroups, SurfaceMatrix};
-use radiosity::generate::{generate, SceneKind};
+use radiosity::matrix::surfaces::{SurfaceEntry, SurfaceGroups, SurfaceMatrix};
 use radiosity::output::view3d::{write_sparse, write_view3d, Header, Selection};
 use radiosity::scene::{self, vs3, LoadOptions};
+use radiosity::tools::generate::{generate, SceneKind};
 
 const NONZEROS_PER_ROW: usize = 500;
 

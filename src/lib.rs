@@ -7,15 +7,16 @@
 
 #![deny(unsafe_code)]
 
-pub mod compare;
 pub mod formfactor;
-pub mod generate;
+pub mod geometry;
 pub mod hierarchical;
+pub mod matrix;
 pub mod output;
 pub mod raytrace;
 pub mod render;
-pub mod report;
 pub mod sampling;
 pub mod scene;
 pub mod solve;
-pub mod stress;
+pub mod tools;
+// The tools by their short names: `radiosity::tools::report` is `radiosity::tools::report`.
+pub use tools::{compare, generate, report, stress};

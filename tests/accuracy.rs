@@ -3,12 +3,13 @@
 
 use glam::Vec3;
 use radiosity::formfactor::{
-    build_estimator, compute, diagnostics, Estimator, EstimatorSettings, Method, Projected,
-    SampleBudget, TargetError,
+    build_estimator, compute, Estimator, EstimatorSettings, Method, Projected, SampleBudget,
+    TargetError,
 };
+use radiosity::matrix::diagnostics;
 use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;
-use radiosity::stress::scenes;
+use radiosity::tools::stress::scenes;
 
 use crate::support::{howell, load, method_form_factors};
 

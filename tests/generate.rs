@@ -3,8 +3,8 @@
 
 use std::fs;
 
-use radiosity::generate::{generate, SceneKind};
 use radiosity::scene::{self, LoadOptions};
+use radiosity::tools::generate::{generate, SceneKind};
 
 use crate::support::run_cli;
 

@@ -7,7 +7,7 @@ use radiosity::formfactor::{
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions};
 use radiosity::solve::{solve_rgb, GaussSeidel, Jacobi, SolveParams, Solver};
-use radiosity::stress::scenes;
+use radiosity::tools::stress::scenes;
 
 use crate::support::{howell, load, scene_path};
 

@@ -8,7 +8,7 @@ use radiosity::formfactor::hemicube::Weighting;
 use radiosity::formfactor::{build_estimator, compute, compute_hemicube, EstimatorSettings};
 use radiosity::formfactor::{FormFactorMatrix, HemicubeOptions, Method};
 use radiosity::raytrace::Tracer;
-use radiosity::report::{self, ReferenceSource, ReportOptions};
+use radiosity::tools::report::{self, ReferenceSource, ReportOptions};
 
 use crate::support::{howell, load, run_cli, scene_path};
 

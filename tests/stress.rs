@@ -1,7 +1,7 @@
 //! The stress suite: extreme scenes against closed forms computed here (Howell, furnace law).
 
 use radiosity::formfactor::{EstimatorSettings, Method};
-use radiosity::stress::{form_factor_row, furnace, scenes, two_box_range, GEOMETRY_FLOOR};
+use radiosity::tools::stress::{form_factor_row, furnace, scenes, two_box_range, GEOMETRY_FLOOR};
 
 use crate::support::howell::{parallel_rectangles as c11, perpendicular_rectangles as c14};
 
@@ -127,7 +127,7 @@ fn every_row_of_the_table_passes() {
     // big→small row fails: the big patch's points rarely see the small one.)
     let rows: Vec<_> = [0, 1]
         .into_iter()
-        .flat_map(|seed| radiosity::stress::run_suite(4096, seed).expect("suite"))
+        .flat_map(|seed| radiosity::tools::stress::run_suite(4096, seed).expect("suite"))
         .collect();
     assert!(rows.len() > 30);
     for r in &rows {

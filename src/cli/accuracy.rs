@@ -4,13 +4,13 @@
 use anyhow::{bail, Result};
 use clap::Args;
 
-use radiosity::formfactor::diagnostics::{
-    average_reciprocal, closure, reciprocity_violation, Reciprocity,
-};
 use radiosity::formfactor::{
     build_estimator, build_estimator_without_tracer, compute_rows_keeping, samples_per_pair,
     EstimatorSettings, FormFactorMatrix, FormFactorStats, Method, QuadratureOptions, SampleBudget,
     TargetError,
+};
+use radiosity::matrix::diagnostics::{
+    average_reciprocal, closure, reciprocity_violation, Reciprocity,
 };
 use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;

@@ -62,7 +62,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let (matrix, ff_stats) = match method {
         Method::Hemicube => hemicube::matrix(
             &scene,
-            &hemicube_options.clone().unwrap_or_default(),
+            &hemicube_options.unwrap_or_default(),
             args.quiet,
         )?,
         _ => {
@@ -217,7 +217,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if stderr.is_some() {
         say!(
             "error bars   B from the form factors' {} replicates{}: {:.3} s",
-            radiosity::formfactor::matrix::REPLICATES,
+            radiosity::matrix::REPLICATES,
             if matrix.has_deviations() {
                 ""
             } else {

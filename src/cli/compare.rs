@@ -2,12 +2,12 @@
 //! picture.
 //!
 //! Both matrices are computed on the same patches, compared entry by entry and row by row
-//! ([`radiosity::compare`]), both are solved with Gauss–Seidel and the per-patch radiosity
+//! ([`radiosity::tools::compare`]), both are solved with Gauss–Seidel and the per-patch radiosity
 //! error is rendered from the scene's camera. Files in `--out DIR`: `entries.csv`,
 //! `summary.json`, `radiosity-error.exr` (main layer `|B_h − B_mc|/π` per channel, layers
 //! `relative`, `monte_carlo`, `hemicube`, the per-patch scalars `relative_b`, `absolute_b`,
 //! `row_error` and `front`, and the `patch` id of every pixel), and two heat maps with a
-//! colour bar ([`radiosity::compare::heatmap`]): `radiosity-error.png` (per-patch relative
+//! colour bar ([`radiosity::tools::compare::heatmap`]): `radiosity-error.png` (per-patch relative
 //! error of B, or with `--absolute-error` the absolute one) and `formfactor-error.png` (the
 //! row error `Σ_j |ΔF_ij|`).
 
@@ -18,14 +18,6 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
-use radiosity::compare::causes::{
-    cause_totals, classify, dominant, set_shares, with_cause, write_causes_csv, CauseTotal, Rule,
-};
-use radiosity::compare::heatmap::{write_heatmap_png, ColourScale, HeatMap, ScaleKind};
-use radiosity::compare::{
-    entry_errors, entry_pairs, patch_absolute_errors, patch_relative_errors, radiosity_errors,
-    row_errors, row_sum_errors, write_entries_csv, EntryErrors, RadiosityErrors, RowSumErrors,
-};
 use radiosity::formfactor::hemicube::HemicubePass;
 use radiosity::formfactor::{
     build_estimator, compute, samples_per_pair, EstimatorSettings, FormFactorMatrix, Method,
@@ -37,6 +29,14 @@ use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions, Shading};
 use radiosity::scene::Scene;
 use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams, Start};
+use radiosity::tools::compare::causes::{
+    cause_totals, classify, dominant, set_shares, with_cause, write_causes_csv, CauseTotal, Rule,
+};
+use radiosity::tools::compare::heatmap::{write_heatmap_png, ColourScale, HeatMap, ScaleKind};
+use radiosity::tools::compare::{
+    entry_errors, entry_pairs, patch_absolute_errors, patch_relative_errors, radiosity_errors,
+    row_errors, row_sum_errors, write_entries_csv, EntryErrors, RadiosityErrors, RowSumErrors,
+};
 
 use super::args::{CompareArgs, ErrorScaleArg, HemicubeArgs, RangeArg};
 use super::bake::choose_camera;
@@ -64,7 +64,7 @@ struct Summary {
     entries: EntryErrors,
     row_sums: RowSumErrors,
     radiosity: RadiosityErrors,
-    /// Per cause (see `radiosity::compare::causes`): count, area-weighted |dF|, radiosity.
+    /// Per cause (see `radiosity::tools::compare::causes`): count, area-weighted |dF|, radiosity.
     causes: Vec<CauseTotal>,
     /// The cause with the largest share of the radiosity error.
     dominant_cause: Option<String>,
@@ -262,7 +262,7 @@ const OUT_FILES: [&str; 6] = [
 pub(super) fn causes(
     scene: &Scene,
     options: &radiosity::formfactor::HemicubeOptions,
-    pairs: &[radiosity::compare::EntryPair],
+    pairs: &[radiosity::tools::compare::EntryPair],
     b_mc: &[[f64; 3]],
 ) -> Result<Vec<CauseTotal>> {
     let pass = HemicubePass::new(scene, options).context("invalid hemicube settings")?;

@@ -3,7 +3,7 @@
 //!
 //! The Monte Carlo reference is computed once; for every hemicube count `S` (always 1, the
 //! centroid, then each `S > 1` asked for) and every resolution `R`, the hemicube pass runs,
-//! its entries are sorted by cause ([`radiosity::compare::causes`]) and each cause's
+//! its entries are sorted by cause ([`radiosity::tools::compare::causes`]) and each cause's
 //! area-weighted `|ΔF|` and radiosity error are recorded. Files in `--out DIR`, written
 //! together: `causes-vs-resolution.csv` (one row per S, R and cause) and
 //! `causes-vs-resolution.png` / `.svg` (area-weighted `|ΔF|` per cause against R, log–log,
@@ -13,12 +13,12 @@ use std::io::{self, Write};
 
 use anyhow::{bail, Context, Result};
 
-use radiosity::compare::causes::{Cause, CauseTotal};
-use radiosity::compare::entry_pairs;
 use radiosity::formfactor::{build_estimator, compute, EstimatorSettings, Method};
 use radiosity::output::{check_outputs, scene_files, together, write_atomically};
 use radiosity::raytrace::Tracer;
-use radiosity::report::plot::{write_chart, Chart, Series};
+use radiosity::tools::compare::causes::{Cause, CauseTotal};
+use radiosity::tools::compare::entry_pairs;
+use radiosity::tools::report::plot::{write_chart, Chart, Series};
 
 use super::args::CompareArgs;
 use super::compare::{causes, hemicube_args, prepare_out_dir, solve};

@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 
-use radiosity::generate::{generate, SceneKind};
+use radiosity::tools::generate::{generate, SceneKind};
 
 use super::args::{GenerateArgs, GenerateKind};
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::{bail, Result};
 
 use radiosity::output::{check_outputs, create_out_dir, scene_files, OutDir};
-use radiosity::report::{self, ReportOptions};
+use radiosity::tools::report::{self, ReportOptions};
 
 use super::args::ReportArgs;
 

@@ -5,7 +5,7 @@ use std::io::Write;
 use anyhow::{bail, Context, Result};
 
 use radiosity::output::write_atomically;
-use radiosity::stress::{csv, markdown, run_suite};
+use radiosity::tools::stress::{csv, markdown, run_suite};
 
 use super::args::StressArgs;
 

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 
-use radiosity::formfactor::enclosure;
-use radiosity::formfactor::surfaces::{SurfaceGroups, SurfaceMatrix};
 use radiosity::formfactor::FormFactorMatrix;
+use radiosity::matrix::enclosure;
+use radiosity::matrix::surfaces::{SurfaceGroups, SurfaceMatrix};
 use radiosity::output::view3d::{write_sparse, write_view3d, Header, Selection};
 use radiosity::scene::vs3::{self, Vs3Case};
 use radiosity::scene::Scene;

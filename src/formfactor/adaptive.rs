@@ -14,7 +14,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use super::counters::CounterCells;
-use super::montecarlo::mean_and_stderr;
+use super::estimators::area::mean_and_stderr;
 use super::Estimate;
 use crate::sampling::MAX_STREAM_SAMPLES;
 
@@ -26,7 +26,7 @@ pub const REPLICATES: u32 = 16;
 pub const MOST_SAMPLES: u32 = REPLICATES * MAX_STREAM_SAMPLES;
 
 /// `t₁₅(1 − 0.00135) / 3`: scales `sd/√16` to a Student-t calibrated error bar.
-pub use super::matrix::T_FACTOR;
+pub use crate::matrix::T_FACTOR;
 
 /// `--target-error`: absolute on `F`, or relative to the estimate (`E%`).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,12 +1,9 @@
 //! Choosing an estimator: one function from `--method` and its settings to an [`Estimator`].
 
 use super::adaptive::SampleBudget;
-use super::analytic::Analytic;
-use super::auto::{all_shafts_empty, Auto};
-use super::projected::Projected;
-use super::quadrature::QuadratureOptions;
-use super::solid_angle::SolidAngle;
-use super::{AreaSampling, Estimator, Method};
+use super::estimators::hemicube::{HemicubeError, HemicubeEstimator, HemicubeOptions};
+use super::estimators::{all_shafts_empty, Analytic, AreaSampling, Auto, Projected, SolidAngle};
+use super::{Estimator, Method, QuadratureOptions};
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
@@ -17,6 +14,9 @@ pub struct EstimatorSettings {
     pub seed: u64,
     /// Accuracy of the analytic values (empty shafts and `--method analytic`).
     pub quadrature: QuadratureOptions,
+    /// `--method hemicube`: resolution, points per patch, weights, orientation (its `seed`
+    /// is the seed above).
+    pub hemicube: HemicubeOptions,
 }
 
 impl EstimatorSettings {
@@ -26,6 +26,10 @@ impl EstimatorSettings {
             budget: SampleBudget::fixed(samples),
             seed,
             quadrature: QuadratureOptions::default(),
+            hemicube: HemicubeOptions {
+                seed,
+                ..HemicubeOptions::default()
+            },
         }
     }
 }
@@ -41,8 +45,8 @@ pub enum EstimatorError {
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
     NeedsTracer(Method),
-    #[error("method {0} is not built by build_estimator")]
-    Unsupported(Method),
+    #[error(transparent)]
+    Hemicube(#[from] HemicubeError),
 }
 
 /// Builds the estimator for `method`, checking the settings first.
@@ -65,6 +69,7 @@ pub fn build_estimator<'a>(
             Box::new(Projected::new(scene, tracer, b, s.seed).with_control_variate(s.quadrature))
         }
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
+        Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
         Method::Auto => Box::new(Auto::new(
             scene,
             s.quadrature,
@@ -76,9 +81,19 @@ pub fn build_estimator<'a>(
                 .is_none()
                 .then(|| AreaSampling::new(scene, tracer, b.samples, s.seed)),
         )),
-        #[allow(unreachable_patterns)]
-        other => return Err(EstimatorError::Unsupported(other)),
     })
+}
+
+/// The hemicube with the settings' seed.
+fn hemicube_estimator<'a>(
+    scene: &'a Scene,
+    s: &EstimatorSettings,
+) -> Result<HemicubeEstimator<'a>, EstimatorError> {
+    let options = HemicubeOptions {
+        seed: s.seed,
+        ..s.hemicube
+    };
+    Ok(HemicubeEstimator::new(scene, &options)?)
 }
 
 /// The settings checks every estimator shares.
@@ -94,7 +109,7 @@ fn check(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
         if b.max_samples > super::adaptive::MOST_SAMPLES {
             return Err(EstimatorError::MaxTooLarge(b.max_samples));
         }
-        if matches!(method, Method::Area | Method::Analytic) {
+        if matches!(method, Method::Area | Method::Analytic | Method::Hemicube) {
             return Err(EstimatorError::NoTarget(method));
         }
     }
@@ -125,6 +140,7 @@ pub fn build_estimator_without_tracer<'a>(
     Ok(match method {
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Auto => Box::new(Auto::without_rays(scene, s.quadrature)),
+        Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
         other => return Err(EstimatorError::NeedsTracer(other)),
     })
 }
@@ -136,7 +152,7 @@ pub fn samples_per_pair(method: Method, samples: u32) -> u32 {
         Method::Analytic => 0,
         Method::Area => {
             let samples = samples.max(1);
-            let r = super::montecarlo::REPLICATES.min(samples);
+            let r = super::estimators::area::REPLICATES.min(samples);
             r * samples.div_ceil(r).min(crate::sampling::MAX_STREAM_SAMPLES)
         }
         _ => SampleBudget::fixed(samples).samples_per_pair(),

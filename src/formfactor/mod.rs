@@ -1,48 +1,35 @@
-//! Form factors: the estimators, the pass over all patch pairs, and the sparse matrix.
+//! Form factors: the [`Estimator`] interface, the estimators ([`estimators`]), and the pass
+//! that runs one over every pair of patches ([`compute`]) into a [`FormFactorMatrix`].
 //!
 //! `F_ij` is the fraction of the power leaving patch `i` (diffusely) that arrives at patch
-//! `j` (ARCHITECTURE.md §2). Every estimator implements [`Estimator`] for one pair; [`compute`] runs
-//! one over all pairs that can exchange light (rayon over rows), and [`FormFactorMatrix`]
-//! stores the result with an error bar on every entry.
+//! `j` (ARCHITECTURE.md §2). Every estimator implements [`Estimator`] for one pair (the
+//! hemicube, which sees a whole row at once, for a row); [`compute`] runs one over all pairs
+//! that can exchange light (rayon over rows) and stores an error bar with every entry.
+//!
+//! May use: `scene`, `sampling`, `geometry`, `raytrace`, `matrix`.
 
-pub mod adaptive;
-pub mod analytic;
-mod auto;
+pub(crate) mod adaptive;
 mod build;
-mod bvh;
-mod compute;
-pub mod contour;
 mod counters;
-pub mod diagnostics;
-pub mod enclosure;
-pub mod hemicube;
-pub mod matrix;
-mod montecarlo;
+pub mod estimators;
+mod pass;
 pub mod point_sets;
-pub mod projected;
-pub mod quadrature;
-pub mod shaft;
-pub mod solid_angle;
-pub mod surfaces;
 
 pub use adaptive::{SampleBudget, TargetError};
-pub use analytic::Analytic;
-pub use auto::{all_shafts_empty, Auto};
 pub use build::{
     build_estimator, build_estimator_without_tracer, needs_tracer, samples_per_pair,
     EstimatorError, EstimatorSettings,
 };
-pub use compute::{
+pub use counters::Counters;
+pub use estimators::hemicube::{self, compute_hemicube, HemicubeOptions};
+pub use estimators::{all_shafts_empty, Analytic, AreaSampling, Auto, Projected, SolidAngle};
+pub use pass::{
     compute, compute_rows, compute_rows_keeping, cull, unresolved_bound, FormFactorStats, PairCull,
     DEFAULT_SAMPLES,
 };
-pub use counters::Counters;
-pub use hemicube::{compute_hemicube, HemicubeOptions};
-pub use matrix::{Entry, FormFactorMatrix};
-pub use montecarlo::AreaSampling;
-pub use projected::Projected;
-pub use quadrature::QuadratureOptions;
-pub use solid_angle::SolidAngle;
+// The pass's output and its settings live with the matrix and the geometry; named here too.
+pub use crate::geometry::QuadratureOptions;
+pub use crate::matrix::{Entry, FormFactorMatrix};
 
 use std::fmt;
 use std::str::FromStr;
@@ -55,17 +42,17 @@ pub struct Estimate {
     pub stderr: f64,
     pub rays: u64,
     /// The replicates' means minus `value`, for an estimate that is the mean of
-    /// [`matrix::REPLICATES`] independent replicates (`None` otherwise, or when the error is
+    /// [`crate::matrix::REPLICATES`] independent replicates (`None` otherwise, or when the error is
     /// not shown by the replicates at all, as for a pair with every ray blocked).
-    pub replicates: Option<matrix::Deviations>,
+    pub replicates: Option<crate::matrix::Deviations>,
 }
 
 impl Estimate {
     /// The deviations of `means` (one per replicate) from their mean `value`, when there are
-    /// [`matrix::REPLICATES`] of them.
-    pub fn deviations(means: &[f64], value: f64) -> Option<matrix::Deviations> {
-        (means.len() == matrix::REPLICATES).then(|| {
-            let mut d = [0.0f32; matrix::REPLICATES];
+    /// [`crate::matrix::REPLICATES`] of them.
+    pub fn deviations(means: &[f64], value: f64) -> Option<crate::matrix::Deviations> {
+        (means.len() == crate::matrix::REPLICATES).then(|| {
+            let mut d = [0.0f32; crate::matrix::REPLICATES];
             for (d, m) in d.iter_mut().zip(means) {
                 *d = (m - value) as f32;
             }
@@ -80,6 +67,13 @@ pub trait Estimator: Sync {
     fn name(&self) -> &'static str;
     /// Estimates `F_ij` (`i ≠ j`).
     fn estimate(&self, i: usize, j: usize) -> Estimate;
+    /// The whole of row `i` at once, for an estimator that sees a row together (the hemicube:
+    /// one z-buffer gives every `j`): entries sorted by column, each with its error bar, no
+    /// replicates, no rays. `None` (the default): the pass asks [`Estimator::estimate`] pair
+    /// by pair.
+    fn estimate_row(&self, _i: usize) -> Option<Vec<Entry>> {
+        None
+    }
     /// What the estimator counted over all pairs it estimated so far (none by default).
     fn counters(&self) -> Counters {
         Counters::default()

@@ -21,14 +21,14 @@
 //! receiver may be off by more than `ε · max π L_e` (one bounce, one link). The solver's
 //! tolerance `tol` is in the same units.
 
-pub mod clusters;
-pub mod driver;
-pub mod elements;
-pub mod leaves;
-pub mod links;
-pub mod node;
-pub mod oracle;
-pub mod solve;
+pub(crate) mod clusters;
+pub(crate) mod driver;
+pub(crate) mod elements;
+pub(crate) mod leaves;
+pub(crate) mod links;
+pub(crate) mod node;
+pub(crate) mod oracle;
+pub(crate) mod solve;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;

@@ -7,7 +7,7 @@
 //!
 //! **Element to element.** Faces are one-sided: a pair with either wholly behind the other's
 //! plane is culled (`F = 0` exactly). The unoccluded value `F⁰_pq` is the double contour
-//! integral ([`crate::formfactor::contour`]). The error has three parts, added:
+//! integral ([`crate::geometry::contour`]). The error has three parts, added:
 //! - receiver: the spread of the exact point value `F_dx→q` over `x` at `p`'s corners and
 //!   centroid (`p` gets one value where the true light varies that much);
 //! - source: `A_q/A_p` times the spread of `F_dy→p` over `q`'s corners and centroid (light
@@ -39,9 +39,9 @@ use glam::{DVec3, Vec3};
 
 use super::clusters::Cluster;
 use super::elements::Element;
-use crate::formfactor::analytic::point_to_patch;
-use crate::formfactor::contour::area_times_form_factor;
-use crate::formfactor::shaft::Shafts;
+use crate::geometry::contour::area_times_form_factor;
+use crate::geometry::point_to_patch;
+use crate::raytrace::shaft::Shafts;
 use crate::raytrace::Tracer;
 use crate::sampling::{sobol4, stream_seed, PolygonSampler};
 use crate::scene::Scene;

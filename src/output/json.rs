@@ -1,4 +1,4 @@
-//! The form factor JSON file (`radiosity formfactors --json`), schema in the README.
+//! The form factor JSON file (`radiosity formfactors --json`), schema in docs/outputs.md.
 
 use std::io::{self, Write};
 use std::path::Path;

@@ -13,15 +13,15 @@
 //! - [`create_out_dir`] ([`dirs`]) makes an output directory that is removed again if the
 //!   command fails before writing into it.
 
-pub mod dirs;
+pub(crate) mod dirs;
 pub mod exr;
-pub mod gltf;
-pub mod guard;
+pub(crate) mod gltf;
+pub(crate) mod guard;
 pub mod json;
 pub mod patches;
-pub mod png;
-pub mod set;
-pub mod temp;
+pub(crate) mod png;
+pub(crate) mod set;
+pub(crate) mod temp;
 pub mod view3d;
 
 use std::fs::{self, File};

@@ -19,7 +19,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::formfactor::surfaces::{SurfaceGroups, SurfaceMatrix};
+use crate::matrix::surfaces::{SurfaceGroups, SurfaceMatrix};
 
 use super::{write_atomically, OutputError};
 

@@ -4,7 +4,7 @@
 //! packet and adds the weights of the unoccluded rays into `sums[slot]`. Rays are written
 //! straight into the packet's structure of arrays, so a cast copies nothing. Rays of one
 //! patch pair are coherent, and `bench` measures packets about twice as fast as single rays
-//! on the form factor pass's own rays (README, Performance).
+//! on the form factor pass's own rays (docs/performance.md).
 
 use glam::Vec3;
 

@@ -4,12 +4,17 @@
 //! still block light from behind) and answers the two questions the rest of the engine asks:
 //! "do these two surface points see each other?" ([`Tracer::occluded`], an any-hit occlusion
 //! ray) and "which patch does this camera ray hit first?" ([`Tracer::first_hit`]). No other
-//! module builds raw Embree rays.
+//! module builds raw Embree rays. Before any ray, [`shaft::Shafts`] answers "can anything lie
+//! between these two patches?" from a bounding-volume hierarchy ([`bvh`]) over the patches.
+//!
+//! May use: `scene`.
 
 mod batch;
+pub(crate) mod bvh;
+pub(crate) mod shaft;
 // The one module allowed `unsafe`: the Embree bindings and their safe wrapper.
 #[allow(unsafe_code)]
-pub mod embree;
+pub(crate) mod embree;
 
 use glam::Vec3;
 

@@ -9,7 +9,7 @@
 //! (seed, pixel, sample index), so the image is bit-identical for any thread count.
 
 pub mod camera;
-pub mod shading;
+pub(crate) mod shading;
 
 use rayon::prelude::*;
 

@@ -168,7 +168,7 @@ mod tests {
             sum += w.dot(n);
         }
         let est = sum / m as f64 * omega;
-        let exact = crate::formfactor::analytic::point_to_polygon(p, n, &v) * PI;
+        let exact = crate::geometry::point_to_polygon(p, n, &v) * PI;
         assert!((est - exact).abs() < 2e-3 * exact, "{est} vs {exact}");
     }
 }

@@ -145,7 +145,7 @@ pub fn truncated(sys: &System, bounces: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formfactor::{Entry, FormFactorMatrix};
+    use crate::matrix::{Entry, FormFactorMatrix};
 
     #[test]
     fn an_unbounded_bounce_count_stops_at_the_closed_form() {

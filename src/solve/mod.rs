@@ -10,17 +10,17 @@
 //! out of iterations. Patches with `ρ = 0` are never updated: their `b` is exactly their `e`.
 
 mod blockmax;
-pub mod cg;
+pub(crate) mod cg;
 mod csr;
-pub mod dense;
+pub(crate) mod dense;
 pub mod exchange;
-pub mod gauss_seidel;
-pub mod jacobi;
+pub(crate) mod gauss_seidel;
+pub(crate) mod jacobi;
 mod kind;
 mod monitor;
 mod rgb;
 mod rowsum;
-pub mod southwell;
+pub(crate) mod southwell;
 mod uncertainty;
 
 pub use cg::Cg;
@@ -33,7 +33,7 @@ pub use rowsum::{row_sum_violations, RowSumViolation};
 pub use southwell::Southwell;
 pub use uncertainty::uncertainty;
 
-use crate::formfactor::FormFactorMatrix;
+use crate::matrix::FormFactorMatrix;
 use serde::{Deserialize, Serialize};
 
 /// One colour channel of a radiosity system: form factors, areas, reflectances, emission.

@@ -5,7 +5,7 @@
 //! therefore needs one solve, not three.
 
 use super::{IterationRecord, SolveError, SolveInfo, SolveParams, Solver, System};
-use crate::formfactor::FormFactorMatrix;
+use crate::matrix::FormFactorMatrix;
 use serde::Serialize;
 
 /// How one channel's radiosity was obtained.

@@ -1,6 +1,6 @@
 //! Detecting form factor rows that sum to more than 1 beyond their error bars.
 
-use crate::formfactor::FormFactorMatrix;
+use crate::matrix::FormFactorMatrix;
 use serde::Serialize;
 
 /// A row of F whose sum exceeds 1 by more than its error bar allows.
@@ -32,8 +32,8 @@ pub fn row_sum_violations(f: &FormFactorMatrix, sigmas: f64) -> Vec<RowSumViolat
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formfactor::matrix::{replicate_stderr, Deviations, REPLICATES};
-    use crate::formfactor::Entry;
+    use crate::matrix::Entry;
+    use crate::matrix::{replicate_stderr, Deviations, REPLICATES};
 
     /// A row of ten entries of 0.1 whose replicates all move together by ±d (the shared
     /// points' correlation), times `bias` on the first entry.

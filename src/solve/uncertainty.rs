@@ -13,10 +13,10 @@
 //! entry's bar is treated that way, as independent. Entries without an error bar (NaN) count
 //! as exact.
 //!
-//! [`FormFactorMatrix::deviations`]: crate::formfactor::FormFactorMatrix::deviations
+//! [`FormFactorMatrix::deviations`]: crate::matrix::FormFactorMatrix::deviations
 
 use super::{GaussSeidel, SolveParams, Solver, Start, System};
-use crate::formfactor::matrix::{replicate_stderr, REPLICATES};
+use crate::matrix::{replicate_stderr, REPLICATES};
 
 /// Per-patch standard error of `b` propagated from the errors of `sys.f`.
 pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
@@ -135,7 +135,7 @@ fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formfactor::{Entry, FormFactorMatrix};
+    use crate::matrix::{Entry, FormFactorMatrix};
 
     #[test]
     fn correlated_perturbations_of_both_rows_add_through_the_bounces() {
@@ -158,7 +158,7 @@ mod tests {
         let f = FormFactorMatrix::from_replicated_rows(vec![vec![entry(1)], vec![entry(0)]], true);
         let (area, rho, e) = ([1.0, 1.0], [0.5, 0.5], [1.0, 0.0]);
         let s = uncertainty(&System::new(&f, &area, &rho, &e), &[1.0, 2.0]);
-        let unit = crate::formfactor::matrix::T_FACTOR * d as f64 * (16.0f64 / 240.0).sqrt();
+        let unit = crate::matrix::T_FACTOR * d as f64 * (16.0f64 / 240.0).sqrt();
         assert!((s[0] - 1.2 * unit).abs() < 1e-4 * unit, "{s:?}");
         assert!((s[1] - 0.8 * unit).abs() < 1e-4 * unit, "{s:?}");
     }
@@ -197,8 +197,7 @@ mod tests {
         let sys = System::new(&f, &area, &rho, &e);
         let s = uncertainty(&sys, &[1.0, 2.0]);
         let gain = 0.5 * 2.0 / (1.0 - 0.25 * 0.25);
-        let expect0 =
-            crate::formfactor::matrix::T_FACTOR * gain * d as f64 * (16.0f64 / 240.0).sqrt();
+        let expect0 = crate::matrix::T_FACTOR * gain * d as f64 * (16.0f64 / 240.0).sqrt();
         assert!(
             (s[0] - expect0).abs() < 1e-4 * expect0,
             "{} vs {expect0}",

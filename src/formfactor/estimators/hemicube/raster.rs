@@ -12,6 +12,8 @@
 
 use glam::DVec3;
 
+use crate::geometry::clip::clip_polygon;
+
 /// Item id of a pixel that sees nothing (or a back face).
 pub const NO_ITEM: u32 = u32::MAX;
 
@@ -141,20 +143,10 @@ fn outside_frustum(poly: &[DVec3], side: bool) -> bool {
         }
 }
 
-/// Sutherland–Hodgman: keeps the part of `poly` where `f ≥ 0`, into `out`.
+/// The part of `poly` where `f ≥ 0`, into `out` (the engine's one clipper).
 fn clip(poly: &[DVec3], out: &mut Vec<DVec3>, f: impl Fn(DVec3) -> f64) {
     out.clear();
-    for k in 0..poly.len() {
-        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
-        let (fa, fb) = (f(a), f(b));
-        if fa >= 0.0 {
-            out.push(a);
-        }
-        if (fa >= 0.0) != (fb >= 0.0) {
-            let t = fa / (fa - fb);
-            out.push(a + (b - a) * t);
-        }
-    }
+    clip_polygon(poly, f, &mut |v| out.push(v));
 }
 
 /// `1/depth` at screen point `(x, y)` of the plane through a polygon: for `q = depth (x, y, 1)`

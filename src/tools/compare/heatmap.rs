@@ -18,7 +18,7 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 
-use super::super::output::{write_atomically, OutputError};
+use crate::output::{write_atomically, OutputError};
 use crate::render::Frame;
 
 /// Width of the panel beside the image, and the least height of the PNG.

@@ -25,8 +25,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::EntryPair;
-use crate::formfactor::analytic::{point_to_patch, unoccluded_form_factor, with_clipped};
 use crate::formfactor::{Entry, FormFactorMatrix, QuadratureOptions};
+use crate::geometry::{point_to_patch, unoccluded_form_factor, with_clipped};
 use crate::sampling::spherical::solid_angle;
 use crate::scene::{Patch, Scene};
 

@@ -12,10 +12,10 @@
 
 use glam::{DVec3, Vec3};
 
-use super::adaptive::{replicated, SampleBudget};
-use super::analytic::{corners_f64, with_clipped};
-use super::counters::CounterCells;
-use super::{Counters, Estimate, Estimator};
+use crate::formfactor::adaptive::{replicated, SampleBudget};
+use crate::formfactor::counters::CounterCells;
+use crate::formfactor::{Counters, Estimate, Estimator};
+use crate::geometry::{corners_f64, with_clipped};
 use crate::raytrace::{Segment, Tracer};
 use crate::sampling::spherical::{sample_spherical_triangle, solid_angle};
 use crate::sampling::{sobol4, stream_seed, PolygonSampler};

@@ -3,7 +3,7 @@
 //!
 //! For `x` on `i` (stratified, a 2-D Owen-scrambled Sobol stream), let `Ω_j` be `j` clipped to
 //! the hemisphere above `x` and `Fx = F_dx→j = (1/π) ∫_{Ω_j} cos θ_x dω` its exact unoccluded
-//! value (Lambert's contour formula, [`super::analytic`]). Draw one direction `ω` from
+//! value (Lambert's contour formula, [`crate::geometry::lambert`]). Draw one direction `ω` from
 //! `p(ω) = cos θ_x / (π Fx)` on `Ω_j` and return `Fx · V(ω)`.
 //!
 //! **Unbiasedness.** `E_p[Fx V] = Fx ∫ V cos θ_x / (π Fx) dω = (1/π) ∫_{Ω_j} cos θ_x V dω`, which
@@ -31,13 +31,13 @@
 
 use glam::DVec3;
 
-use super::adaptive::{replicated, SampleBudget, REPLICATES};
-use super::analytic::{contour, corners_f64, unoccluded_form_factor, with_clipped};
-use super::counters::CounterCells;
-use super::quadrature::QuadratureOptions;
-use super::shaft::Shafts;
 use super::solid_angle::{segment_along, SphericalPolygon};
-use super::{Counters, Estimate, Estimator};
+use crate::formfactor::adaptive::{replicated, SampleBudget, REPLICATES};
+use crate::formfactor::counters::CounterCells;
+use crate::formfactor::{Counters, Estimate, Estimator};
+use crate::geometry::QuadratureOptions;
+use crate::geometry::{contour, corners_f64, unoccluded_form_factor, with_clipped};
+use crate::raytrace::shaft::Shafts;
 use crate::raytrace::{Segment, Tracer, VisibilityBatch};
 use crate::sampling::{hash64, sobol2, stream_seed, PolygonSampler};
 use crate::scene::Scene;

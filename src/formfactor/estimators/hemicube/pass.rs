@@ -13,22 +13,19 @@
 //! `sd/√S` (NaN for `S = 1`); for the stratified points this is an upper estimate. Each row
 //! is a pure function of (scene, i, options, seed), so the matrix is bit-identical for any
 //! thread count. No rays are cast (`rays = 0`); `pairs` and `culled` count exactly as the
-//! Monte Carlo pass does ([`super::super::cull`]), although the hemicube needs no culling.
+//! Monte Carlo pass does ([`crate::formfactor::cull`]), although the hemicube needs no culling.
 
 use std::f64::consts::PI;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Instant;
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 use super::{Buffers, Frame, Hemicube, HemicubeError, Weighting};
-use crate::formfactor::{cull, Entry, FormFactorMatrix, FormFactorStats, PairCull};
+use crate::formfactor::{Entry, FormFactorMatrix, FormFactorStats};
 use crate::sampling::{sobol2, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
 use crate::scene::{Patch, Scene};
 
 /// Settings of a hemicube pass.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HemicubeOptions {
     /// `R`: the top face is `R × R` pixels, each side `R × R/2` (even).
     pub resolution: u32,
@@ -91,7 +88,7 @@ impl<'a> HemicubePass<'a> {
         options.validate()?;
         Ok(HemicubePass {
             scene,
-            options: options.clone(),
+            options: *options,
             cube: Hemicube::new(options.resolution, options.weighting)?,
             samplers: scene
                 .patches
@@ -186,8 +183,8 @@ fn patch_frame(p: &Patch, origin: DVec3) -> Frame {
         })
 }
 
-/// Hemicube form factors of every row of `scene` (rayon over rows), calling `row_done`
-/// once per finished row.
+/// Hemicube form factors of every row of `scene` (the pass over rows with a
+/// [`super::HemicubeEstimator`]), calling `row_done` once per finished row.
 ///
 /// # Errors
 /// Invalid `options`, before any work.
@@ -196,41 +193,6 @@ pub fn compute_hemicube(
     options: &HemicubeOptions,
     row_done: &(dyn Fn() + Sync),
 ) -> Result<(FormFactorMatrix, FormFactorStats), HemicubeError> {
-    let start = Instant::now();
-    let pass = HemicubePass::new(scene, options)?;
-    let n = scene.patches.len();
-    let culled = AtomicU64::new(0);
-    let rows: Vec<Vec<Entry>> = (0..n)
-        .into_par_iter()
-        .map_init(
-            || pass.buffers(),
-            |buffers, i| {
-                let row = pass.row(i, buffers);
-                culled.fetch_add(culled_in_row(scene, i), Ordering::Relaxed);
-                row_done();
-                row
-            },
-        )
-        .collect();
-    let matrix = FormFactorMatrix::from_rows(rows);
-    let stats = FormFactorStats {
-        pairs: (n as u64) * (n as u64).saturating_sub(1),
-        culled: culled.into_inner(),
-        nonzero: matrix.nnz() as u64,
-        rays: 0,
-        seconds: start.elapsed().as_secs_f64(),
-        ..FormFactorStats::default()
-    };
-    Ok((matrix, stats))
-}
-
-/// Pairs `(i, j)` of row `i` that [`cull`] rejects.
-fn culled_in_row(scene: &Scene, i: usize) -> u64 {
-    let pi = &scene.patches[i];
-    scene
-        .patches
-        .iter()
-        .enumerate()
-        .filter(|&(j, pj)| j != i && cull(pi, pj) == PairCull::Behind)
-        .count() as u64
+    let estimator = super::HemicubeEstimator::new(scene, options)?;
+    Ok(crate::formfactor::compute(scene, &estimator, row_done))
 }

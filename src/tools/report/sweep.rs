@@ -13,12 +13,12 @@ use serde::Serialize;
 
 use super::metrics::{RunErrors, Truth};
 use super::{ReportError, ReportOptions};
-use crate::compare::radiosity_errors;
 use crate::formfactor::{build_estimator, compute, compute_hemicube, samples_per_pair};
 use crate::formfactor::{EstimatorSettings, FormFactorMatrix, HemicubeOptions, Method};
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 use crate::solve::{solve_rgb, IterationRecord, SolverKind};
+use crate::tools::compare::radiosity_errors;
 
 /// The Monte Carlo estimators swept.
 pub const MONTE_CARLO: [Method; 3] = [Method::Area, Method::SolidAngle, Method::Projected];

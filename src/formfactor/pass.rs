@@ -9,9 +9,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::analytic::{contour, corners_f64, with_clipped};
-use super::matrix::Deviations;
 use super::{Entry, Estimate, Estimator, FormFactorMatrix};
+use crate::geometry::{contour, corners_f64, with_clipped};
+use crate::matrix::Deviations;
 use crate::scene::{Patch, Scene};
 
 /// Point pairs per patch pair when none is given: the error bar of the opposed unit squares
@@ -242,6 +242,10 @@ fn compute_row(
     i: usize,
 ) -> (Vec<(Entry, Option<Deviations>)>, u64, u64) {
     let pi = &scene.patches[i];
+    if let Some(entries) = estimator.estimate_row(i) {
+        let culled = culled_in_row(scene, i);
+        return (entries.into_iter().map(|e| (e, None)).collect(), culled, 0);
+    }
     let mut row = Vec::new();
     let (mut culled, mut rays) = (0, 0);
     for (j, pj) in scene.patches.iter().enumerate() {
@@ -259,6 +263,17 @@ fn compute_row(
         }
     }
     (row, culled, rays)
+}
+
+/// Pairs `(i, j)` of row `i` that [`cull`] rejects.
+fn culled_in_row(scene: &Scene, i: usize) -> u64 {
+    let pi = &scene.patches[i];
+    scene
+        .patches
+        .iter()
+        .enumerate()
+        .filter(|&(j, pj)| j != i && cull(pi, pj) == PairCull::Behind)
+        .count() as u64
 }
 
 #[cfg(test)]

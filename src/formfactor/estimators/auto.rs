@@ -1,6 +1,6 @@
 //! `--method auto`: the exact value where no occluder can intervene, sampling elsewhere.
 //!
-//! Each pair's shaft ([`super::shaft`]) is tested first. An empty shaft means `V = 1` on the
+//! Each pair's shaft ([`crate::raytrace::shaft`]) is tested first. An empty shaft means `V = 1` on the
 //! whole pair, so the analytic value (Lambert's contour formula integrated over `i`) is the
 //! answer, at no ray; it is counted as "unoccluded pairs solved without rays". A pair with
 //! geometry in its shaft goes to [`Projected`] with its control variate (the exact
@@ -20,13 +20,14 @@
 
 use rayon::prelude::*;
 
-use super::adaptive::T_FACTOR;
 use super::analytic::exact_estimate;
-use super::counters::CounterCells;
 use super::projected::Projected;
-use super::quadrature::QuadratureOptions;
-use super::shaft::Shafts;
-use super::{cull, AreaSampling, Counters, Estimate, Estimator, PairCull};
+use super::AreaSampling;
+use crate::formfactor::adaptive::T_FACTOR;
+use crate::formfactor::counters::CounterCells;
+use crate::formfactor::{cull, Counters, Estimate, Estimator, PairCull};
+use crate::geometry::QuadratureOptions;
+use crate::raytrace::shaft::Shafts;
 use crate::scene::{Patch, Scene};
 
 /// Analytic for empty shafts, [`Projected`] for the rest.

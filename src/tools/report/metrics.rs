@@ -1,4 +1,4 @@
-//! The error of one run against the reference, built on [`crate::compare`].
+//! The error of one run against the reference, built on [`crate::tools::compare`].
 //!
 //! Errors of F are per entry over the entries nonzero in either matrix: max `|ΔF|`, RMS, and
 //! area-weighted `Σ A_i |ΔF_ij| / Σ A_i`. Errors of B: both matrices are solved with
@@ -9,10 +9,10 @@
 use serde::Serialize;
 
 use super::ReportError;
-use crate::compare::{entry_errors, entry_pairs, radiosity_errors};
 use crate::formfactor::FormFactorMatrix;
 use crate::scene::Scene;
 use crate::solve::{solve_rgb, GaussSeidel, SolveError, SolveParams, Start};
+use crate::tools::compare::{entry_errors, entry_pairs, radiosity_errors};
 
 /// What a run is measured against: the reference matrix's patches and solution.
 pub struct Truth<'a> {

@@ -12,10 +12,12 @@
 //! the pixel grid, visibility decided at a few points only, and (with
 //! [`Weighting::Uniform`]) the radiosity note's unweighted pixel count.
 
+mod estimator;
 mod pass;
-pub mod raster;
+pub(crate) mod raster;
 pub mod weights;
 
+pub use estimator::HemicubeEstimator;
 pub use pass::{compute_hemicube, HemicubeOptions, HemicubePass};
 pub use weights::Weighting;
 

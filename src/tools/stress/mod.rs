@@ -7,7 +7,7 @@
 //! (corners rounded to 2⁻²⁴ relative move F by a few 10⁻⁸, ARCHITECTURE.md §2). A furnace case
 //! passes at 10⁻⁶ relative; see [`furnace`].
 
-pub mod exact;
+pub(crate) mod exact;
 mod furnace;
 pub mod scenes;
 

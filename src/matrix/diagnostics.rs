@@ -7,7 +7,7 @@
 //! [`reciprocity_violation`] measures the largest `|A_i F_ij − A_j F_ji|` in units of its
 //! combined error bar; [`closure`] the row sums (1 in a closed scene).
 
-use super::matrix::Deviations;
+use super::sparse::Deviations;
 use super::{Entry, FormFactorMatrix};
 
 /// `--reciprocity`.

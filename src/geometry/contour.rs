@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 
-use super::analytic::with_clipped;
+use super::clip::with_clipped;
 
 /// 8-point Gauss–Legendre nodes and weights on [−1, 1] (positive half).
 const GL8: [(f64, f64); 4] = [

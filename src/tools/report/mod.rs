@@ -7,12 +7,12 @@
 //! turns the result into `runs.csv`, `solver-history.csv`, `report.md` and the plots (PNG and
 //! SVG), every file written atomically after all the work is done.
 
-pub mod csv;
-pub mod markdown;
-pub mod metrics;
+pub(crate) mod csv;
+pub(crate) mod markdown;
+pub(crate) mod metrics;
 pub mod plot;
-pub mod reference;
-pub mod sweep;
+pub(crate) mod reference;
+pub(crate) mod sweep;
 
 use std::path::{Path, PathBuf};
 

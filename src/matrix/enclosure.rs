@@ -19,9 +19,8 @@
 
 use std::collections::HashMap;
 
-use super::analytic::unoccluded_form_factor;
 use super::surfaces::{SurfaceEntry, SurfaceGroups, SurfaceMatrix};
-use super::QuadratureOptions;
+use crate::geometry::{unoccluded_form_factor, QuadratureOptions};
 use crate::scene::Scene;
 
 /// Error-bar floor on every entry (form factor units): the precision of an exact entry

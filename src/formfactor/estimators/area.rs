@@ -16,8 +16,8 @@
 
 use glam::Vec3;
 
-use super::point_sets::{PointSets, Role, CACHE_BYTES};
-use super::{Estimate, Estimator};
+use crate::formfactor::point_sets::{PointSets, Role, CACHE_BYTES};
+use crate::formfactor::{Estimate, Estimator};
 use crate::raytrace::{Segment, Tracer, VisibilityBatch};
 use crate::sampling::MAX_STREAM_SAMPLES;
 use crate::scene::Scene;

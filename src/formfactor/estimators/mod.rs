@@ -1,0 +1,17 @@
+//! The form factor estimators, one file each, all behind [`super::Estimator`]:
+//! `area` (point pairs), `solid-angle` and `projected` (directions from points of `i`),
+//! `analytic` (Lambert's formula, no rays), `auto` (analytic where the shaft is empty), and
+//! the `hemicube` (a z-buffer per point, a whole row at a time).
+
+pub(crate) mod analytic;
+pub(crate) mod area;
+pub(crate) mod auto;
+pub mod hemicube;
+pub(crate) mod projected;
+pub(crate) mod solid_angle;
+
+pub use analytic::Analytic;
+pub use area::AreaSampling;
+pub use auto::{all_shafts_empty, Auto};
+pub use projected::Projected;
+pub use solid_angle::SolidAngle;
