@@ -7,6 +7,7 @@
 
 #![deny(unsafe_code)]
 
+pub mod bake;
 pub mod formfactor;
 pub mod geometry;
 pub mod hierarchical;

@@ -303,3 +303,91 @@ fn an_iteration_limit_is_an_error_that_says_how_far_it_got() {
     );
     assert!(!dir.path().join("box.exr").exists());
 }
+
+/// The bake through the library's pipeline, with no command line: the closed unit box's total
+/// power obeys the conservation law `Σ A_i B_i = Σ A_i E_i / (1 − ρ)` (every row of `F` sums
+/// to 1 and `A_i F_ij = A_j F_ji` in a closed box with one reflectance), and the files it
+/// writes together are there. `analytic` is exact for a convex box up to its quadrature
+/// tolerance (1e-8 absolute per entry, 80 entries per row), so 1e-6 relative is far above
+/// the method's error and far below any mistake in the pipeline (one bounce missing is 50 %).
+#[test]
+fn a_scene_bakes_through_the_library_without_the_command_line() {
+    use radiosity::bake::{
+        bake, write_outputs, BakeConfig, BakeFiles, CameraChoice, Layers, Observer, OutputPaths,
+        PassLimits, PatchSize, SolveSettings,
+    };
+    use radiosity::formfactor::{EstimatorSettings, Method};
+    use radiosity::render::RenderOptions;
+    use radiosity::solve::{SolverKind, Start};
+
+    struct Quiet;
+    impl Observer for Quiet {}
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = BakeConfig {
+        scene: scene_path("unit-box"),
+        patch_size: PatchSize::Fixed(0.25),
+        limits: PassLimits::default(),
+        method: Method::Analytic,
+        estimator: EstimatorSettings::new(32, 0),
+        reciprocity: Default::default(),
+        solve: SolveSettings {
+            solver: SolverKind::GaussSeidel,
+            tol: 1e-12,
+            max_iters: 10_000,
+            start: Start::Emission,
+            bounces: None,
+        },
+        layers: Layers {
+            stderr: true,
+            ..Layers::default()
+        },
+        camera: CameraChoice {
+            width: Some(16),
+            height: Some(16),
+            ..CameraChoice::default()
+        },
+        render: RenderOptions::default(),
+        outputs: OutputPaths {
+            exr: dir.path().join("box.exr"),
+            patches: Some(dir.path().join("box.json")),
+            ..OutputPaths::default()
+        },
+    };
+    let baked = bake(&config, &Quiet).expect("bake");
+    let area = baked.scene.areas();
+    let total = |v: &[[f64; 3]]| -> f64 { v.iter().zip(&area).map(|(b, a)| a * b[0]).sum() };
+    let (power, emitted) = (total(&baked.b), total(&baked.scene.emitted_radiosity()));
+    let rho = baked.scene.reflectances()[0][0];
+    let expected = emitted / (1.0 - rho);
+    assert!(emitted > 0.0);
+    assert!(
+        ((power - expected) / expected).abs() < 1e-6,
+        "Σ A B = {power}, conservation law {expected}"
+    );
+    assert!(baked.residual() < 1e-10, "residual {}", baked.residual());
+    let files = BakeFiles {
+        frame: &baked.frame,
+        attributes: &baked.attributes,
+        camera: &baked.camera,
+        per_face: (
+            &baked.scene,
+            &baked.b,
+            baked.stderr.as_deref().unwrap_or_default(),
+        ),
+        leaves: None,
+        mesh: (&baked.scene, &baked.b),
+        patch_layer: false,
+        smooth: false,
+    };
+    write_outputs(&config.outputs, &files).expect("write");
+    let summary = read_exr_summary(&config.outputs.exr).expect("EXR");
+    assert_eq!((summary.width, summary.height), (16, 16));
+    assert!(summary.channels.iter().any(|c| c == "stderr.R"));
+    let json: Value =
+        serde_json::from_str(&fs::read_to_string(dir.path().join("box.json")).expect("json"))
+            .expect("parses");
+    assert_eq!(
+        json["patches"].as_array().map(Vec::len),
+        Some(baked.scene.patches.len())
+    );
+}

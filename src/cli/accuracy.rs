@@ -1,17 +1,13 @@
 //! Accuracy options shared by `formfactors` and `bake`: target error, reciprocity, and the
 //! one place that turns `--method` and its settings into a form factor pass.
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 
 use radiosity::formfactor::{
-    build_estimator, build_estimator_without_tracer, compute_rows_keeping, samples_per_pair,
-    EstimatorSettings, FormFactorMatrix, FormFactorStats, Method, QuadratureOptions, SampleBudget,
-    TargetError,
+    EstimatorSettings, Method, Pass, PassOptions, QuadratureOptions, SampleBudget, TargetError,
 };
-use radiosity::matrix::diagnostics::{
-    average_reciprocal, closure, reciprocity_violation, Reciprocity,
-};
+use radiosity::matrix::diagnostics::{closure, Reciprocity};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;
 
@@ -35,15 +31,6 @@ pub struct AccuracyArgs {
     pub reciprocity: Reciprocity,
 }
 
-/// A form factor pass as asked: matrix, statistics, samples per pair used.
-pub struct Pass {
-    pub matrix: FormFactorMatrix,
-    pub stats: FormFactorStats,
-    pub samples: u32,
-    /// Worst reciprocity violation before any averaging, in error bars.
-    pub reciprocity_sigmas: Option<f64>,
-}
-
 /// Checks the settings, then runs `method` over all pairs (with a progress bar); without a
 /// tracer only the methods [`radiosity::formfactor::needs_tracer`] exempts can run. With
 /// `keep_deviations` the matrix keeps every entry's replicates (for the radiosity's error bar).
@@ -58,59 +45,27 @@ pub fn run_pass(
     keep_deviations: bool,
     quiet: bool,
 ) -> Result<Pass> {
-    // Averaging A_i F_ij with A_j F_ji needs every row.
-    let skip = skip.filter(|_| acc.reciprocity == Reciprocity::Keep);
-    let mut settings = settings(method, samples, seed, acc)?;
-    settings.quadrature = quadrature;
-    let estimator = match tracer {
-        Some(t) => build_estimator(method, scene, t, &settings)?,
-        None => build_estimator_without_tracer(method, scene, &settings)?,
+    let settings = EstimatorSettings {
+        quadrature,
+        ..settings(samples, seed, acc)
     };
     let bar = progress::bar("form factors", scene.patches.len() as u64, quiet);
-    // Averaging needs both entries' replicates to keep the row sums' replicates.
-    let keep = keep_deviations || acc.reciprocity == Reciprocity::Average;
-    let (mut matrix, stats) =
-        compute_rows_keeping(scene, estimator.as_ref(), skip, keep, &|| bar.inc(1));
-    bar.finish_and_clear();
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    // A skipped row would read as a violation of every pair in it.
-    let reciprocity_sigmas = match stats.rows_skipped {
-        0 => reciprocity_violation(&matrix, &area).map(|v| v.sigmas),
-        _ => None,
+    let options = PassOptions {
+        reciprocity: acc.reciprocity,
+        skip,
+        keep_deviations,
     };
-    if acc.reciprocity == Reciprocity::Average {
-        matrix = average_reciprocal(&matrix, &area);
-    }
-    Ok(Pass {
-        matrix,
-        stats,
-        samples: samples_per_pair(method, samples),
-        reciprocity_sigmas,
-    })
+    let pass =
+        radiosity::formfactor::run_pass(scene, tracer, method, &settings, options, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    Ok(pass)
 }
 
-/// The estimator settings, with user errors as messages.
-pub fn settings(
-    method: Method,
-    samples: u32,
-    seed: u64,
-    acc: &AccuracyArgs,
-) -> Result<EstimatorSettings> {
+/// The estimator settings of the arguments (the library checks them: see
+/// [`radiosity::formfactor::check_settings`]).
+pub fn settings(samples: u32, seed: u64, acc: &AccuracyArgs) -> EstimatorSettings {
     let mut s = EstimatorSettings::new(samples, seed);
     if let Some(t) = acc.target_error {
-        if acc.min_samples == 0 {
-            bail!("--min-samples must be at least 1");
-        }
-        if acc.min_samples > acc.max_samples {
-            bail!(
-                "--min-samples {} is larger than --max-samples {}",
-                acc.min_samples,
-                acc.max_samples
-            );
-        }
-        if matches!(method, Method::Area | Method::Analytic) {
-            bail!("--target-error needs --method solid-angle, projected or auto (not {method})");
-        }
         s.budget = SampleBudget {
             samples,
             target: Some(t),
@@ -118,7 +73,7 @@ pub fn settings(
             max_samples: acc.max_samples,
         };
     }
-    Ok(s)
+    s
 }
 
 /// Summary lines on shaft culling, target error, reciprocity and closure.

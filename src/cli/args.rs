@@ -53,7 +53,7 @@ pub struct SceneArgs {
     /// Refuse a form factor pass whose matrix may need more memory than this (e.g. 8G;
     /// default: half the physical memory); with `bake --method hierarchical`, stop
     /// refinement with an error before links and elements take more (default: all of it).
-    #[arg(long, value_name = "BYTES", value_parser = super::limits::parse_bytes)]
+    #[arg(long, value_name = "BYTES", value_parser = radiosity::bake::limits::parse_bytes)]
     pub max_memory: Option<u64>,
 }
 
@@ -291,24 +291,7 @@ pub struct BakeEstimatorArgs {
     pub accuracy: super::accuracy::AccuracyArgs,
 }
 
-impl BakeArgs {
-    /// `--patch-size`, or one sixteenth of the longest side of the scene's bounding box
-    /// (about 1,700 patches for the Cornell box), as fine as bake can go within a minute.
-    pub fn auto_patch_size(&self) -> PatchSize {
-        match self.scene.patch_size {
-            Some(l) => PatchSize::Fixed(l),
-            None => PatchSize::FractionOfBounds(16.0),
-        }
-    }
-}
-
-/// How bake chooses the patch size.
-#[derive(Clone, Copy, Debug)]
-pub enum PatchSize {
-    Fixed(f32),
-    /// Longest bounding-box side divided by this.
-    FractionOfBounds(f32),
-}
+pub use radiosity::bake::PatchSize;
 
 /// `generate` scene kinds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -16,18 +16,17 @@ use radiosity::render::{self, RenderOptions};
 use radiosity::scene::Scene;
 
 use super::args::{BakeArgs, Layer, PatchSize};
-use super::bake::{check_outputs, choose_camera, describe_camera, write_outputs, BakeOutputs};
+use radiosity::bake::{choose_camera, describe_camera, write_outputs, BakeFiles};
+
+use super::bake::{camera_choice, output_paths};
 use super::formfactors::load_scene_unchecked;
 use super::progress;
 
 pub fn run(args: &BakeArgs) -> Result<()> {
-    check_outputs(args)?;
-    if let Some(p) = &args.leaves_out {
-        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if ext != "json" && ext != "csv" {
-            bail!("{}: --leaves-out must end in .json or .csv", p.display());
-        }
-    }
+    let outputs = output_paths(args);
+    outputs.check(&args.scene.scene)?;
+    let camera_choice = camera_choice(&args.camera);
+    camera_choice.check()?;
     if let Some(l) = args.layers.iter().find(|l| **l != Layer::Patch) {
         bail!("--layers {l:?} is not available with --method hierarchical (only patch)");
     }
@@ -38,7 +37,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let load_start = Instant::now();
     let scene = load_scene_unchecked(&args.scene, args.scene.patch_size.map(PatchSize::Fixed))?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
-    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
+    let camera = choose_camera(&camera_choice, &args.scene.scene, &scene)?;
     let load_seconds = load_start.elapsed().as_secs_f64();
     let settings = Settings {
         epsilon: est.epsilon,
@@ -98,14 +97,16 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     ];
     // The glTF holds the leaf elements, shaded as the image is.
     write_outputs(
-        args,
-        &BakeOutputs {
+        &outputs,
+        &BakeFiles {
             frame: &frame,
             attributes: &attributes,
             camera: &camera,
             per_face: (&scene, &face_b, &[]),
             leaves: Some((&leaves, &leaf_b)),
             mesh: (&leaves, &leaf_b),
+            patch_layer: args.layers.contains(&Layer::Patch),
+            smooth: args.shading == super::args::ShadingArg::Smooth,
         },
     )?;
     print_summary(&scene, &settings, &sol, load_seconds, render_seconds);

@@ -39,9 +39,10 @@ use radiosity::tools::compare::{
 };
 
 use super::args::{CompareArgs, ErrorScaleArg, HemicubeArgs, RangeArg};
-use super::bake::choose_camera;
+use super::bake::camera_choice;
 use super::formfactors::load_scene;
 use super::{hemicube, progress};
+use radiosity::bake::choose_camera;
 
 /// The error-bar multiple of the "exceeds the Monte Carlo error bar" count.
 pub(super) const K: f64 = 3.0;
@@ -104,7 +105,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let out_dir = prepare_out_dir(&args.out)?;
     let scene = load_scene(&args.scene)?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
-    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
+    let camera = choose_camera(&camera_choice(&args.camera), &args.scene.scene, &scene)?;
 
     if args.method == Method::Hemicube {
         bail!("--method names the reference; the hemicube is the method compared against it");

@@ -7,9 +7,10 @@ use radiosity::output::json::{write_form_factors, RunInfo};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Scene};
 
-use super::accuracy::{print_accuracy, run_pass, Pass};
+use super::accuracy::{print_accuracy, run_pass};
 use super::args::{FormFactorArgs, PatchSize, SceneArgs};
 use super::hemicube;
+use radiosity::formfactor::Pass;
 
 /// Loads the scene named by `args`, printing its warnings to stderr.
 pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -20,7 +21,11 @@ pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
 /// refuses a full-matrix pass too large for `--max-patches` / `--max-memory`.
 pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Scene> {
     let (scene, patch_size) = load_with_size(args, size)?;
-    super::limits::check_pass(args, scene.patches.len(), patch_size)?;
+    let limits = radiosity::bake::PassLimits {
+        max_patches: args.max_patches,
+        max_memory: args.max_memory,
+    };
+    radiosity::bake::limits::check_pass(&limits, &args.scene, scene.patches.len(), patch_size)?;
     Ok(scene)
 }
 

@@ -38,18 +38,7 @@ pub fn matrix(
     Ok(out)
 }
 
-/// One line describing the settings, e.g. `R = 128, 1 hemicube per patch (centroid), delta
-/// weights, fixed orientation`.
+/// One line describing the settings (see [`HemicubeOptions::describe`]).
 pub fn describe(o: &HemicubeOptions) -> String {
-    let points = if o.samples == 1 {
-        "1 hemicube per patch (centroid)".to_string()
-    } else {
-        format!("{} hemicubes per patch (stratified points)", o.samples)
-    };
-    format!(
-        "R = {}, {points}, {} weights, {} orientation",
-        o.resolution,
-        o.weighting.name(),
-        if o.rotate { "random" } else { "fixed" }
-    )
+    o.describe()
 }

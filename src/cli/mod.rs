@@ -19,7 +19,6 @@ mod compare_sweep;
 mod formfactors;
 mod generate;
 mod hemicube;
-mod limits;
 mod out;
 mod progress;
 mod report;

@@ -41,11 +41,13 @@ pub enum EstimatorError {
     MinAboveMax { min: u32, max: u32 },
     #[error("--max-samples {0} is more than the {max} samples per pair the replicates' streams hold", max = super::adaptive::MOST_SAMPLES)]
     MaxTooLarge(u32),
-    #[error("method {0} has no adaptive refinement (--target-error)")]
+    #[error("--min-samples must be at least 1")]
+    NoMinSamples,
+    #[error("--target-error needs --method solid-angle, projected or auto (not {0})")]
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
     NeedsTracer(Method),
-    #[error(transparent)]
+    #[error("invalid hemicube settings: {0}")]
     Hemicube(#[from] HemicubeError),
 }
 
@@ -60,7 +62,7 @@ pub fn build_estimator<'a>(
     tracer: &'a Tracer,
     s: &EstimatorSettings,
 ) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
-    check(method, s)?;
+    check_settings(method, s)?;
     let b = s.budget;
     Ok(match method {
         Method::Area => Box::new(AreaSampling::new(scene, tracer, b.samples, s.seed)),
@@ -96,10 +98,20 @@ fn hemicube_estimator<'a>(
     Ok(HemicubeEstimator::new(scene, &options)?)
 }
 
-/// The settings checks every estimator shares.
-fn check(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
+/// The settings checks every estimator shares, callable before any work.
+///
+/// # Errors
+/// A target error with a bad sample range or for a method that cannot refine; invalid
+/// hemicube settings for the hemicube.
+pub fn check_settings(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
     let b = s.budget;
+    if method == Method::Hemicube {
+        s.hemicube.validate()?;
+    }
     if b.target.is_some() {
+        if b.min_samples == 0 {
+            return Err(EstimatorError::NoMinSamples);
+        }
         if b.min_samples > b.max_samples {
             return Err(EstimatorError::MinAboveMax {
                 min: b.min_samples,
@@ -136,7 +148,7 @@ pub fn build_estimator_without_tracer<'a>(
     scene: &'a Scene,
     s: &EstimatorSettings,
 ) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
-    check(method, s)?;
+    check_settings(method, s)?;
     Ok(match method {
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Auto => Box::new(Auto::without_rays(scene, s.quadrature)),

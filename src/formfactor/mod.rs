@@ -14,11 +14,12 @@ mod counters;
 pub mod estimators;
 mod pass;
 pub mod point_sets;
+mod run;
 
 pub use adaptive::{SampleBudget, TargetError};
 pub use build::{
-    build_estimator, build_estimator_without_tracer, needs_tracer, samples_per_pair,
-    EstimatorError, EstimatorSettings,
+    build_estimator, build_estimator_without_tracer, check_settings, needs_tracer,
+    samples_per_pair, EstimatorError, EstimatorSettings,
 };
 pub use counters::Counters;
 pub use estimators::hemicube::{self, compute_hemicube, HemicubeOptions};
@@ -27,6 +28,7 @@ pub use pass::{
     compute, compute_rows, compute_rows_keeping, cull, unresolved_bound, FormFactorStats, PairCull,
     DEFAULT_SAMPLES,
 };
+pub use run::{run_pass, Pass, PassOptions};
 // The pass's output and its settings live with the matrix and the geometry; named here too.
 pub use crate::geometry::QuadratureOptions;
 pub use crate::matrix::{Entry, FormFactorMatrix};

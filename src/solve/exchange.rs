@@ -9,8 +9,8 @@
 //! emission absorbed by `j`, `𝓕_ij / ε_i`, sums to 1), and `A_i 𝓕_ij = A_j 𝓕_ji` when
 //! `F` is reciprocal. One Gauss–Seidel solve per surface: for up to a few thousand surfaces.
 
-use crate::matrix::{Entry, FormFactorMatrix};
 use crate::matrix::surfaces::{SurfaceEntry, SurfaceMatrix};
+use crate::matrix::{Entry, FormFactorMatrix};
 
 use super::{GaussSeidel, SolveError, SolveParams, Solver, Start, System};
 

@@ -50,6 +50,22 @@ impl Default for HemicubeOptions {
 }
 
 impl HemicubeOptions {
+    /// One line describing the settings, e.g. `R = 128, 1 hemicube per patch (centroid),
+    /// delta weights, fixed orientation`.
+    pub fn describe(&self) -> String {
+        let points = if self.samples == 1 {
+            "1 hemicube per patch (centroid)".to_string()
+        } else {
+            format!("{} hemicubes per patch (stratified points)", self.samples)
+        };
+        format!(
+            "R = {}, {points}, {} weights, {} orientation",
+            self.resolution,
+            self.weighting.name(),
+            if self.rotate { "random" } else { "fixed" }
+        )
+    }
+
     /// Checks the settings without doing any work.
     ///
     /// # Errors

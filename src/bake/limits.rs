@@ -9,9 +9,7 @@
 //!   of `auto` on a 22k-patch scene: 600 s for 4.8·10⁸ pairs on 2 cores), a rough figure
 //!   that only says whether a pass takes seconds or days.
 
-use anyhow::{bail, Result};
-
-use super::args::SceneArgs;
+use std::path::Path;
 
 /// Bytes of matrix per ordered pair at most: 12 for the row's entry, 12 in the CSR arrays.
 const BYTES_PER_PAIR: f64 = 24.0;
@@ -77,22 +75,53 @@ fn human_seconds(s: f64) -> String {
     }
 }
 
-/// Refuses a pass over `patches` patches above `--max-patches` or whose matrix may exceed
-/// `--max-memory`, with the estimate and the way out; `patch_size` (the size used, if any)
-/// lets the message suggest one that fits.
-pub fn check_pass(args: &SceneArgs, patches: usize, patch_size: Option<f32>) -> Result<()> {
+/// The limits a full form factor pass must fit under.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PassLimits {
+    /// `--max-patches`.
+    pub max_patches: u64,
+    /// `--max-memory` (default: [`default_max_memory`]).
+    pub max_memory: Option<u64>,
+}
+
+impl Default for PassLimits {
+    fn default() -> Self {
+        PassLimits {
+            max_patches: 100_000,
+            max_memory: None,
+        }
+    }
+}
+
+/// A pass refused before it ran: the estimate, the limit and the way out.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct PassTooLarge(pub String);
+
+/// Refuses a pass over `patches` patches of `scene` above `--max-patches` or whose matrix may
+/// exceed `--max-memory`, with the estimate and the way out; `patch_size` (the size used, if
+/// any) lets the message suggest one that fits.
+///
+/// # Errors
+/// [`PassTooLarge`] over either limit.
+pub fn check_pass(
+    limits: &PassLimits,
+    scene: &Path,
+    patches: usize,
+    patch_size: Option<f32>,
+) -> Result<(), PassTooLarge> {
     let n = patches as f64;
     let pairs = n * (n - 1.0).max(0.0);
     let bytes = pairs * BYTES_PER_PAIR;
     let seconds = pairs * CPU_SECONDS_PER_PAIR / rayon::current_num_threads() as f64;
-    let max_memory = args.max_memory.unwrap_or_else(default_max_memory);
-    let over_count = patches as u64 > args.max_patches;
+    let max_memory = limits.max_memory.unwrap_or_else(default_max_memory);
+    let over_count = patches as u64 > limits.max_patches;
     let over_memory = bytes > max_memory as f64;
     if !(over_count || over_memory) {
         return Ok(());
     }
     // Patches fitting both limits; the patch count goes as 1/size².
-    let fit = (args.max_patches as f64).min((max_memory as f64 / BYTES_PER_PAIR).sqrt());
+    let fit = (limits.max_patches as f64).min((max_memory as f64 / BYTES_PER_PAIR).sqrt());
     let way_out = match patch_size {
         Some(l) => format!(
             "use a larger --patch-size ({} or more, for at most {fit:.0} patches)",
@@ -101,16 +130,16 @@ pub fn check_pass(args: &SceneArgs, patches: usize, patch_size: Option<f32>) -> 
         None => "use a larger --patch-size (faces split less) or a coarser mesh".to_string(),
     };
     let limit = if over_count {
-        format!("more than --max-patches {}", args.max_patches)
+        format!("more than --max-patches {}", limits.max_patches)
     } else {
         format!("more than --max-memory {}", human_bytes(max_memory as f64))
     };
-    bail!(
+    Err(PassTooLarge(format!(
         "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
-        args.scene.display(),
+        scene.display(),
         human_bytes(bytes),
         human_seconds(seconds)
-    )
+    )))
 }
 
 #[cfg(test)]

@@ -1,0 +1,101 @@
+//! Which camera a bake renders with: the one given, the scene's camera file, or a view
+//! framing the scene.
+
+use std::path::Path;
+
+use glam::Vec3;
+
+use super::config::BakeError;
+use crate::render::camera::MAX_SIZE;
+use crate::render::{camera_file_beside, frame_bounds, load_camera_file, Camera};
+use crate::scene::Scene;
+
+/// The camera settings of a bake; `None` fields fall back to the camera file beside the
+/// scene, else to a view framing the scene's bounds (512 × 512, 40° where nothing says).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CameraChoice {
+    pub eye: Option<Vec3>,
+    pub target: Option<Vec3>,
+    pub up: Option<Vec3>,
+    /// Vertical field of view in degrees.
+    pub fov: Option<f32>,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+}
+
+impl CameraChoice {
+    /// `fov` in (0°, 180°), `up` not zero and the image size within the renderer's, whether
+    /// or not an `eye` is given (the framing view would otherwise clamp a size silently).
+    ///
+    /// # Errors
+    /// The first setting out of range, named by its flag.
+    pub fn check(&self) -> Result<(), BakeError> {
+        let bad = |m: String| Err(BakeError::Setting(m));
+        for (flag, size) in [("--width", self.width), ("--height", self.height)] {
+            if let Some(v) = size.filter(|v| !(1..=MAX_SIZE).contains(v)) {
+                return bad(format!("{flag} must be in 1..={MAX_SIZE}, got {v}"));
+            }
+        }
+        if let Some(fov) = self.fov {
+            if !(fov > 0.0 && fov < 180.0) {
+                return bad(format!("--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}"));
+            }
+        }
+        if self.up.is_some_and(|up| up.length_squared() == 0.0) {
+            return bad("--up must not be the zero vector".into());
+        }
+        if self.eye.is_some() != self.target.is_some() {
+            return bad("--eye and --target go together".into());
+        }
+        Ok(())
+    }
+}
+
+/// The camera of `c.eye`/`c.target`, else the camera file beside `scene_path`, else a view
+/// framing the scene's bounds; `up` and `fov` apply to whichever is used.
+///
+/// # Errors
+/// A setting out of range, or a bad camera file.
+pub fn choose_camera(
+    c: &CameraChoice,
+    scene_path: &Path,
+    scene: &Scene,
+) -> Result<Camera, BakeError> {
+    c.check()?;
+    if let (Some(eye), Some(target)) = (c.eye, c.target) {
+        let up = c.up.unwrap_or(Vec3::Y);
+        let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
+        return Ok(Camera::new(eye, target, up, c.fov.unwrap_or(40.0), w, h)?);
+    }
+    let file = camera_file_beside(scene_path);
+    if file.exists() {
+        let cam = load_camera_file(&file, c.width, c.height)?;
+        return override_camera(cam, c).map_err(|source| match source {
+            BakeError::Camera(source) => BakeError::CameraFile { path: file, source },
+            other => other,
+        });
+    }
+    let (lo, hi) = scene.bounds();
+    let cam = frame_bounds(lo, hi, c.width.unwrap_or(512), c.height.unwrap_or(512));
+    override_camera(cam, c)
+}
+
+/// `cam` with `up` and `fov` applied where given.
+fn override_camera(cam: Camera, c: &CameraChoice) -> Result<Camera, BakeError> {
+    if c.up.is_none() && c.fov.is_none() {
+        return Ok(cam);
+    }
+    let up = c.up.unwrap_or(cam.up);
+    let fov = c.fov.unwrap_or(cam.fov_y_deg);
+    Ok(Camera::new(
+        cam.eye, cam.target, up, fov, cam.width, cam.height,
+    )?)
+}
+
+/// One line for the EXR header and the glTF extras: eye, target, up, fov and size.
+pub fn describe_camera(c: &Camera) -> String {
+    format!(
+        "eye {} target {} up {} fov {} size {}x{}",
+        c.eye, c.target, c.up, c.fov_y_deg, c.width, c.height
+    )
+}

@@ -1,0 +1,24 @@
+//! The bake as a library pipeline: scene → patches → form factors → solve → render → outputs.
+//!
+//! A [`BakeConfig`] says everything a bake needs; [`BakeConfig::validate`] checks it once,
+//! before any work (settings, camera, outputs against inputs and each other). [`bake`] runs
+//! the stages and returns a [`Baked`]: the image, the radiosity per patch with its error bar,
+//! and what every stage did. [`write_outputs`] writes the EXR and every other output asked
+//! for, all together or none. The command line only builds the configuration from its
+//! arguments and prints the summary.
+//!
+//! May use: every pipeline folder (scene, formfactor, matrix, solve, render, output).
+
+mod camera;
+mod config;
+pub mod limits;
+mod outputs;
+mod run;
+
+pub use camera::{choose_camera, describe_camera, CameraChoice};
+pub use config::{
+    BakeConfig, BakeError, Layers, OutputPaths, PatchSize, SolveSettings, MAX_BOUNCE_LAYERS,
+};
+pub use limits::PassLimits;
+pub use outputs::{write_outputs, BakeFiles};
+pub use run::{bake, load_scene, Baked, Observer};

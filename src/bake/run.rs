@@ -1,0 +1,383 @@
+//! The stages of a full-matrix bake, in order: scene → patches → form factors → solve →
+//! render. Each is a function of the configuration and the stage before it.
+
+use std::time::Instant;
+
+use super::camera::{choose_camera, describe_camera};
+use super::config::{BakeConfig, BakeError, PatchSize};
+use super::limits::check_pass;
+use crate::formfactor::{run_pass, FormFactorStats, Method, Pass, PassOptions};
+use crate::matrix::FormFactorMatrix;
+use crate::raytrace::Tracer;
+use crate::render::{self, Camera, Frame};
+use crate::scene::{self, LoadOptions, Scene};
+use crate::solve::{
+    bounce_terms, row_sum_violations, solve_rgb, truncated, uncertainty, ChannelSolve,
+    IterationRecord, RgbSolution, RowSumViolation, SolveParams, System,
+};
+
+/// What a caller hears while a bake runs (all no-ops by default).
+pub trait Observer: Sync {
+    /// The scene is loaded and split (its warnings are worth showing now).
+    fn scene_loaded(&self, _scene: &Scene) {}
+    /// The form factor pass starts over `rows` rows.
+    fn rows_start(&self, _rows: u64) {}
+    /// One more row is done.
+    fn row_done(&self) {}
+    /// The form factor pass is over.
+    fn rows_end(&self) {}
+    /// One solver iteration of channel `channel` (0, 1, 2).
+    fn solve_iteration(&self, _channel: usize, _record: &IterationRecord) {}
+    /// The solve is over.
+    fn solve_end(&self) {}
+}
+
+/// Seconds per stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageSeconds {
+    pub solve: f64,
+    /// The error bar of `B` from the form factors' replicates.
+    pub stderr: f64,
+    pub render: f64,
+}
+
+/// A finished bake: everything the outputs and the summary need.
+pub struct Baked {
+    pub scene: Scene,
+    pub camera: Camera,
+    pub frame: Frame,
+    /// The EXR header's `radiosity/*` attributes (also the glTF's extras).
+    pub attributes: Vec<(String, String)>,
+    pub form_factors: FormFactorStats,
+    /// Rows of `F` summing above 1 by more than 4 error bars.
+    pub row_sum_violations: Vec<RowSumViolation>,
+    pub solution: RgbSolution,
+    /// Radiosity per patch: the solution, or its first `bounces + 1` terms.
+    pub b: Vec<[f64; 3]>,
+    /// The error bar of `b` per patch, when a layer or file needs it.
+    pub stderr: Option<Vec<[f64; 3]>>,
+    /// Whether that error bar comes from the entries' replicates (else from entries taken as
+    /// independent: the hemicube has no replicates).
+    pub stderr_from_replicates: bool,
+    pub seconds: StageSeconds,
+}
+
+impl Baked {
+    /// The largest true residual of the channels solved.
+    pub fn residual(&self) -> f64 {
+        max_residual(&self.solution)
+    }
+}
+
+/// Loads the scene and splits it into patches of the configured size, refusing a pass that
+/// would not fit the limits.
+///
+/// # Errors
+/// A scene that does not load, or a pass over the limits.
+pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
+    let patch_size = match config.patch_size {
+        PatchSize::Fixed(l) => l,
+        PatchSize::FractionOfBounds(k) => {
+            let whole = scene::load(&config.scene, &LoadOptions::default())?;
+            let (lo, hi) = whole.bounds();
+            (hi - lo).max_element() / k
+        }
+    };
+    let loaded = scene::load(
+        &config.scene,
+        &LoadOptions {
+            patch_size: Some(patch_size),
+        },
+    )?;
+    check_pass(
+        &config.limits,
+        &config.scene,
+        loaded.patches.len(),
+        Some(patch_size),
+    )?;
+    Ok(loaded)
+}
+
+/// Runs a validated configuration: form factors, solve and render (no file is written:
+/// see [`super::write_outputs`]).
+///
+/// # Errors
+/// The configuration's own ([`BakeConfig::validate`]), a scene that does not load or is too
+/// large, and a solve that does not converge.
+pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeError> {
+    config.validate()?;
+    let scene = load_scene(config)?;
+    observer.scene_loaded(&scene);
+    let tracer = Tracer::new(&scene)?;
+    let camera = choose_camera(&config.camera, &config.scene, &scene)?;
+    let want_stderr = config.layers.stderr || config.outputs.patches.is_some();
+    let pass = form_factors(config, &scene, &tracer, want_stderr, observer)?;
+    let row_sum_violations = row_sum_violations(&pass.matrix, 4.0);
+    let system = RgbSystem::new(&scene, &pass.matrix);
+    let (solution, solve_seconds) = solve(config, &system, observer)?;
+
+    let b = match config.solve.bounces {
+        Some(k) => system.map_channels(|sys| truncated(sys, k)),
+        None => solution.b.clone(),
+    };
+    let mut layers: Vec<(String, Vec<[f64; 3]>)> = vec![("rgb".into(), b.clone())];
+    if config.layers.bounces {
+        let k = config.solve.bounces.unwrap_or(3);
+        layers.extend(bounce_layers(&system, &solution, k));
+    }
+    // Timed: it is what the correlation-aware bar costs over the solve.
+    let stderr_start = Instant::now();
+    let stderr = want_stderr.then(|| system.map_channels_with(&solution, uncertainty));
+    let stderr_seconds = stderr_start.elapsed().as_secs_f64();
+    if let (true, Some(s)) = (config.layers.stderr, &stderr) {
+        layers.push(("stderr".into(), s.clone()));
+    }
+
+    let render_start = Instant::now();
+    let refs: Vec<(&str, &[[f64; 3]])> = layers
+        .iter()
+        .map(|(n, v)| (n.as_str(), v.as_slice()))
+        .collect();
+    let frame = render::render(&scene, &tracer, &camera, &config.render, &refs);
+    let render_seconds = render_start.elapsed().as_secs_f64();
+
+    let mut baked = Baked {
+        attributes: Vec::new(),
+        stderr_from_replicates: pass.matrix.has_deviations(),
+        scene,
+        camera,
+        frame,
+        form_factors: pass.stats,
+        row_sum_violations,
+        solution,
+        b,
+        stderr,
+        seconds: StageSeconds {
+            solve: solve_seconds,
+            stderr: stderr_seconds,
+            render: render_seconds,
+        },
+    };
+    baked.attributes = attributes(config, &baked);
+    Ok(baked)
+}
+
+/// The form factor pass of `config` over `scene`. Rows of black patches are not needed to
+/// solve for B (`b_i = e_i`): left out. Replicates are kept when `B`'s error bar is wanted
+/// and the method has them (the hemicube has none).
+fn form_factors(
+    config: &BakeConfig,
+    scene: &Scene,
+    tracer: &Tracer,
+    want_stderr: bool,
+    observer: &dyn Observer,
+) -> Result<Pass, BakeError> {
+    let black: Vec<bool> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .collect();
+    let options = PassOptions {
+        reciprocity: config.reciprocity,
+        skip: Some(&black),
+        keep_deviations: want_stderr && config.method != Method::Hemicube,
+    };
+    observer.rows_start(scene.patches.len() as u64);
+    let pass = run_pass(
+        scene,
+        Some(tracer),
+        config.method,
+        &config.estimator,
+        options,
+        &|| observer.row_done(),
+    )?;
+    observer.rows_end();
+    Ok(pass)
+}
+
+/// Solves the three channels with the configured solver; `--tol` is relative to the largest
+/// emitted radiosity.
+fn solve(
+    config: &BakeConfig,
+    system: &RgbSystem,
+    observer: &dyn Observer,
+) -> Result<(RgbSolution, f64), BakeError> {
+    let s = &config.solve;
+    let params = SolveParams {
+        tol: s.tol * system.emission_scale(),
+        max_iters: s.max_iters,
+        start: s.start,
+    };
+    let solver = s.solver.solver();
+    let start = Instant::now();
+    let solution = solve_rgb(
+        system.f,
+        &system.area,
+        &system.rho,
+        &system.e,
+        solver.as_ref(),
+        &params,
+        &mut |c, r| observer.solve_iteration(c, r),
+    )
+    .map_err(|source| BakeError::Solve {
+        solver: s.solver,
+        source,
+    })?;
+    observer.solve_end();
+    Ok((solution, start.elapsed().as_secs_f64()))
+}
+
+/// The EXR header's description of the run.
+fn attributes(config: &BakeConfig, baked: &Baked) -> Vec<(String, String)> {
+    let est = &config.estimator;
+    let mut a = vec![
+        ("radiosity/scene".to_string(), baked.scene.name.clone()),
+        (
+            "radiosity/patches".to_string(),
+            baked.scene.patches.len().to_string(),
+        ),
+        ("radiosity/method".to_string(), config.method.to_string()),
+        (
+            "radiosity/samples".to_string(),
+            est.budget.samples.to_string(),
+        ),
+        ("radiosity/seed".to_string(), est.seed.to_string()),
+        (
+            "radiosity/solver".to_string(),
+            config.solve.solver.to_string(),
+        ),
+        (
+            "radiosity/residual".to_string(),
+            format!("{:.6e}", baked.residual()),
+        ),
+        (
+            "radiosity/bounces".to_string(),
+            config.solve.bounces.map_or("all".into(), |k| k.to_string()),
+        ),
+        (
+            "radiosity/camera".to_string(),
+            describe_camera(&baked.camera),
+        ),
+        (
+            "radiosity/units".to_string(),
+            "radiance B/pi, W m^-2 sr^-1".to_string(),
+        ),
+    ];
+    if config.method == Method::Hemicube {
+        a.push((
+            "radiosity/hemicube".to_string(),
+            config.estimator.hemicube.describe(),
+        ));
+    }
+    a
+}
+
+/// Per-channel inputs of the radiosity system built from a scene and its form factors.
+struct RgbSystem<'a> {
+    f: &'a FormFactorMatrix,
+    area: Vec<f64>,
+    rho: Vec<[f64; 3]>,
+    /// Emitted radiosity `E = π L_e`.
+    e: Vec<[f64; 3]>,
+}
+
+impl<'a> RgbSystem<'a> {
+    fn new(scene: &Scene, f: &'a FormFactorMatrix) -> RgbSystem<'a> {
+        RgbSystem {
+            f,
+            area: scene.areas(),
+            rho: scene.reflectances(),
+            e: scene.emitted_radiosity(),
+        }
+    }
+
+    /// Largest emitted radiosity (1 for a dark scene), the scale of `--tol`.
+    fn emission_scale(&self) -> f64 {
+        let m = self.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+        if m > 0.0 {
+            m
+        } else {
+            1.0
+        }
+    }
+
+    fn channel<T>(&self, c: usize, f: impl FnOnce(&System) -> T) -> T {
+        let rho: Vec<f64> = self.rho.iter().map(|v| v[c]).collect();
+        let e: Vec<f64> = self.e.iter().map(|v| v[c]).collect();
+        f(&System::new(self.f, &self.area, &rho, &e))
+    }
+
+    /// Applies a per-channel computation and gathers the results per patch.
+    fn map_channels(&self, f: impl Fn(&System) -> Vec<f64>) -> Vec<[f64; 3]> {
+        let ch: Vec<Vec<f64>> = (0..3).map(|c| self.channel(c, &f)).collect();
+        (0..self.area.len())
+            .map(|i| [ch[0][i], ch[1][i], ch[2][i]])
+            .collect()
+    }
+
+    fn map_channels_with(
+        &self,
+        sol: &RgbSolution,
+        f: impl Fn(&System, &[f64]) -> Vec<f64>,
+    ) -> Vec<[f64; 3]> {
+        let ch: Vec<Vec<f64>> = (0..3)
+            .map(|c| {
+                let b: Vec<f64> = sol.b.iter().map(|v| v[c]).collect();
+                self.channel(c, |s| f(s, &b))
+            })
+            .collect();
+        (0..self.area.len())
+            .map(|i| [ch[0][i], ch[1][i], ch[2][i]])
+            .collect()
+    }
+}
+
+/// `direct`, `bounce1` … `bounceK` and `rest` layers, which add up to the full solution.
+fn bounce_layers(system: &RgbSystem, sol: &RgbSolution, k: usize) -> Vec<(String, Vec<[f64; 3]>)> {
+    let per_channel: Vec<(Vec<Vec<f64>>, Vec<f64>)> = (0..3)
+        .map(|c| {
+            let b: Vec<f64> = sol.b.iter().map(|v| v[c]).collect();
+            system.channel(c, |s| bounce_terms(s, k, &b))
+        })
+        .collect();
+    let n = system.area.len();
+    let mut out = Vec::new();
+    for t in 0..=k {
+        let name = if t == 0 {
+            "direct".to_string()
+        } else {
+            format!("bounce{t}")
+        };
+        let v = (0..n)
+            .map(|i| {
+                [
+                    per_channel[0].0[t][i],
+                    per_channel[1].0[t][i],
+                    per_channel[2].0[t][i],
+                ]
+            })
+            .collect();
+        out.push((name, v));
+    }
+    let rest = (0..n)
+        .map(|i| {
+            [
+                per_channel[0].1[i],
+                per_channel[1].1[i],
+                per_channel[2].1[i],
+            ]
+        })
+        .collect();
+    out.push(("rest".to_string(), rest));
+    out
+}
+
+fn max_residual(sol: &RgbSolution) -> f64 {
+    sol.channels
+        .iter()
+        .filter_map(|c| match c {
+            ChannelSolve::Solved(info) => Some(info.residual),
+            ChannelSolve::ScaledFrom { .. } => None,
+        })
+        .fold(0.0, f64::max)
+}
