@@ -5,7 +5,8 @@ use anyhow::Result;
 use clap::Args;
 
 use radiosity::formfactor::{
-    EstimatorSettings, Method, Pass, PassOptions, QuadratureOptions, SampleBudget, TargetError,
+    EstimatorSettings, HemicubeOptions, Method, Pass, PassOptions, QuadratureOptions, SampleBudget,
+    TargetError,
 };
 use radiosity::matrix::diagnostics::{closure, Reciprocity};
 use radiosity::raytrace::Tracer;
@@ -40,15 +41,18 @@ pub fn run_pass(
     tracer: Option<&Tracer>,
     (method, samples, seed): (Method, u32, u64),
     acc: &AccuracyArgs,
-    quadrature: QuadratureOptions,
+    (quadrature, hemicube): (QuadratureOptions, Option<HemicubeOptions>),
     skip: Option<&[bool]>,
     keep_deviations: bool,
     quiet: bool,
 ) -> Result<Pass> {
-    let settings = EstimatorSettings {
+    let mut settings = EstimatorSettings {
         quadrature,
         ..settings(samples, seed, acc)
     };
+    if let Some(h) = hemicube {
+        settings.hemicube = h;
+    }
     let bar = progress::bar("form factors", scene.patches.len() as u64, quiet);
     let options = PassOptions {
         reciprocity: acc.reciprocity,

@@ -10,7 +10,6 @@ use radiosity::scene::{self, LoadOptions, Scene};
 use super::accuracy::{print_accuracy, run_pass};
 use super::args::{FormFactorArgs, PatchSize, SceneArgs};
 use super::hemicube;
-use radiosity::formfactor::Pass;
 
 /// Loads the scene named by `args`, printing its warnings to stderr.
 pub fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -64,42 +63,31 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     radiosity::output::check_outputs(&inputs, &outputs)?;
     let view3d = super::view3d::plan(&args.view3d, &args.scene.scene)?;
     let est = &args.estimator;
-    let hemicube_options = match est.method {
+    let hemicube = match est.method {
         Method::Hemicube => Some(hemicube::options(&args.hemicube, est.seed)?),
         _ => None,
     };
     let scene = load_scene(&args.scene)?;
-    let (pass, line) = match est.method {
-        Method::Hemicube => {
-            let o = hemicube_options.unwrap_or_default();
-            let (matrix, stats) = hemicube::matrix(&scene, &o, args.quiet)?;
-            let line = hemicube::describe(&o) + " (no rays)";
-            let pass = Pass {
-                matrix,
-                stats,
-                samples: o.samples,
-                reciprocity_sigmas: None,
-            };
-            (pass, line)
-        }
-        _ => {
-            let tracer = match needs_tracer(est.method, &scene) {
-                true => Some(Tracer::new(&scene).context("building the Embree scene")?),
-                false => None,
-            };
-            let pass = run_pass(
-                &scene,
-                tracer.as_ref(),
-                (est.method, est.samples, est.seed),
-                &est.accuracy,
-                radiosity::formfactor::QuadratureOptions::default(),
-                None,
-                false,
-                args.quiet,
-            )?;
-            let line = samples_line(pass.samples, est.samples);
-            (pass, line)
-        }
+    let tracer = match needs_tracer(est.method, &scene) {
+        true => Some(Tracer::new(&scene).context("building the Embree scene")?),
+        false => None,
+    };
+    let pass = run_pass(
+        &scene,
+        tracer.as_ref(),
+        (est.method, est.samples, est.seed),
+        &est.accuracy,
+        (
+            radiosity::formfactor::QuadratureOptions::default(),
+            hemicube,
+        ),
+        None,
+        false,
+        args.quiet,
+    )?;
+    let line = match hemicube {
+        Some(o) => hemicube::describe(&o) + " (no rays)",
+        None => samples_line(pass.samples, est.samples),
     };
     let (matrix, stats, samples) = (&pass.matrix, &pass.stats, pass.samples);
     print_summary(&scene, matrix, stats, &line);

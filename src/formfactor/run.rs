@@ -10,7 +10,8 @@ use crate::matrix::FormFactorMatrix;
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
-/// A form factor pass as asked: matrix, statistics, samples per pair used.
+/// A form factor pass as asked: matrix, statistics, samples per pair used (hemicubes per
+/// patch for the hemicube).
 pub struct Pass {
     pub matrix: FormFactorMatrix,
     pub stats: FormFactorStats,
@@ -65,7 +66,10 @@ pub fn run_pass(
     Ok(Pass {
         matrix,
         stats,
-        samples: samples_per_pair(method, settings.budget.samples),
+        samples: match method {
+            Method::Hemicube => settings.hemicube.samples,
+            _ => samples_per_pair(method, settings.budget.samples),
+        },
         reciprocity_sigmas,
     })
 }
