@@ -303,23 +303,26 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(one.b.elements, two.b.elements);
 }
 
-/// A refinement that would outgrow `--max-memory` stops with the figure, before writing.
+/// A run whose estimate exceeds `--max-memory` is refused before refinement, naming the
+/// estimate and what would fit, and writes nothing; under a limit above the estimate it runs
+/// and its summary prints the estimate beside the measured peak. (Refinement's own stop at
+/// the limit is tested in the library, where the estimate can be bypassed.)
 #[test]
 fn bake_hierarchical_refuses_to_outgrow_max_memory() {
     let dir = tempfile::tempdir().expect("tempdir");
     let exr = dir.path().join("p.exr");
     let scene = scene_path("parallel-squares");
-    let run = |limit: &str| {
+    let run = |limit: &str, epsilon: &str| {
         crate::support::run_cli(
             &[
                 "bake",
                 path_str(&scene),
+                "--min-element",
+                "0.05",
                 "--method",
                 "hierarchical",
                 "--epsilon",
-                "1e-4",
-                "--min-element",
-                "0.05",
+                epsilon,
                 "--max-memory",
                 limit,
                 "--out",
@@ -335,15 +338,68 @@ fn bake_hierarchical_refuses_to_outgrow_max_memory() {
             &[],
         )
     };
-    let o = run("64K");
+    // Below what the program itself takes: nothing fits.
+    let o = run("64K", "1e-4");
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--max-memory") && err.contains("bytes"),
+        err.contains("needs an estimated")
+            && err.contains("links")
+            && err.contains("over --max-memory 64 KiB")
+            && err.contains("no larger --epsilon fits"),
         "{err}"
     );
     assert!(!exr.exists());
-    let o = run("1G");
+    assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
+    let o = run("1G", "1e-4");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(exr.exists());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.lines().any(
+            |l| l.starts_with("memory       peak") && l.contains("estimated before refinement")
+        ),
+        "{out}"
+    );
+}
+
+/// The generated city at 2,537 faces (1,753 of them reflecting) at ε = 1e-4: about 2.8 M
+/// links of 61 bytes with no face split (1,600 per face), so refused under 100 MiB before
+/// refinement; ε = 3.16e-4 still needs about 115 MB, ε = 1e-3 about 73 MB, so 1e-3 is named
+/// as fitting; nothing is written.
+#[test]
+fn bake_hierarchical_refuses_a_city_over_max_memory_and_names_an_epsilon_that_fits() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = dir.path().join("city.obj");
+    radiosity::generate::generate(radiosity::generate::SceneKind::City, 2500, 0)
+        .write_obj(&obj, "# test city")
+        .expect("written");
+    let exr = dir.path().join("c.exr");
+    let o = crate::support::run_cli(
+        &[
+            "bake",
+            path_str(&obj),
+            "--method",
+            "hierarchical",
+            "--epsilon",
+            "1e-4",
+            "--max-memory",
+            "100M",
+            "--out",
+            path_str(&exr),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("over --max-memory 100.0 MiB"), "{err}");
+    let fit: f64 = err
+        .split("would fit: --epsilon ")
+        .nth(1)
+        .and_then(|t| t.split(',').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no --epsilon that fits in {err}"));
+    assert!((fit / 1e-3 - 1.0).abs() < 1e-3, "{err}");
+    assert!(!exr.exists());
 }

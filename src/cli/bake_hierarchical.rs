@@ -10,7 +10,10 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 
-use radiosity::hierarchical::{default_min_element, solve_scene, Settings, Solution};
+use radiosity::hierarchical::memory::human_bytes;
+use radiosity::hierarchical::{
+    check_memory_estimate, default_min_element, solve_scene, Settings, Solution,
+};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions};
 use radiosity::scene::Scene;
@@ -37,9 +40,6 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let est = &args.estimator;
     let load_start = Instant::now();
     let scene = load_scene_unchecked(&args.scene, args.scene.patch_size.map(PatchSize::Fixed))?;
-    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
-    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
-    let load_seconds = load_start.elapsed().as_secs_f64();
     let settings = Settings {
         epsilon: est.epsilon,
         min_element: est
@@ -51,6 +51,11 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         max_memory: args.scene.max_memory.or_else(physical_memory_bytes),
         ..Settings::for_scene(&scene)
     };
+    // Refused here, before the ray tracer and the hierarchy take any memory.
+    let estimate = check_memory_estimate(&scene, &settings).context("hierarchical radiosity")?;
+    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
+    let load_seconds = load_start.elapsed().as_secs_f64();
     let bar = progress::spinner("hierarchical", args.quiet);
     bar.set_message("refining and solving");
     let sol = solve_scene(&scene, Some(&tracer), &settings).context("hierarchical radiosity")?;
@@ -122,10 +127,15 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         leaves.patches.len(),
         render_seconds
     );
-    match peak_memory_bytes() {
-        Some(b) => say!("memory       peak {:.1} MiB", b as f64 / (1 << 20) as f64),
-        None => say!("memory       peak unknown (no /proc/self/status)"),
-    }
+    let peak = peak_memory_bytes().map_or("unknown (no /proc/self/status)".into(), human_bytes);
+    say!(
+        "memory       peak {peak}; estimated before refinement {} with no face split ({} links), {} with every face split to the minimum ({} elements, {} links)",
+        human_bytes(estimate.bytes),
+        estimate.links,
+        human_bytes(estimate.bytes_max),
+        estimate.elements_max,
+        estimate.links_max
+    );
     say!("wrote        {}", args.out.display());
     for p in [
         &args.preview,

@@ -57,6 +57,18 @@ pub fn run(
     if scene.patches.len() >= MAX_NODES {
         return Err(HierarchicalError::TooManyFaces(scene.patches.len()));
     }
+    super::check_memory_estimate(scene, settings)?;
+    refine_and_solve(scene, tracer, settings)
+}
+
+/// The run itself, once the settings and the memory estimate have passed; refinement still
+/// stops with [`HierarchicalError::Memory`] if its links and elements outgrow the limit (the
+/// estimate's links are calibrated, not a bound).
+fn refine_and_solve(
+    scene: &Scene,
+    tracer: Option<&Tracer>,
+    settings: &Settings,
+) -> Result<Solution, HierarchicalError> {
     let t0 = Instant::now();
     let faces = face_data(scene);
     let e_max = faces.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
@@ -303,6 +315,59 @@ fn count_final(st: &State, links: &LinkSet, b: &Radiosity, stats: &mut Stats) {
                 }
             }
             _ => stats.unrefined_links += 1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Patch;
+    use glam::Vec3;
+
+    /// Two facing unit squares, one emitting.
+    fn plates() -> Scene {
+        let sq = |id: u32, z: f32, flip: bool, radiance: f32| {
+            let mut v = vec![
+                Vec3::new(0.0, 0.0, z),
+                Vec3::new(1.0, 0.0, z),
+                Vec3::new(1.0, 1.0, z),
+                Vec3::new(0.0, 1.0, z),
+            ];
+            if flip {
+                v.reverse();
+            }
+            Patch::new(id, id, 0, v, [0.5; 3], [radiance; 3]).expect("valid square")
+        };
+        Scene::from_patches(
+            "plates",
+            vec!["a".into(), "b".into()],
+            vec![sq(0, 0.0, false, 1.0), sq(1, 1.0, true, 0.0)],
+        )
+    }
+
+    #[test]
+    fn refinement_still_stops_at_the_memory_limit() {
+        let scene = plates();
+        let settings = Settings {
+            epsilon: 1e-6,
+            min_element: 0.01,
+            max_memory: Some(64 << 10),
+            ..Settings::for_scene(&scene)
+        };
+        // The estimate refuses it first ...
+        assert!(matches!(
+            run(&scene, None, &settings),
+            Err(HierarchicalError::MemoryEstimate(_))
+        ));
+        // ... and without it, refinement stops once links and elements pass 64 KiB.
+        match refine_and_solve(&scene, None, &settings) {
+            Err(HierarchicalError::Memory { needed, limit }) => {
+                assert_eq!(limit, 64 << 10);
+                assert!(needed > limit);
+            }
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("refinement did not stop"),
         }
     }
 }

@@ -14,18 +14,22 @@
 //!   and its error;
 //! - [`solve`]: gather / push-pull and the iteration;
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
-//! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices.
+//! - [`memory`]: what a run will need, estimated before anything is allocated;
+//! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
+//! - [`choice`]: when `bake` without `--method` uses the hierarchy.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
 //! receiver may be off by more than `ε · max π L_e` (one bounce, one link). The solver's
 //! tolerance `tol` is in the same units.
 
+pub mod choice;
 pub mod clusters;
 pub mod driver;
 pub mod elements;
 pub mod leaves;
 pub mod links;
+pub mod memory;
 pub mod node;
 pub mod oracle;
 pub mod solve;
@@ -33,9 +37,11 @@ pub mod solve;
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
+pub use choice::{choose_bake_method, describe_choice, BakeChoice, AUTO_HIERARCHICAL_ABOVE};
 pub use clusters::Clusters;
 pub use elements::Elements;
 pub use links::{LinkSet, Radiosity};
+pub use memory::MemoryEstimate;
 pub use solve::{FaceData, NoConvergence, Operator};
 
 /// What can go wrong before or during a hierarchical run.
@@ -53,8 +59,69 @@ pub enum HierarchicalError {
     TooManyElements(usize),
     #[error("refinement needs at least {needed} bytes for its links and elements, over the limit of {limit} bytes (raise --max-memory or --epsilon)")]
     Memory { needed: u64, limit: u64 },
+    #[error("{0}")]
+    MemoryEstimate(Box<MemoryRefusal>),
     #[error(transparent)]
     Solve(#[from] NoConvergence),
+}
+
+/// A run refused before refinement: its estimate, the limit, and the ε that would fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryRefusal {
+    pub estimate: MemoryEstimate,
+    pub limit: u64,
+    pub epsilon: f64,
+    /// The smallest ε (by factors of √10 up) whose estimate fits, if any.
+    pub epsilon_fit: Option<f64>,
+}
+
+impl std::fmt::Display for MemoryRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let e = &self.estimate;
+        write!(
+            f,
+            "at --epsilon {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to --min-element), over --max-memory {}; ",
+            self.epsilon,
+            memory::human_bytes(e.bytes),
+            e.links,
+            memory::human_bytes(e.bytes_max),
+            memory::human_bytes(self.limit)
+        )?;
+        match self.epsilon_fit {
+            Some(x) => write!(
+                f,
+                "would fit: --epsilon {x:.2e}, or fewer faces, or raise --max-memory"
+            ),
+            None => write!(
+                f,
+                "no larger --epsilon fits: use fewer faces or raise --max-memory"
+            ),
+        }
+    }
+}
+
+/// The memory estimate of a run on `scene` ([`memory::estimate`]), or the refusal if its
+/// figure for unsplit faces exceeds `settings.max_memory`; cheap (one pass over the faces), made before anything of
+/// the hierarchy is allocated.
+///
+/// # Errors
+/// [`HierarchicalError::MemoryEstimate`] with the estimate and what would fit.
+pub fn check_memory_estimate(
+    scene: &Scene,
+    settings: &Settings,
+) -> Result<MemoryEstimate, HierarchicalError> {
+    let estimate = memory::estimate(scene, settings);
+    match settings.max_memory {
+        Some(limit) if estimate.bytes > limit => {
+            Err(HierarchicalError::MemoryEstimate(Box::new(MemoryRefusal {
+                estimate,
+                limit,
+                epsilon: settings.epsilon,
+                epsilon_fit: memory::epsilon_that_fits(scene, settings, limit),
+            })))
+        }
+        _ => Ok(estimate),
+    }
 }
 
 /// How a hierarchical run refines and solves.
@@ -72,8 +139,10 @@ pub struct Settings {
     pub max_iters: usize,
     /// Refinement passes at most (each followed by a solve).
     pub max_passes: usize,
-    /// Refinement stops with [`HierarchicalError::Memory`] before its links and elements
-    /// would take more than this many bytes (`None`: no limit).
+    /// A run whose estimate ([`memory`]) exceeds this many bytes is refused before
+    /// refinement ([`HierarchicalError::MemoryEstimate`]); refinement stops with
+    /// [`HierarchicalError::Memory`] before its links and elements would take more (`None`:
+    /// no limit).
     pub max_memory: Option<u64>,
 }
 
