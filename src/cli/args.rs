@@ -270,9 +270,10 @@ impl std::fmt::Display for BakeMethod {
 #[derive(Args, Clone)]
 pub struct BakeEstimatorArgs {
     /// Form factor method for the full matrix (area, solid-angle, projected, analytic, auto,
-    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix.
-    #[arg(long, default_value_t = BakeMethod::Matrix(Method::default()))]
-    pub method: BakeMethod,
+    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix (default: auto
+    /// up to 4,000 patches, hierarchical above).
+    #[arg(long)]
+    pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
     /// more than E times the largest emitted radiosity (π L_e).
     #[arg(long, value_name = "E", default_value_t = 0.01)]

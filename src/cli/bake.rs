@@ -39,8 +39,12 @@ const MAX_BOUNCE_LAYERS: usize = 64;
 
 pub fn run(args: &BakeArgs) -> Result<()> {
     let method = match args.estimator.method {
-        BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
-        BakeMethod::Matrix(m) => m,
+        Some(BakeMethod::Hierarchical) => return super::bake_hierarchical::run(args),
+        Some(BakeMethod::Matrix(m)) => m,
+        None => match super::bake_choice::choose(args)? {
+            BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
+            BakeMethod::Matrix(m) => m,
+        },
     };
     check_outputs(args)?;
     check_settings(args)?;

@@ -12,6 +12,7 @@ macro_rules! say {
 mod accuracy;
 mod args;
 mod bake;
+mod bake_choice;
 mod bake_hierarchical;
 mod bench;
 mod compare;
