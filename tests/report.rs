@@ -93,6 +93,7 @@ fn tiny_scene_writes_every_file_and_two_rows_recompute() {
         "gauss-seidel",
         "cg",
         "southwell",
+        "hierarchical",
     ] {
         assert!(
             csv.lines().any(|l| l.starts_with(&format!("{method},"))),
@@ -266,4 +267,64 @@ fn bad_budget_and_out_dir_are_clear_errors_with_nothing_written() {
     );
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("directory"));
+}
+
+/// The `hierarchical` series: on the Cornell box at 200 mm patches (every patch one element
+/// of the hierarchy, so both solve for the same unknowns) its B error against the full
+/// matrix's falls as ε falls, and is the area-weighted relative error computed here by hand.
+#[test]
+fn hierarchical_series_error_shrinks_with_epsilon() {
+    use radiosity::report::hierarchical::{measure, EPSILONS};
+    use radiosity::report::metrics::Truth;
+    let scene = radiosity::scene::load(
+        &scene_path("cornell-box"),
+        &radiosity::scene::LoadOptions {
+            patch_size: Some(200.0),
+        },
+    )
+    .expect("loads");
+    let (reference, _) = crate::support::method_form_factors(&scene, Method::Auto, 1024, 7);
+    let truth = Truth::new(&scene, &reference).expect("reference solves");
+    let tracer = Tracer::new(&scene).expect("embree");
+    let (first, _) = measure(&scene, &tracer, &truth, 0, EPSILONS[0]).expect("runs");
+    let (last, _) = measure(&scene, &tracer, &truth, 0, 1e-3).expect("runs");
+    assert_eq!(
+        (first.method.as_str(), first.parameter),
+        ("hierarchical", "epsilon")
+    );
+    assert!(first.errors.f_rms.is_nan() && first.rays > 0);
+
+    // The same error, by hand, from an independent run at the first ε.
+    let settings = radiosity::hierarchical::Settings {
+        epsilon: EPSILONS[0],
+        min_element: f32::MAX,
+        tol: 1e-10,
+        ..radiosity::hierarchical::Settings::for_scene(&scene)
+    };
+    let b = radiosity::hierarchical::solve_scene(&scene, Some(&tracer), &settings)
+        .expect("runs")
+        .face_radiosity();
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((p, bh), br) in scene.patches.iter().zip(&b).zip(&truth.b) {
+        for (h, r) in bh.iter().zip(br) {
+            num += p.area * (h - r).abs();
+            den += p.area * r;
+        }
+    }
+    assert!(
+        close(first.errors.b_area_weighted_rel, num / den),
+        "{first:?}"
+    );
+
+    // ε = 0.1 lets links carry a tenth of the brightest emission: errors of several per cent
+    // (14 % at 40 mm patches in docs/performance.md). At ε = 1e-3 what is left is mostly the
+    // two estimators' visibility sampling (16 rays per occluded link against 1,024 point
+    // pairs), a few tenths of a per cent (0.35 % at 150 mm with 64 rays in
+    // tests/hierarchical.rs). A 100-fold smaller ε must cut the error at least 3-fold; an
+    // error above 3 % at ε = 1e-3 would mean the refinement is not converging.
+    let (e0, e1) = (
+        first.errors.b_area_weighted_rel,
+        last.errors.b_area_weighted_rel,
+    );
+    assert!(e0 > 0.03 && e1 < e0 / 3.0 && e1 < 0.03, "{e0} -> {e1}");
 }

@@ -20,8 +20,8 @@ pub fn render(report: &Report, command: &str) -> String {
         "Made with:\n\n    {command}\n\nMachine: {}.\n",
         machine()
     );
-    let _ = writeln!(s, "{} patches; budget {} s for the sweep; a run's time is the wall time of its form factor pass (solving for B is not counted). Reference: {}.\n", report.patches, report.budget, report.reference.describe());
-    let _ = writeln!(s, "Errors of F are per entry against the reference (max, RMS, area-weighted `Σ A_i |ΔF_ij| / Σ A_i`); errors of B are from Gauss–Seidel solves of both matrices, per patch and channel (largest relative error, and area-weighted relative `Σ A_i |ΔB_i| / Σ A_i B_i`). `stderr rms` is the run's own error bars, `error rms` its true errors over the same entries. Solver rows: `value` is iterations, `residual` the final true residual.\n");
+    let _ = writeln!(s, "{} patches; budget {} s for the sweep; a run's time is the wall time of its form factor pass (solving for B is not counted; for `hierarchical` the whole run, since its refinement and solves alternate). Reference: {}.\n", report.patches, report.budget, report.reference.describe());
+    let _ = writeln!(s, "Errors of F are per entry against the reference (max, RMS, area-weighted `Σ A_i |ΔF_ij| / Σ A_i`); errors of B are from Gauss–Seidel solves of both matrices, per patch and channel (largest relative error, and area-weighted relative `Σ A_i |ΔB_i| / Σ A_i B_i`). `stderr rms` is the run's own error bars, `error rms` its true errors over the same entries. Solver rows: `value` is iterations, `residual` the final true residual. Hierarchical rows (`epsilon=E`, a fraction of the largest emitted radiosity): each patch is an input face of the hierarchy and none is split, so its B per patch is compared with the reference solution at equal element size, as the matrix runs' B is; it has no matrix, so its F columns are empty.\n");
     let _ = writeln!(s, "## Findings\n\n{}\n", findings(report));
     let _ = writeln!(s, "## Runs\n");
     let _ = writeln!(s, "| method | parameter | points | seconds | rays | max \\|ΔF\\| | RMS \\|ΔF\\| | area-weighted \\|ΔF\\| | B max rel | B area-weighted rel | stderr rms | error rms | residual |");
@@ -55,7 +55,7 @@ pub fn render(report: &Report, command: &str) -> String {
     for (file, what) in [
         (
             "error-vs-time",
-            "RMS error of F against seconds, every method, with a 1/√t guide",
+            "RMS error of F against seconds, every method, with a 1/√t guide; beside it the area-weighted relative error of B, with the hierarchical series",
         ),
         (
             "hemicube-vs-resolution",
@@ -124,6 +124,31 @@ pub fn findings(report: &Report) -> String {
         for t in THRESHOLDS {
             out.push(first_to_reach(&runs, &names, label, metric, t, bar));
         }
+    }
+    // B: the one error every series has, the hierarchy included (the reference's own error
+    // bar of B is not known here, so no level is flagged as within its noise).
+    for t in &THRESHOLDS[..2] {
+        out.push(first_to_reach(
+            &runs,
+            &names,
+            "area-weighted |ΔB|/B",
+            |r| r.errors.b_area_weighted_rel,
+            *t,
+            0.0,
+        ));
+    }
+    let h: Vec<&&Run> = runs.iter().filter(|r| r.method == "hierarchical").collect();
+    if let (Some(a), Some(b)) = (h.first(), h.last()) {
+        out.push(format!(
+            "hierarchical: area-weighted |ΔB|/B {:.2e} at ε = {} ({}) to {:.2e} at ε = {} ({}), {} runs.",
+            a.errors.b_area_weighted_rel,
+            a.value,
+            secs(a.seconds),
+            b.errors.b_area_weighted_rel,
+            b.value,
+            secs(b.seconds),
+            h.len()
+        ));
     }
     for n in names.iter().filter(|n| n.starts_with("hemicube")) {
         let h: Vec<&&Run> = runs.iter().filter(|r| series_name(r) == *n).collect();

@@ -3,11 +3,13 @@
 //!
 //! [`run`] loads the scene, finds the reference ([`reference`]: an exact sidecar file, a cached
 //! high-accuracy matrix, or one computed and cached now), sweeps the Monte Carlo estimators,
-//! the hemicube and the solvers ([`sweep`]), and measures every run ([`metrics`]). [`write`]
+//! the hemicube and the solvers ([`sweep`]) and the hierarchy at decreasing ε
+//! ([`hierarchical`]), and measures every run ([`metrics`]). [`write`]
 //! turns the result into `runs.csv`, `solver-history.csv`, `report.md` and the plots (PNG and
 //! SVG), every file written atomically after all the work is done.
 
 pub mod csv;
+pub mod hierarchical;
 pub mod markdown;
 pub mod metrics;
 pub mod plot;
@@ -50,6 +52,8 @@ pub enum ReportError {
     Write { path: PathBuf, reason: String },
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    #[error("hierarchical run: {0}")]
+    Hierarchical(#[from] crate::hierarchical::HierarchicalError),
 }
 
 /// Most samples per pair the reference's `auto` pass can take (whole replicates of the
@@ -119,9 +123,11 @@ pub fn run(
     let reference = reference::obtain(path, &scene, &tracer, options, progress)?;
     progress(&format!("reference    {}", reference.describe()));
     let truth = metrics::Truth::new(&scene, &reference.matrix)?;
-    let runs = sweep::sweep(&scene, &tracer, &truth, options, progress)?;
+    let mut runs = sweep::sweep(&scene, &tracer, &truth, options, progress)?;
+    runs.extend(hierarchical::sweep(
+        &scene, &tracer, &truth, options, progress,
+    )?);
     let solvers = sweep::solvers(&reference.matrix, &truth);
-    let mut runs = runs;
     runs.extend(sweep::solver_runs(&solvers));
     Ok(Report {
         scene: path.display().to_string(),

@@ -49,14 +49,17 @@ pub const CHART_FILES: [&str; 5] = [
 /// A plot that cannot be drawn or written.
 pub fn write_all(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let mut out = Vec::new();
-    for chart in charts(report) {
-        out.extend(write_chart(&chart, dir)?);
+    let all = charts(report);
+    // Consecutive charts with the same file are panels of one figure, side by side.
+    for figure in all.chunk_by(|a, b| a.file == b.file) {
+        out.extend(write_panels(figure, dir)?);
     }
     Ok(out)
 }
 
-/// The charts of a report: error vs seconds, hemicube error vs resolution, solver residual
-/// vs iteration and vs seconds, reported vs true error.
+/// The charts of a report: error vs seconds (two panels: RMS error of F, and area-weighted
+/// relative error of B, where the hierarchy, which has no matrix, also appears), hemicube
+/// error vs resolution, solver residual vs iteration and vs seconds, reported vs true error.
 pub fn charts(report: &Report) -> Vec<Chart> {
     let mut methods: Vec<(String, Vec<&Run>)> = Vec::new();
     for r in report.runs.iter().filter(|r| r.parameter != "iterations") {
@@ -81,9 +84,10 @@ pub fn charts(report: &Report) -> Vec<Chart> {
             })
             .collect()
     };
-    let mut time = series(&|r| (r.seconds, r.errors.f_rms), &|_| true);
+    let mut time = series(&|r| (r.seconds, r.errors.f_rms), &|n| n != "hierarchical");
     time.push(sqrt_guide(&time));
-    let hemi = series(&|r| (r.value as f64, r.errors.f_rms), &|n| {
+    let b_time = series(&|r| (r.seconds, r.errors.b_area_weighted_rel), &|_| true);
+    let hemi = series(&|r| (r.value, r.errors.f_rms), &|n| {
         n.starts_with("hemicube")
     });
     let mut calib = series(&|r| (r.errors.stderr_rms, r.errors.error_rms), &|_| true);
@@ -123,6 +127,15 @@ pub fn charts(report: &Report) -> Vec<Chart> {
             log_x: true,
             log_y: true,
             series: time,
+        },
+        Chart {
+            file: CHART_FILES[0],
+            title: format!("B area-weighted rel. error vs time: {scene}"),
+            x_label: "seconds (form factor pass; hierarchical: whole run)",
+            y_label: "sum A|dB| / sum A B",
+            log_x: true,
+            log_y: true,
+            series: b_time,
         },
         Chart {
             file: CHART_FILES[1],
@@ -193,26 +206,36 @@ fn sqrt_guide(series: &[Series]) -> Series {
 
 /// Writes `chart` into `dir` as `<file>.svg` and `<file>.png` (atomically); returns both paths.
 pub fn write_chart(chart: &Chart, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    write_panels(std::slice::from_ref(chart), dir)
+}
+
+/// Writes `panels` side by side as one figure named after the first one's file (nothing for
+/// no panels); returns the PNG and SVG paths.
+pub fn write_panels(panels: &[Chart], dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    let Some(first) = panels.first() else {
+        return Ok(Vec::new());
+    };
     // Both backends lay text out with the registered font.
     register_font();
-    let svg_path = dir.join(format!("{}.svg", chart.file));
+    let size = (SIZE.0 * panels.len() as u32, SIZE.1);
+    let svg_path = dir.join(format!("{}.svg", first.file));
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        draw(&root, chart).map_err(|e| fail(&svg_path, e))?;
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw_panels(&root, panels).map_err(|e| fail(&svg_path, e))?;
         root.present().map_err(|e| fail(&svg_path, e))?;
     }
     write(&svg_path, svg.as_bytes())?;
-    let png_path = dir.join(format!("{}.png", chart.file));
-    let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    let png_path = dir.join(format!("{}.png", first.file));
+    let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
-        draw(&root, chart).map_err(|e| fail(&png_path, e))?;
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw_panels(&root, panels).map_err(|e| fail(&png_path, e))?;
         root.present().map_err(|e| fail(&png_path, e))?;
     }
     let mut bytes = Vec::new();
     {
-        let mut enc = png::Encoder::new(&mut bytes, SIZE.0, SIZE.1);
+        let mut enc = png::Encoder::new(&mut bytes, size.0, size.1);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         // Flat plot colours compress well with per-row filter choice.
@@ -238,6 +261,16 @@ pub(crate) fn register_font() {
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    panels: &[Chart],
+) -> DrawResult<DB> {
+    for (area, chart) in root.split_evenly((1, panels.len())).iter().zip(panels) {
+        draw(area, chart)?;
+    }
+    Ok(())
+}
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult<DB> {
     root.fill(&WHITE)?;

@@ -31,11 +31,11 @@ pub const HEMICUBE_POINTS: [u32; 3] = [1, 4, 16];
 /// One measured run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Run {
-    /// `area`, `solid-angle`, `projected`, `hemicube` or a solver's name.
+    /// `area`, `solid-angle`, `projected`, `hemicube`, `hierarchical` or a solver's name.
     pub method: String,
-    /// What was varied: `samples`, `resolution` or `iterations`.
+    /// What was varied: `samples`, `resolution`, `epsilon` or `iterations`.
     pub parameter: &'static str,
-    pub value: u64,
+    pub value: f64,
     /// Hemicube sample points per patch (0 for other methods).
     pub points: u32,
     pub seconds: f64,
@@ -89,7 +89,7 @@ pub fn sweep(
                 &f,
                 method.to_string(),
                 "samples",
-                u64::from(actual),
+                f64::from(actual),
                 0,
                 stats.seconds,
                 stats.rays,
@@ -118,7 +118,7 @@ pub fn sweep(
                 &f,
                 "hemicube".into(),
                 "resolution",
-                u64::from(resolution),
+                f64::from(resolution),
                 points,
                 stats.seconds,
                 0,
@@ -136,7 +136,7 @@ fn measured(
     f: &FormFactorMatrix,
     method: String,
     parameter: &'static str,
-    value: u64,
+    value: f64,
     points: u32,
     seconds: f64,
     rays: u64,
@@ -223,7 +223,7 @@ pub fn solver_runs(solvers: &[SolverHistory]) -> Vec<Run> {
             Run {
                 method: s.solver.to_string(),
                 parameter: "iterations",
-                value: last.map_or(0, |r| r.iteration as u64),
+                value: last.map_or(0.0, |r| r.iteration as f64),
                 points: 0,
                 seconds: last.map_or(0.0, |r| r.seconds),
                 rays: 0,
