@@ -51,8 +51,9 @@ pub struct SceneArgs {
     #[arg(long, value_name = "N", default_value_t = 100_000)]
     pub max_patches: u64,
     /// Refuse a form factor pass whose matrix may need more memory than this (e.g. 8G;
-    /// default: half the physical memory); with `bake --method hierarchical`, stop
-    /// refinement with an error before links and elements take more (default: all of it).
+    /// default: half the physical memory); with `bake --method hierarchical`, refuse a run
+    /// whose estimate exceeds it and stop refinement before links and elements take more
+    /// (default: all of it).
     #[arg(long, value_name = "BYTES", value_parser = super::limits::parse_bytes)]
     pub max_memory: Option<u64>,
 }
