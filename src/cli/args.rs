@@ -51,8 +51,9 @@ pub struct SceneArgs {
     #[arg(long, value_name = "N", default_value_t = 100_000)]
     pub max_patches: u64,
     /// Refuse a form factor pass whose matrix may need more memory than this (e.g. 8G;
-    /// default: half the physical memory); with `bake --method hierarchical`, stop
-    /// refinement with an error before links and elements take more (default: all of it).
+    /// default: half the physical memory); with `bake --method hierarchical`, refuse a run
+    /// whose estimate exceeds it and stop refinement before links and elements take more
+    /// (default: all of it).
     #[arg(long, value_name = "BYTES", value_parser = radiosity::bake::limits::parse_bytes)]
     pub max_memory: Option<u64>,
 }
@@ -270,9 +271,10 @@ impl std::fmt::Display for BakeMethod {
 #[derive(Args, Clone)]
 pub struct BakeEstimatorArgs {
     /// Form factor method for the full matrix (area, solid-angle, projected, analytic, auto,
-    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix.
-    #[arg(long, default_value_t = BakeMethod::Matrix(Method::default()))]
-    pub method: BakeMethod,
+    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix (default: auto
+    /// up to 4,000 patches, hierarchical above).
+    #[arg(long)]
+    pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
     /// more than E times the largest emitted radiosity (π L_e).
     #[arg(long, value_name = "E", default_value_t = 0.01)]

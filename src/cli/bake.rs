@@ -27,10 +27,18 @@ const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
     contour: true,
 };
 
+/// Patches no longer than the longest side of the scene's bounding box divided by this,
+/// unless `--patch-size` says.
+pub(super) const DEFAULT_PATCH_FRACTION: f32 = 16.0;
+
 pub fn run(args: &BakeArgs) -> Result<()> {
     let method = match args.estimator.method {
-        BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
-        BakeMethod::Matrix(m) => m,
+        Some(BakeMethod::Hierarchical) => return super::bake_hierarchical::run(args),
+        Some(BakeMethod::Matrix(m)) => m,
+        None => match super::bake_choice::choose(args)? {
+            BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
+            BakeMethod::Matrix(m) => m,
+        },
     };
     let config = config(args, method)?;
     let baked = bake::bake(&config, &Progress::new(args.quiet))?;
@@ -69,7 +77,7 @@ fn config(args: &BakeArgs, method: Method) -> Result<BakeConfig> {
         // 2,500 patches for the Cornell box): as fine as bake can go within a minute.
         patch_size: match args.scene.patch_size {
             Some(l) => PatchSize::Fixed(l),
-            None => PatchSize::FractionOfBounds(16.0),
+            None => PatchSize::FractionOfBounds(DEFAULT_PATCH_FRACTION),
         },
         limits: PassLimits {
             max_patches: args.scene.max_patches,
