@@ -150,7 +150,8 @@ fn solvers(c: &mut Criterion) {
     let e: Vec<f64> = scene.patches.iter().map(|p| p.emission[1] as f64).collect();
     let sys = System::new(&f, &area, &rho, &e);
     let params = SolveParams {
-        tol: 0.0,
+        abs_tol: 0.0,
+        rel_tol: 0.0,
         max_iters: 1,
         start: Start::Emission,
     };

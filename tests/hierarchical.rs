@@ -146,7 +146,8 @@ fn cornell_box_approaches_the_full_matrix_as_epsilon_shrinks() {
     let rho: Vec<[f64; 3]> = scene.reflectances();
     let e: Vec<[f64; 3]> = scene.emitted_radiosity();
     let params = SolveParams {
-        tol: 1e-9,
+        abs_tol: 1e-9,
+        rel_tol: 0.0,
         ..SolveParams::default()
     };
     let full = solve_rgb(&f, &area, &rho, &e, &GaussSeidel, &params, &mut |_, _| {})

@@ -3,7 +3,8 @@
 use radiosity::formfactor::{Entry, FormFactorMatrix};
 use radiosity::solve::{
     bounce_terms, dense_solve, row_sum_violations, solve_rgb, true_residual, truncated,
-    ChannelSolve, IterationRecord, SolveError, SolveInfo, SolveParams, SolverKind, Start, System,
+    ChannelSolve, IterationRecord, Jacobi, Operator, SolveError, SolveInfo, SolveParams, Solver,
+    SolverKind, Start, System,
 };
 
 /// A tiny deterministic generator (Knuth's MMIX LCG).
@@ -107,9 +108,11 @@ fn solve(kind: SolverKind, sys: &System, params: &SolveParams) -> SolveInfo {
     }
 }
 
+/// Absolute tolerance `tol` on the true residual.
 fn params(tol: f64, max_iters: usize) -> SolveParams {
     SolveParams {
-        tol,
+        abs_tol: tol,
+        rel_tol: 0.0,
         max_iters,
         ..SolveParams::default()
     }
@@ -132,9 +135,10 @@ fn furnace_every_solver_reaches_e_over_one_minus_rho() {
             iterations.push(info.iterations);
         }
         if kind == SolverKind::Jacobi {
-            // F is rank one and e uniform, so ‖b^k − b^{k−1}‖ = ρ^k exactly.
+            // F is rank one and e uniform, so b^k = Σ_{m≤k} ρ^m and its true residual is
+            // ρ^{k+1} exactly: the first k with ρ^{k+1} ≤ 1e-11.
             for (rho, &got) in [0.5f64, 0.99].iter().zip(&iterations) {
-                let expected = (1e-11f64.ln() / rho.ln()).ceil() as usize;
+                let expected = (1e-11f64.ln() / rho.ln()).ceil() as usize - 1;
                 assert!(
                     got.abs_diff(expected) <= 1,
                     "ρ = {rho}: {got} vs {expected}"
@@ -149,6 +153,157 @@ fn furnace_every_solver_reaches_e_over_one_minus_rho() {
     }
 }
 
+/// `max_i |e_i − b_i + ρ_i Σ_j F_ij b_j|`, summed here from the matrix's entries, not by the
+/// solvers' code.
+fn residual_by_hand(f: &FormFactorMatrix, rho: &[f64], e: &[f64], b: &[f64]) -> f64 {
+    (0..b.len())
+        .map(|i| {
+            let gathered: f64 = (0..b.len()).map(|j| f.get(i, j) as f64 * b[j]).sum();
+            (e[i] - b[i] + rho[i] * gathered).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn every_solver_stops_at_the_first_true_residual_within_the_same_tolerances() {
+    let (f, area) = furnace();
+    let n = area.len();
+    let random = random_scene(30, 13);
+    let mut cases = Vec::new();
+    for rho in [0.5, 0.99] {
+        // The furnace: rows of F sum to 1, so B = E / (1 − ρ) exactly.
+        cases.push((
+            format!("furnace ρ = {rho}"),
+            f.clone(),
+            area.clone(),
+            vec![rho; n],
+            vec![1.0; n],
+        ));
+    }
+    cases.push(("random".into(), random.f, random.area, random.rho, random.e));
+    // The relative tolerance deciding, then the absolute one.
+    for (abs_tol, rel_tol) in [(0.0, 1e-9), (1e-7, 1e-12)] {
+        for (name, f, area, rho, e) in &cases {
+            let sys = System::new(f, area, rho, e);
+            let e_max = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let threshold = f64::max(abs_tol, rel_tol * e_max);
+            let p = SolveParams {
+                abs_tol,
+                rel_tol,
+                ..params(0.0, 100_000)
+            };
+            assert_eq!(p.threshold(e), threshold);
+            let reference = dense_solve(&sys);
+            // ‖(I − RF)⁻¹‖∞ ≤ 1 / (1 − max ρ), rows of F summing to at most 1.
+            let amplification = 1.0 / (1.0 - rho.iter().fold(0.0f64, |m, &r| m.max(r)));
+            for kind in SolverKind::ALL {
+                let info = solve(kind, &sys, &p);
+                let b_max = info.b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let by_hand = residual_by_hand(f, rho, e, &info.b);
+                // The same sums in another order: a few roundings of ‖b‖∞.
+                assert!(
+                    (info.residual - by_hand).abs() <= 4.0 * f64::EPSILON * b_max,
+                    "{kind} on {name}: reported {:e}, by hand {by_hand:e}",
+                    info.residual
+                );
+                assert!(
+                    info.residual <= threshold,
+                    "{kind} on {name}: {:e} > {threshold:e}",
+                    info.residual
+                );
+                // It stopped at the first check that met the threshold, not later.
+                let (last, earlier) = info.history.split_last().expect("iterated");
+                assert_eq!(last.residual, info.residual, "{kind} on {name}");
+                assert!(
+                    earlier.iter().all(|r| r.residual > threshold),
+                    "{kind} on {name}: an earlier check already met {threshold:e}"
+                );
+                // And the residual bounds the error.
+                let err = info
+                    .b
+                    .iter()
+                    .zip(&reference)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    err <= amplification * info.residual + 1e-12 * b_max,
+                    "{kind} on {name}: error {err:e}, residual {:e}",
+                    info.residual
+                );
+            }
+        }
+    }
+}
+
+/// A matrix-free operator: each of `n` patches on a ring sees its two neighbours with 1/4
+/// each, and every patch (itself included) with 1/(4n); rows sum to 3/4.
+struct Ring {
+    n: usize,
+}
+
+impl Operator for Ring {
+    fn n(&self) -> usize {
+        self.n
+    }
+
+    fn apply(&self, x: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        let mean = x.iter().sum::<f64>() / n as f64;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = 0.25 * (x[(i + n - 1) % n] + x[(i + 1) % n]) + 0.25 * mean;
+        }
+    }
+}
+
+#[test]
+fn jacobi_solves_with_an_operator_that_is_not_a_matrix() {
+    let n = 16;
+    let ring = Ring { n };
+    // The same K assembled (every entry exact in f32), for an independent dense answer.
+    let m = matrix(n, |i, j| {
+        let neighbour = j == (i + 1) % n || j == (i + n - 1) % n;
+        (if neighbour { 0.25 } else { 0.0 }) + 0.25 / n as f64
+    });
+    let area = vec![1.0; n];
+    let rho: Vec<f64> = (0..n)
+        .map(|i| if i == 3 { 0.0 } else { 0.5 + 0.03 * i as f64 })
+        .collect();
+    let e: Vec<f64> = (0..n)
+        .map(|i| if i % 4 == 0 { 1.0 + i as f64 } else { 0.0 })
+        .collect();
+    let reference = dense_solve(&System::new(&m, &area, &rho, &e));
+    let p = SolveParams {
+        abs_tol: 0.0,
+        rel_tol: 1e-12,
+        ..SolveParams::default()
+    };
+    // Through a trait object, as a caller holding any operator would.
+    let op: &dyn Operator = &ring;
+    let sys = System::new(op, &area, &rho, &e);
+    let info = Jacobi.solve(&sys, &p, &mut |_| {}).expect("converges");
+    assert!(
+        rel_diff(&info.b, &reference) < 1e-10,
+        "{:e}",
+        rel_diff(&info.b, &reference)
+    );
+    assert!(info.residual <= 1e-12 * 13.0);
+    assert_eq!(info.residual, true_residual(&sys, &info.b));
+    assert!((info.residual - residual_by_hand(&m, &rho, &e, &info.b)).abs() < 1e-14);
+    assert_eq!(info.b[3], e[3], "black patch");
+    // The dense solve of the operator itself (assembled from K e_j) agrees too.
+    assert!(rel_diff(&dense_solve(&sys), &reference) < 1e-14);
+    // Closed form: uniform ρ and e give B = e / (1 − ρ · 3/4).
+    let (rho_u, e_u) = (vec![0.8; n], vec![1.0; n]);
+    let uniform = Jacobi
+        .solve(&System::new(&ring, &area, &rho_u, &e_u), &p, &mut |_| {})
+        .expect("converges");
+    let exact = 1.0 / (1.0 - 0.8 * 0.75);
+    assert!(
+        uniform.b.iter().all(|b| (b - exact).abs() < 1e-11 * exact),
+        "{:?}",
+        uniform.b
+    );
+}
+
 #[test]
 fn every_solver_and_start_agrees_with_dense_lu() {
     let scene = random_scene(30, 11);
@@ -157,9 +312,8 @@ fn every_solver_and_start_agrees_with_dense_lu() {
     for kind in SolverKind::ALL {
         for start in [Start::Emission, Start::Constant(0.5), Start::Zero] {
             let p = SolveParams {
-                tol: 1e-12,
-                max_iters: 10_000,
                 start,
+                ..params(1e-12, 10_000)
             };
             let info = solve(kind, &sys, &p);
             let err = rel_diff(&info.b, &reference);
@@ -314,15 +468,39 @@ fn reported_residual_is_the_true_residual_and_history_is_complete() {
     }
 }
 
+/// Below rounding error a solve either ends at a fixed point of the rounded iteration, where
+/// the computed residual `(e + ρ K b) − b` is exactly 0, or says it stagnated: never a result
+/// above the threshold. Both happen on these scenes (CG stagnates on seed 7, Southwell runs
+/// out of unshot radiosity to shoot).
 #[test]
-fn cg_below_rounding_error_is_an_error_not_a_result() {
-    let scene = random_scene(30, 29);
-    let got = SolverKind::Cg
-        .solver()
-        .solve(&scene.sys(), &params(1e-300, 10_000), &mut |_| {});
+fn a_tolerance_below_rounding_error_is_met_exactly_or_an_error() {
+    let mut stagnated = Vec::new();
+    for seed in [7, 29] {
+        let scene = random_scene(30, seed);
+        let sys = scene.sys();
+        for kind in SolverKind::ALL {
+            match kind
+                .solver()
+                .solve(&sys, &params(1e-300, 2_000), &mut |_| {})
+            {
+                Ok(info) => {
+                    assert_eq!(info.residual, 0.0, "{kind} on seed {seed}");
+                    assert_eq!(true_residual(&sys, &info.b), 0.0, "{kind} on seed {seed}");
+                }
+                Err(SolveError::Stagnated { residual, .. }) => {
+                    assert!(residual > 1e-300, "{kind} on seed {seed}: {residual:e}");
+                    // It stagnated at rounding level, not far from the solution.
+                    assert!(residual < 1e-13, "{kind} on seed {seed}: {residual:e}");
+                    stagnated.push((kind, seed));
+                }
+                Err(other) => panic!("{kind} on seed {seed}: {other}"),
+            }
+        }
+    }
+    assert!(stagnated.contains(&(SolverKind::Cg, 7)), "{stagnated:?}");
     assert!(
-        matches!(got, Err(SolveError::Stagnated { residual, .. }) if residual > 0.0),
-        "{got:?}"
+        stagnated.contains(&(SolverKind::Southwell, 29)),
+        "{stagnated:?}"
     );
 }
 
@@ -418,6 +596,18 @@ fn bad_inputs_are_errors_not_results() {
             matches!(got, Err(SolveError::InvalidInput { index: 4, .. })),
             "{kind}: {got:?}"
         );
+        for (abs_tol, rel_tol) in [(-1e-9, 1e-9), (0.0, f64::NAN), (f64::INFINITY, 0.0)] {
+            let p = SolveParams {
+                abs_tol,
+                rel_tol,
+                ..SolveParams::default()
+            };
+            let got = kind.solver().solve(&scene.sys(), &p, &mut |_| {});
+            assert!(
+                matches!(got, Err(SolveError::InvalidTolerance { .. })),
+                "{kind}: {got:?}"
+            );
+        }
     }
 }
 

@@ -195,10 +195,13 @@ pub struct BakeArgs {
     /// Solver.
     #[arg(long, default_value = "gauss-seidel")]
     pub solver: radiosity::solve::SolverKind,
-    /// Stop when an iteration changes no radiosity by more than this fraction of the largest
-    /// emitted radiosity.
+    /// Relative tolerance: stop when the true residual ‖e − (I − RF) b‖∞ is at most this
+    /// fraction of the largest emitted radiosity (per channel), or --abs-tol if larger.
     #[arg(long, value_name = "T", default_value_t = 1e-7)]
     pub tol: f64,
+    /// Absolute tolerance on the true residual, in radiosity units (W m⁻²).
+    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    pub abs_tol: f64,
     /// Iteration limit (reaching it is an error that says how far the solve got).
     #[arg(long, value_name = "N", default_value_t = 10_000)]
     pub max_iters: usize,

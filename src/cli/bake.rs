@@ -97,7 +97,8 @@ pub fn run(args: &BakeArgs) -> Result<()> {
 
     let system = RgbSystem::new(&scene, &matrix);
     let params = SolveParams {
-        tol: args.tol * system.emission_scale(),
+        abs_tol: args.abs_tol,
+        rel_tol: args.tol,
         max_iters: args.max_iters,
         start: args.start.0,
     };
@@ -387,6 +388,12 @@ fn check_settings(args: &BakeArgs) -> Result<()> {
             args.tol
         );
     }
+    if !(args.abs_tol.is_finite() && args.abs_tol >= 0.0) {
+        bail!(
+            "--abs-tol must be a non-negative finite radiosity (such as 0), got {}",
+            args.abs_tol
+        );
+    }
     if args.tol >= 1.0 {
         bail!(
             "--tol {} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)",
@@ -494,16 +501,6 @@ impl<'a> RgbSystem<'a> {
             area: scene.areas(),
             rho: scene.reflectances(),
             e: scene.emitted_radiosity(),
-        }
-    }
-
-    /// Largest emitted radiosity (1 for a dark scene), the scale of `--tol`.
-    fn emission_scale(&self) -> f64 {
-        let m = self.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
-        if m > 0.0 {
-            m
-        } else {
-            1.0
         }
     }
 

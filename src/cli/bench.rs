@@ -229,7 +229,8 @@ fn solver_rates(scene: &Scene, f: &FormFactorMatrix) {
         .collect();
     let sys = System::new(f, &area, &rho, &e);
     let params = SolveParams {
-        tol: 0.0,
+        abs_tol: 0.0,
+        rel_tol: 0.0,
         max_iters: 20,
         start: Start::Emission,
     };

@@ -304,14 +304,15 @@ pub(super) fn prepare_out_dir(dir: &Path) -> Result<OutDir> {
     Ok(create_out_dir(dir)?)
 }
 
-/// Radiosity of every patch with Gauss–Seidel, to 1e-9 of the largest emitted radiosity.
+/// Radiosity of every patch with Gauss–Seidel, to a true residual of 1e-9 of each channel's
+/// largest emitted radiosity.
 pub(super) fn solve(scene: &Scene, f: &FormFactorMatrix) -> Result<Vec<[f64; 3]>> {
     let area: Vec<f64> = scene.areas();
     let rho: Vec<[f64; 3]> = scene.reflectances();
     let e: Vec<[f64; 3]> = scene.emitted_radiosity();
-    let scale = e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
     let params = SolveParams {
-        tol: 1e-9 * if scale > 0.0 { scale } else { 1.0 },
+        abs_tol: 0.0,
+        rel_tol: 1e-9,
         max_iters: 100_000,
         start: Start::Emission,
     };

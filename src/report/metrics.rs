@@ -60,7 +60,8 @@ impl<'a> Truth<'a> {
         Ok(t)
     }
 
-    /// Gauss–Seidel radiosity of `f` to 1e-10 of the largest emitted radiosity.
+    /// Gauss–Seidel radiosity of `f`, to a true residual of 1e-10 of each channel's largest
+    /// emitted radiosity.
     ///
     /// # Errors
     /// The solve does not converge (e.g. rows of a noisy F summing above 1).
@@ -78,11 +79,13 @@ impl<'a> Truth<'a> {
         .b)
     }
 
-    /// Solver settings with tolerance `rel` × the largest emitted radiosity.
+    /// Solver settings with the shared stopping rule at relative tolerance `rel`: every
+    /// solver stops at a true residual of at most `rel` × the channel's largest emitted
+    /// radiosity.
     pub fn params(&self, rel: f64) -> SolveParams {
-        let scale = self.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
         SolveParams {
-            tol: rel * if scale > 0.0 { scale } else { 1.0 },
+            abs_tol: 0.0,
+            rel_tol: rel,
             max_iters: 100_000,
             start: Start::Emission,
         }

@@ -1,9 +1,10 @@
 //! Conjugate gradients on the symmetrised radiosity system, with iterative refinement.
 //!
-//! Row `i` of `(I − RF) b = e` times `A_i/ρ_i` gives `(diag(A/ρ) − K) b = A e/ρ` with
-//! `K_ij = A_i F_ij`, symmetric exactly when F is reciprocal. Monte Carlo form factors are not
-//! exactly reciprocal, so K is symmetrised explicitly, `K_ij = (A_i F_ij + A_j F_ji)/2`; the
-//! matrix `M = diag(A/ρ) − K` is then symmetric, and positive definite for `0 < ρ < 1` when
+//! Row `i` of `(I − RF) b = e` times `A_i/ρ_i` gives `(diag(A/ρ) − G) b = A e/ρ` with
+//! `G_ij = A_i F_ij`, symmetric exactly when F is reciprocal (here `F` is the system's
+//! operator `K`, read by rows through [`RowOperator`]). Monte Carlo form factors are not
+//! exactly reciprocal, so G is symmetrised explicitly, `G_ij = (A_i F_ij + A_j F_ji)/2`; the
+//! matrix `M = diag(A/ρ) − G` is then symmetric, and positive definite for `0 < ρ < 1` when
 //! rows of F sum to at most 1 (it is diagonally dominant). Patches with `ρ = 0` are eliminated
 //! (`b_i = e_i`).
 //!
@@ -18,12 +19,13 @@
 use super::csr::Csr;
 use super::monitor::Monitor;
 use super::{
-    initial_guess, max_abs, norm_inf, residual_at, true_residual, validate, IterationRecord,
-    SolveError, SolveInfo, SolveParams, Solver, System,
+    initial_guess, max_abs, norm_inf, residual_vector, true_residual, validate, IterationRecord,
+    RowOperator, SolveError, SolveInfo, SolveParams, Solver, System,
 };
 
-/// Jacobi-preconditioned CG with iterative refinement; stops when the TRUE residual of the
-/// original system `‖e − (I − RF) b‖∞` is below `tol`.
+/// Jacobi-preconditioned CG with iterative refinement; stops after the first iteration whose
+/// TRUE residual of the original system `‖e − (I − RF) b‖∞` is at most the threshold (0
+/// iterations if the start meets it).
 ///
 /// Each iteration costs one product with `M` and one with F (for the true residual). An outer
 /// refinement step whose residual is not below 0.9 times the previous one ends the solve with
@@ -32,23 +34,26 @@ use super::{
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Cg;
 
-impl Solver for Cg {
+const NAME: &str = "cg";
+
+impl<K: RowOperator + ?Sized> Solver<K> for Cg {
     fn name(&self) -> &'static str {
-        "cg"
+        NAME
     }
 
     fn solve(
         &self,
-        sys: &System,
+        sys: &System<'_, K>,
         params: &SolveParams,
         progress: &mut dyn FnMut(&IterationRecord),
     ) -> Result<SolveInfo, SolveError> {
-        validate(sys, true)?;
-        let mon = Monitor::new(self.name(), progress);
+        let tol = validate(sys, params, true)?;
+        let mon = Monitor::new(NAME, progress);
         let mut run = Run {
             op: SymOperator::new(sys),
             sys,
-            params,
+            max_iters: params.max_iters,
+            tol,
             mon,
             iterations: 0,
         };
@@ -57,7 +62,7 @@ impl Solver for Cg {
         let mut res = norm_inf(&r);
         let mut previous = f64::INFINITY;
         loop {
-            if res < params.tol {
+            if res <= tol {
                 break;
             }
             if !res.is_finite() {
@@ -65,7 +70,7 @@ impl Solver for Cg {
             }
             if res >= 0.9 * previous {
                 return Err(SolveError::Stagnated {
-                    solver: self.name(),
+                    solver: NAME,
                     iterations: run.iterations,
                     residual: res,
                 });
@@ -76,48 +81,48 @@ impl Solver for Cg {
             res = norm_inf(&r);
         }
         let iterations = run.iterations;
-        Ok(run.mon.finish(sys, b, iterations))
+        Ok(run.mon.finish(b, iterations, res))
     }
 }
 
-/// `M = diag(A/ρ) − K` on the patches with `ρ > 0`, in compact numbering.
+/// `M = diag(A/ρ) − G` on the patches with `ρ > 0`, in compact numbering.
 struct SymOperator {
     /// Patch of each unknown.
     free: Vec<usize>,
     /// `A_i/ρ_i` of each unknown.
     d: Vec<f64>,
     /// Symmetrised `A_i F_ij` between unknowns.
-    k: Csr,
+    g: Csr,
     /// Inverse diagonal of M (the preconditioner).
     inv_diag: Vec<f64>,
 }
 
 impl SymOperator {
-    fn new(sys: &System) -> SymOperator {
+    fn new<K: RowOperator + ?Sized>(sys: &System<'_, K>) -> SymOperator {
         let free: Vec<usize> = (0..sys.n()).filter(|&i| sys.rho[i] > 0.0).collect();
         let mut pos = vec![u32::MAX; sys.n()];
         for (p, &i) in free.iter().enumerate() {
             pos[i] = p as u32;
         }
-        let mut g = Csr::with_capacity(sys.f.nnz());
+        let mut weighted = Csr::with_capacity(sys.k.nnz());
         for &i in &free {
-            for entry in sys.f.row_entries(i) {
-                let p = pos[entry.j as usize];
+            for (j, value) in sys.k.row_entries(i) {
+                let p = pos[j as usize];
                 if p != u32::MAX {
-                    g.push(p, sys.area[i] * entry.value as f64);
+                    weighted.push(p, sys.area[i] * value);
                 }
             }
-            g.end_row();
+            weighted.end_row();
         }
-        let k = g.symmetric_part();
+        let g = weighted.symmetric_part();
         let d: Vec<f64> = free.iter().map(|&i| sys.area[i] / sys.rho[i]).collect();
         let inv_diag = (0..free.len())
-            .map(|p| 1.0 / (d[p] - k.diagonal(p)))
+            .map(|p| 1.0 / (d[p] - g.diagonal(p)))
             .collect();
         SymOperator {
             free,
             d,
-            k,
+            g,
             inv_diag,
         }
     }
@@ -128,7 +133,7 @@ impl SymOperator {
 
     /// `y = M x`.
     fn apply(&self, x: &[f64], y: &mut [f64]) {
-        self.k.mul_vec(x, y);
+        self.g.mul_vec(x, y);
         for ((yi, &di), &xi) in y.iter_mut().zip(&self.d).zip(x) {
             *yi = di * xi - *yi;
         }
@@ -136,18 +141,20 @@ impl SymOperator {
 }
 
 /// State of one CG solve across refinement steps.
-struct Run<'s, 'p> {
+struct Run<'s, 'p, K: ?Sized> {
     op: SymOperator,
-    sys: &'s System<'s>,
-    params: &'s SolveParams,
+    sys: &'s System<'s, K>,
+    max_iters: usize,
+    /// The stopping threshold on the true residual.
+    tol: f64,
     mon: Monitor<'p>,
     iterations: usize,
 }
 
-impl Run<'_, '_> {
+impl<K: RowOperator + ?Sized> Run<'_, '_, K> {
     /// One refinement step: solves `M δ = (A/ρ) r` by PCG and applies `b += δ`.
     ///
-    /// Stops when the true residual of `b + δ` is below tol, or when CG's own residual (mapped
+    /// Stops when the true residual of `b + δ` is at most the threshold, or when CG's own residual (mapped
     /// back to the original scale) falls below a tenth of the true one (the asymmetry of F then
     /// dominates and a new refinement step is needed), or at the iteration limit (an error).
     fn correct(&mut self, b: &mut [f64], r: &[f64], residual: f64) -> Result<(), SolveError> {
@@ -156,13 +163,13 @@ impl Run<'_, '_> {
         let mut candidate = b.to_vec();
         let (mut true_res, mut step) = (residual, f64::NAN);
         while pcg.rz != 0.0 {
-            if self.iterations >= self.params.max_iters {
+            if self.iterations >= self.max_iters {
                 return Err(self.mon.no_convergence(self.iterations, true_res, step));
             }
             step = pcg
                 .step(op)
                 .map_err(|curvature| SolveError::NotPositiveDefinite {
-                    solver: "cg",
+                    solver: NAME,
                     iterations: self.iterations,
                     curvature,
                 })?;
@@ -173,7 +180,7 @@ impl Run<'_, '_> {
             true_res = true_residual(sys, &candidate);
             self.mon.record(self.iterations, step, true_res);
             let own = pcg.own_residual(op, sys);
-            if true_res.is_nan() || true_res < self.params.tol || own < 0.1 * true_res {
+            if true_res.is_nan() || true_res <= self.tol || own < 0.1 * true_res {
                 break;
             }
             pcg.next_direction(op);
@@ -222,7 +229,7 @@ impl Pcg {
     }
 
     /// CG's own residual mapped back to the original system's scale, `‖(ρ/A) rr‖∞`.
-    fn own_residual(&self, op: &SymOperator, sys: &System) -> f64 {
+    fn own_residual<K: ?Sized>(&self, op: &SymOperator, sys: &System<'_, K>) -> f64 {
         op.free
             .iter()
             .zip(&self.rr)
@@ -241,11 +248,6 @@ impl Pcg {
             *pi = zi + beta * *pi;
         }
     }
-}
-
-/// The residual vector `e − (I − RF) b` of the original system.
-fn residual_vector(sys: &System, b: &[f64]) -> Vec<f64> {
-    (0..sys.n()).map(|i| residual_at(sys, b, i)).collect()
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {

@@ -1,17 +1,19 @@
-//! A direct dense solve of `(I − RF) b = e`, the reference answer for tests and small scenes.
+//! A direct dense solve of `(I − RK) b = e`, the reference answer for tests and small scenes.
 
-use super::System;
+use super::{Operator, System};
 
-/// Solves `(I − RF) b = e` by LU factorisation with partial pivoting, in f64.
+/// Solves `(I − RK) b = e` by LU factorisation with partial pivoting, in f64.
 ///
-/// O(n³) time and O(n²) memory: for tests and scenes of at most a few thousand patches.
+/// Works on any operator: `K` is assembled column by column as `K e_j` (n products), so the
+/// reference does not depend on how the operator stores itself. O(n³) time (plus the n
+/// products) and O(n²) memory: for tests and scenes of at most a few thousand patches.
 /// Never panics on a singular matrix (impossible for `ρ < 1` and rows of F summing to at most
 /// 1); the result then contains non-finite values.
 ///
 /// # Panics
 /// On a dimension mismatch in `sys`.
 #[track_caller]
-pub fn dense_solve(sys: &System) -> Vec<f64> {
+pub fn dense_solve<K: Operator + ?Sized>(sys: &System<'_, K>) -> Vec<f64> {
     sys.assert_dimensions();
     let n = sys.n();
     let mut a = assemble(sys);
@@ -30,15 +32,19 @@ pub fn dense_solve(sys: &System) -> Vec<f64> {
     x
 }
 
-/// `I − RF` as a row-major dense matrix.
-fn assemble(sys: &System) -> Vec<f64> {
+/// `I − RK` as a row-major dense matrix, column `j` from `K e_j`.
+fn assemble<K: Operator + ?Sized>(sys: &System<'_, K>) -> Vec<f64> {
     let n = sys.n();
     let mut a = vec![0.0; n * n];
-    for i in 0..n {
-        a[i * n + i] = 1.0;
-        for entry in sys.f.row_entries(i) {
-            a[i * n + entry.j as usize] -= sys.rho[i] * entry.value as f64;
+    let (mut unit, mut column) = (vec![0.0; n], vec![0.0; n]);
+    for j in 0..n {
+        unit[j] = 1.0;
+        sys.k.apply(&unit, &mut column);
+        unit[j] = 0.0;
+        for (i, &k_ij) in column.iter().enumerate() {
+            a[i * n + j] = -sys.rho[i] * k_ij;
         }
+        a[j * n + j] += 1.0;
     }
     a
 }

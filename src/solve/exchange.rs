@@ -14,7 +14,7 @@ use crate::formfactor::{Entry, FormFactorMatrix};
 
 use super::{GaussSeidel, SolveError, SolveParams, Solver, Start, System};
 
-/// Tolerance of each solve on the radiosity change per sweep (unit emissive power).
+/// Absolute tolerance of each solve on its true residual (unit emissive power).
 pub const EXCHANGE_TOLERANCE: f64 = 1e-13;
 
 /// The exchange factors `𝓕_ij` of the surfaces of `m` with emissivities `emissivity`. The
@@ -54,7 +54,8 @@ pub fn exchange_factors(
     );
     let rho: Vec<f64> = emissivity.iter().map(|e| 1.0 - e).collect();
     let params = SolveParams {
-        tol: EXCHANGE_TOLERANCE,
+        abs_tol: EXCHANGE_TOLERANCE,
+        rel_tol: 0.0,
         max_iters: 100_000,
         start: Start::Zero,
     };

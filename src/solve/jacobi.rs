@@ -1,49 +1,79 @@
-//! Jacobi iteration `b^k = e + R F b^{k−1}`, and the bounce series it sums.
+//! Jacobi iteration `b^k = e + R K b^{k−1}`, and the bounce series it sums.
 //!
-//! Started from `b⁰ = e`, the iterate `b^K` is `Σ_{k≤K} (RF)^k e`, where term `k` is the light
+//! Started from `b⁰ = e`, the iterate `b^m` is `Σ_{k≤m} (RK)^k e`, where term `k` is the light
 //! after exactly `k` bounces (term 0 is the emission, the directly visible light). That makes
 //! Jacobi the natural way to split a solution into bounce layers ([`bounce_terms`]) or to
-//! limit light to `K` bounces ([`truncated`]).
+//! limit light to `m` bounces ([`truncated`]).
 
 use super::monitor::Monitor;
 use super::{
-    initial_guess, max_abs, validate, IterationRecord, SolveError, SolveInfo, SolveParams, Solver,
-    System,
+    initial_guess, jacobi_value, max_abs, validate, IterationRecord, Operator, SolveError,
+    SolveInfo, SolveParams, Solver, System,
 };
 
-/// Jacobi iteration; stops when `‖b^k − b^{k−1}‖∞ < tol`.
+/// Jacobi iteration; stops at the first `b^k` whose true residual is at most the threshold.
 ///
-/// The true residual of `b^k` is `‖b^{k+1} − b^k‖∞`, so recording it costs nothing: each
-/// iteration computes the next iterate before deciding whether to stop, and the returned `b`
-/// is `b^k` with `k = iterations`. Converges for `ρ < 1` and rows of `F` summing to at most 1,
-/// with the error shrinking by about `max ρ` per iteration.
+/// The true residual of `b^k` is exactly `‖b^{k+1} − b^k‖∞` (entry by entry the same sum as
+/// [`super::true_residual`]), so measuring it costs nothing: each iteration computes the next
+/// iterate before deciding whether to stop, and the returned `b` is `b^k` with
+/// `k = iterations` (0 if the start already meets the threshold). Needs only
+/// [`Operator::apply`]: one product with `K` per iteration. Converges for `ρ < 1` and rows of
+/// `K` summing to at most 1, with the error shrinking by about `max ρ` per iteration.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Jacobi;
 
-impl Solver for Jacobi {
+const NAME: &str = "jacobi";
+
+impl<K: Operator + ?Sized> Solver<K> for Jacobi {
     fn name(&self) -> &'static str {
-        "jacobi"
+        NAME
     }
 
     fn solve(
         &self,
-        sys: &System,
+        sys: &System<'_, K>,
         params: &SolveParams,
         progress: &mut dyn FnMut(&IterationRecord),
     ) -> Result<SolveInfo, SolveError> {
-        validate(sys, false)?;
-        let mut mon = Monitor::new(self.name(), progress);
-        let mut b = initial_guess(sys, params.start);
+        self.solve_from(sys, params, initial_guess(sys, params.start), progress)
+    }
+}
+
+impl Jacobi {
+    /// Iterates from the first iterate `b0` instead of [`SolveParams::start`] (a warm start:
+    /// the solution of a nearby system), with the same stopping rule.
+    ///
+    /// # Errors
+    /// As [`Solver::solve`].
+    ///
+    /// # Panics
+    /// On a dimension mismatch in `sys` or `b0`.
+    #[track_caller]
+    pub fn solve_from<K: Operator + ?Sized>(
+        &self,
+        sys: &System<'_, K>,
+        params: &SolveParams,
+        b0: Vec<f64>,
+        progress: &mut dyn FnMut(&IterationRecord),
+    ) -> Result<SolveInfo, SolveError> {
+        let tol = validate(sys, params, false)?;
+        assert!(
+            b0.len() == sys.n(),
+            "dimension mismatch: b0 has {}",
+            b0.len()
+        );
+        let mut mon = Monitor::new(NAME, progress);
+        let mut b = b0;
         let mut next = vec![0.0; sys.n()];
-        let mut step = f64::INFINITY;
+        let mut step = f64::NAN;
         let mut k = 0;
         loop {
             let residual = jacobi_step(sys, &b, &mut next);
             if k > 0 {
                 mon.record(k, step, residual);
-                if step < params.tol {
-                    return Ok(mon.finish(sys, b, k));
-                }
+            }
+            if residual <= tol {
+                return Ok(mon.finish(b, k, residual));
             }
             if !residual.is_finite() {
                 return Err(mon.diverged(k));
@@ -58,43 +88,41 @@ impl Solver for Jacobi {
     }
 }
 
-/// `next = e + RF b`; returns `‖next − b‖∞`, the true residual of `b`.
-fn jacobi_step(sys: &System, b: &[f64], next: &mut [f64]) -> f64 {
+/// `next = e + RK b`; returns `‖next − b‖∞`, the true residual of `b`.
+fn jacobi_step<K: Operator + ?Sized>(sys: &System<'_, K>, b: &[f64], next: &mut [f64]) -> f64 {
+    sys.k.apply(b, next);
     let mut change = 0.0;
     for (i, out) in next.iter_mut().enumerate() {
-        *out = if sys.rho[i] == 0.0 {
-            sys.e[i]
-        } else {
-            sys.e[i] + sys.rho[i] * sys.f.row_dot(i, b)
-        };
+        *out = jacobi_value(sys, i, *out);
         change = max_abs(change, *out - b[i]);
     }
     change
 }
 
-/// `out = R F x` (black patches get exactly 0).
-fn mul_rf(sys: &System, x: &[f64], out: &mut [f64]) {
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = if sys.rho[i] == 0.0 {
-            0.0
-        } else {
-            sys.rho[i] * sys.f.row_dot(i, x)
-        };
+/// `out = R K x` (black patches get exactly 0).
+fn mul_rk<K: Operator + ?Sized>(sys: &System<'_, K>, x: &[f64], out: &mut [f64]) {
+    sys.k.apply(x, out);
+    for (o, &rho) in out.iter_mut().zip(sys.rho) {
+        *o = if rho == 0.0 { 0.0 } else { rho * *o };
     }
 }
 
-/// Bounce terms `t_0 = e, t_k = (RF)^k e` for `k = 0..=bounces`, and the rest of `full`.
+/// Bounce terms `t_0 = e, t_k = (RK)^k e` for `k = 0..=bounces`, and the rest of `full`.
 ///
 /// Term `k` is the light after exactly `k` bounces. `full` is a converged solution of the same
 /// system (e.g. [`SolveInfo::b`] from any solver); `rest = full − Σ_k t_k` is the light after
-/// more than `bounces` bounces, so the layers `t_0, …, t_K, rest` add up to `full` exactly up
+/// more than `bounces` bounces, so the layers `t_0, …, t_bounces, rest` add up to `full` exactly up
 /// to rounding. `rest` inherits the solve's error and may be slightly negative where it is
 /// tiny.
 ///
 /// # Panics
 /// On a dimension mismatch (including `full`).
 #[track_caller]
-pub fn bounce_terms(sys: &System, bounces: usize, full: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+pub fn bounce_terms<K: Operator + ?Sized>(
+    sys: &System<'_, K>,
+    bounces: usize,
+    full: &[f64],
+) -> (Vec<Vec<f64>>, Vec<f64>) {
     sys.assert_dimensions();
     assert!(
         full.len() == sys.n(),
@@ -104,7 +132,7 @@ pub fn bounce_terms(sys: &System, bounces: usize, full: &[f64]) -> (Vec<Vec<f64>
     let mut terms = vec![sys.e.to_vec()];
     for k in 1..=bounces {
         let mut t = vec![0.0; sys.n()];
-        mul_rf(sys, &terms[k - 1], &mut t);
+        mul_rk(sys, &terms[k - 1], &mut t);
         terms.push(t);
     }
     let mut rest = full.to_vec();
@@ -114,25 +142,25 @@ pub fn bounce_terms(sys: &System, bounces: usize, full: &[f64]) -> (Vec<Vec<f64>
     (terms, rest)
 }
 
-/// Light limited to `bounces` bounces: `Σ_{k≤bounces} (RF)^k e`.
+/// Light limited to `bounces` bounces: `Σ_{k≤bounces} (RK)^k e`.
 ///
-/// Equals the sum of the terms of [`bounce_terms`] and Jacobi's `b^K` from `b⁰ = e`.
+/// Equals the sum of the terms of [`bounce_terms`] and Jacobi's `b^bounces` from `b⁰ = e`.
 /// `bounces = 0` gives `e`. The sum stops early once a term is below the resolution of the
-/// largest radiosity (2⁻⁶⁰ of it): later terms are smaller still (`‖RF‖∞ ≤ 1` when no row
-/// of `F` sums above 1), so a huge `bounces` costs what the series needs, not `bounces`
+/// largest radiosity (2⁻⁶⁰ of it): later terms are smaller still (`‖RK‖∞ ≤ 1` when no row
+/// of `K` sums above 1), so a huge `bounces` costs what the series needs, not `bounces`
 /// products.
 ///
 /// # Panics
 /// On a dimension mismatch.
 #[track_caller]
-pub fn truncated(sys: &System, bounces: usize) -> Vec<f64> {
+pub fn truncated<K: Operator + ?Sized>(sys: &System<'_, K>, bounces: usize) -> Vec<f64> {
     sys.assert_dimensions();
     let mut term = sys.e.to_vec();
     let mut sum = term.clone();
     let mut next = vec![0.0; sys.n()];
     let largest = |v: &[f64]| v.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
     for _ in 0..bounces {
-        mul_rf(sys, &term, &mut next);
+        mul_rk(sys, &term, &mut next);
         std::mem::swap(&mut term, &mut next);
         sum.iter_mut().zip(&term).for_each(|(s, t)| *s += t);
         if largest(&term) <= largest(&sum) * 2f64.powi(-60) {

@@ -1,6 +1,6 @@
 //! Bookkeeping shared by the solvers: timing, iteration history, progress calls and results.
 
-use super::{true_residual, IterationRecord, SolveError, SolveInfo, System};
+use super::{IterationRecord, SolveError, SolveInfo};
 use std::time::Instant;
 
 /// Records iterations of one solve and turns its end into a [`SolveInfo`] or an error.
@@ -39,9 +39,9 @@ impl<'p> Monitor<'p> {
         self.history.last()
     }
 
-    /// A converged result, with the true residual recomputed from `b`.
-    pub(crate) fn finish(self, sys: &System, b: Vec<f64>, iterations: usize) -> SolveInfo {
-        let residual = true_residual(sys, &b);
+    /// A converged result; `residual` is `b`'s true residual as the stopping check measured
+    /// it ([`super::true_residual`]).
+    pub(crate) fn finish(self, b: Vec<f64>, iterations: usize, residual: f64) -> SolveInfo {
         SolveInfo {
             b,
             iterations,

@@ -4,8 +4,7 @@
 //! `e_c = s · e_p`, then `b_c = s · b_p`. A grey scene under white (or uniformly tinted) light
 //! therefore needs one solve, not three.
 
-use super::{IterationRecord, SolveError, SolveInfo, SolveParams, Solver, System};
-use crate::formfactor::FormFactorMatrix;
+use super::{IterationRecord, Operator, SolveError, SolveInfo, SolveParams, Solver, System};
 use serde::Serialize;
 
 /// How one channel's radiosity was obtained.
@@ -30,7 +29,7 @@ pub struct RgbSolution {
 /// Relative tolerance of the scalar-multiple test on emission vectors.
 const MULTIPLE_TOL: f64 = 1e-13;
 
-/// Solves the R, G and B systems in order with `solver`, reusing an earlier channel's
+/// Solves the R, G and B systems `(I − R_c K) b_c = e_c` in order with `solver`, reusing an earlier channel's
 /// solution where `ρ` is identical and `e` is a scalar multiple (identical or zero included).
 ///
 /// `progress` receives the channel index with each record. The multiple test allows a
@@ -40,21 +39,21 @@ const MULTIPLE_TOL: f64 = 1e-13;
 /// The first channel solve's error.
 ///
 /// # Panics
-/// If `area`, `rho` or `e` is not of length `f.n()`.
+/// If `area`, `rho` or `e` is not of length `k.n()`.
 #[track_caller]
-pub fn solve_rgb(
-    f: &FormFactorMatrix,
+pub fn solve_rgb<K: Operator + ?Sized>(
+    k: &K,
     area: &[f64],
     rho: &[[f64; 3]],
     e: &[[f64; 3]],
-    solver: &dyn Solver,
+    solver: &dyn Solver<K>,
     params: &SolveParams,
     progress: &mut dyn FnMut(usize, &IterationRecord),
 ) -> Result<RgbSolution, SolveError> {
-    let n = f.n();
+    let n = k.n();
     assert!(
         area.len() == n && rho.len() == n && e.len() == n,
-        "dimension mismatch: F is {n}×{n}, area {}, rho {}, e {}",
+        "dimension mismatch: K is {n}×{n}, area {}, rho {}, e {}",
         area.len(),
         rho.len(),
         e.len()
@@ -72,7 +71,7 @@ pub fn solve_rgb(
             b_c[c] = b_c[p].iter().map(|v| factor * v).collect();
             channels.push(ChannelSolve::ScaledFrom { channel: p, factor });
         } else {
-            let sys = System::new(f, area, &rho_c[c], &e_c[c]);
+            let sys = System::new(k, area, &rho_c[c], &e_c[c]);
             let info = solver.solve(&sys, params, &mut |r| progress(c, r))?;
             b_c[c] = info.b.clone();
             channels.push(ChannelSolve::Solved(info));

@@ -18,12 +18,12 @@
 use super::{GaussSeidel, SolveParams, Solver, Start, System};
 use crate::formfactor::matrix::{replicate_stderr, REPLICATES};
 
-/// Per-patch standard error of `b` propagated from the errors of `sys.f`.
+/// Per-patch standard error of `b` propagated from the errors of the matrix `sys.k`.
 pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
     let n = sys.n();
     let unshown = |i: usize| -> f64 {
-        let (cols, _, errs) = sys.f.row(i);
-        let var: f64 = match sys.f.deviations(i) {
+        let (cols, _, errs) = sys.k.row(i);
+        let var: f64 = match sys.k.deviations(i) {
             Some((_, u)) => cols
                 .iter()
                 .zip(u)
@@ -56,9 +56,11 @@ fn carried(sys: &System, direct: &[f64]) -> Vec<f64> {
     if scale == 0.0 {
         return direct.to_vec();
     }
-    let carried = System::new(sys.f, sys.area, sys.rho, direct);
+    let carried = System::new(sys.k, sys.area, sys.rho, direct);
+    // The residual to 1e-6 of the largest direct error (`scale = ‖direct‖∞`).
     let params = SolveParams {
-        tol: 1e-6 * scale,
+        abs_tol: 0.0,
+        rel_tol: 1e-6,
         max_iters: 100_000,
         start: Start::Emission,
     };
@@ -74,15 +76,15 @@ const MAX_SWEEPS: usize = 100_000;
 /// keeps no deviations (or the sweeps do not settle, which a solvable system never does).
 fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
     let n = sys.n();
-    if !sys.f.has_deviations() {
+    if !sys.k.has_deviations() {
         return None;
     }
     // The right-hand sides R δF_r b, one row of 16 per patch.
     let rhs: Vec<[f64; REPLICATES]> = (0..n)
         .map(|i| {
             let mut r = [0.0f64; REPLICATES];
-            let (cols, _, _) = sys.f.row(i);
-            let (devs, _) = sys.f.deviations(i)?;
+            let (cols, _, _) = sys.k.row(i);
+            let (devs, _) = sys.k.deviations(i)?;
             for (&j, d) in cols.iter().zip(devs) {
                 let bj = b[j as usize];
                 for (r, d) in r.iter_mut().zip(d) {
@@ -100,7 +102,7 @@ fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
         for _ in 0..MAX_SWEEPS {
             let mut step = 0.0f64;
             for i in 0..n {
-                let (cols, vals, _) = sys.f.row(i);
+                let (cols, vals, _) = sys.k.row(i);
                 let mut acc = [0.0f64; REPLICATES];
                 for (&j, &f) in cols.iter().zip(vals) {
                     for (a, xj) in acc.iter_mut().zip(&x[j as usize]) {

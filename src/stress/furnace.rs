@@ -85,8 +85,9 @@ pub fn normalise_rows(m: &FormFactorMatrix) -> FormFactorMatrix {
     FormFactorMatrix::from_rows(rows)
 }
 
-/// Solves one grey channel of `scene` with F = `m`: Gauss–Seidel, else CG; returns B and
-/// which solver converged (with its iterations).
+/// Solves one grey channel of `scene` with F = `m` to a true residual of at most `tol`
+/// (absolute): Gauss–Seidel, else CG; returns B and which solver converged (with its
+/// iterations).
 pub fn solve_choosing(
     scene: &Scene,
     m: &FormFactorMatrix,
@@ -106,7 +107,8 @@ pub fn solve_choosing(
         .collect();
     let sys = System::new(m, &area, &rho, &e);
     let params = SolveParams {
-        tol,
+        abs_tol: tol,
+        rel_tol: 0.0,
         max_iters: 10_000,
         start: Start::Emission,
     };
