@@ -4,10 +4,10 @@
 use glam::Vec3;
 
 use radiosity::formfactor::Method;
-use radiosity::hierarchical::{solve_scene, Settings};
+use radiosity::hierarchical::{solve_scene, Operator, Settings};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Patch, Scene};
-use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams};
+use radiosity::solve::{solve_rgb, true_residual, GaussSeidel, SolveParams, System};
 
 use crate::support::{howell, method_form_factors, scene_path};
 
@@ -21,7 +21,7 @@ fn settings(scene: &Scene, epsilon: f64, min_element: f32) -> Settings {
     Settings {
         epsilon,
         min_element,
-        tol: 1e-9,
+        rel_tol: 1e-9,
         ..Settings::for_scene(scene)
     }
 }
@@ -115,6 +115,24 @@ fn furnace_gives_e_over_one_minus_rho() {
         );
         last = worst_leaf;
         assert!(sol.stats.cluster_links == 0 || sol.links.len() > 6);
+        // The last solve met the rule every solver shares: the true residual of the final
+        // radiosity under its own operator, over elements and channels, within the tolerance.
+        let op = Operator {
+            links: &sol.links,
+            elements: &sol.elements,
+            clusters: &sol.clusters,
+            faces: &sol.faces,
+        };
+        let faces = sol.elements.items.iter().map(|el| el.face as usize);
+        let rho: Vec<f64> = faces.clone().flat_map(|f| sol.faces.rho[f]).collect();
+        let e: Vec<f64> = faces.flat_map(|f| sol.faces.e[f]).collect();
+        let area = vec![1.0; e.len()];
+        let sys = System::new(&op, &area, &rho, &e);
+        let residual = true_residual(&sys, sol.b.elements.as_flattened());
+        assert!(
+            residual <= 1e-9 * sol.e_max,
+            "eps {eps}: residual {residual:e}"
+        );
     }
 }
 

@@ -46,7 +46,8 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             .min_element
             .unwrap_or_else(|| default_min_element(&scene)),
         seed: est.seed,
-        tol: args.tol,
+        abs_tol: args.abs_tol,
+        rel_tol: args.tol,
         max_iters: args.max_iters,
         max_memory: args.scene.max_memory.or_else(physical_memory_bytes),
         ..Settings::for_scene(&scene)

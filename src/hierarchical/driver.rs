@@ -97,7 +97,8 @@ pub fn run(
         let info = solve(
             &operator(&st, &links),
             &mut b,
-            settings.tol * scale,
+            settings.abs_tol,
+            settings.rel_tol,
             settings.max_iters,
         )?;
         stats.solve_seconds += t.elapsed().as_secs_f64();

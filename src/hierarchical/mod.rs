@@ -12,14 +12,15 @@
 //! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
-//! - [`solve`]: gather / push-pull and the iteration;
+//! - [`solve`]: gather / push-pull as an operator, solved by the engine's Jacobi;
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
 //! receiver may be off by more than `ε · max π L_e` (one bounce, one link). The solver's
-//! tolerance `tol` is in the same units.
+//! relative tolerance `rel_tol` is in the same units: each solve stops when its true residual
+//! is at most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
 
 pub mod clusters;
 pub mod driver;
@@ -36,7 +37,7 @@ use crate::scene::Scene;
 pub use clusters::Clusters;
 pub use elements::Elements;
 pub use links::{LinkSet, Radiosity};
-pub use solve::{FaceData, NoConvergence, Operator};
+pub use solve::{FaceData, Operator};
 
 /// What can go wrong before or during a hierarchical run.
 #[derive(Debug, thiserror::Error)]
@@ -45,16 +46,16 @@ pub enum HierarchicalError {
     Epsilon(f64),
     #[error("--min-element must be a positive finite length, got {0}")]
     MinElement(f32),
-    #[error("solver tolerance must be a positive finite number, got {0}")]
-    Tolerance(f64),
+    #[error("solver tolerances must be finite, non-negative and not both zero, got absolute {abs_tol} and relative {rel_tol}")]
+    Tolerance { abs_tol: f64, rel_tol: f64 },
     #[error("{0} faces: more than a hierarchy can index")]
     TooManyFaces(usize),
     #[error("refinement made {0} elements: more than a hierarchy can index (raise --min-element or --epsilon)")]
     TooManyElements(usize),
     #[error("refinement needs at least {needed} bytes for its links and elements, over the limit of {limit} bytes (raise --max-memory or --epsilon)")]
     Memory { needed: u64, limit: u64 },
-    #[error(transparent)]
-    Solve(#[from] NoConvergence),
+    #[error("hierarchical solve: {0}")]
+    Solve(#[from] crate::solve::SolveError),
 }
 
 /// How a hierarchical run refines and solves.
@@ -67,8 +68,11 @@ pub struct Settings {
     /// Occlusion rays per link with geometry in its shaft.
     pub rays: u32,
     pub seed: u64,
-    /// Solve until no element changes by more than this fraction of the largest emission.
-    pub tol: f64,
+    /// Each solve stops when its true residual is at most
+    /// `max(abs_tol, rel_tol · largest emitted radiosity)`.
+    pub abs_tol: f64,
+    /// See `abs_tol`.
+    pub rel_tol: f64,
     pub max_iters: usize,
     /// Refinement passes at most (each followed by a solve).
     pub max_passes: usize,
@@ -85,7 +89,8 @@ impl Settings {
             min_element: default_min_element(scene),
             rays: 16,
             seed: 0,
-            tol: 1e-6,
+            abs_tol: 0.0,
+            rel_tol: 1e-6,
             max_iters: 10_000,
             max_passes: 12,
             max_memory: None,
@@ -99,8 +104,10 @@ impl Settings {
         if !(self.min_element.is_finite() && self.min_element > 0.0) {
             return Err(HierarchicalError::MinElement(self.min_element));
         }
-        if !(self.tol.is_finite() && self.tol > 0.0) {
-            return Err(HierarchicalError::Tolerance(self.tol));
+        let (abs_tol, rel_tol) = (self.abs_tol, self.rel_tol);
+        if crate::solve::check_tolerances(abs_tol, rel_tol).is_err() || abs_tol.max(rel_tol) == 0.0
+        {
+            return Err(HierarchicalError::Tolerance { abs_tol, rel_tol });
         }
         Ok(())
     }

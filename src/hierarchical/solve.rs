@@ -1,18 +1,24 @@
-//! The gather / push-pull operator and the iteration that solves with it.
+//! The gather / push-pull operator and the solve with it.
 //!
-//! [`Operator::apply`] maps radiosity `B` to `E + ρ K B` on the hierarchy (Hanrahan, Salzman &
-//! Aupperle 1991): every element gathers `Σ F B` over its links ([`LinkSet::gather`]); the
-//! gathered sums are pushed down each face's tree (a child receives all its ancestors'
-//! gathered light, since they were spread uniformly), a leaf's radiosity is `E + ρ ·` what
-//! reached it, and radiosity is pulled back up as area-weighted averages of the children, to
-//! the face roots and through the clusters. [`solve`] iterates it (Jacobi on the hierarchy,
-//! which started from `E` sums the bounces) until no element changes by more than the
-//! tolerance.
+//! On the hierarchy (Hanrahan, Salzman & Aupperle 1991) every element gathers `Σ F B` over its
+//! links ([`LinkSet::gather`]); the gathered sums are pushed down each face's tree (a child
+//! receives all its ancestors' gathered light, since they were spread uniformly), a leaf's
+//! radiosity is `E + ρ ·` what reached it, and radiosity is pulled back up as area-weighted
+//! averages of the children, to the face roots and through the clusters.
+//!
+//! Reflectance and emission are the same over a face's tree, so on the element radiosities
+//! this map is `B ↦ E + ρ K B`, with `K` the gather and push-pull without them. [`Operator`]
+//! implements [`solve::Operator`] as that `K` on the element vector, three channels
+//! interleaved (`x[3e + c]`), and [`solve`] runs the engine's [`Jacobi`] on it (started from
+//! `E`, it sums the bounces), with the stopping rule every solver shares: the true residual
+//! `‖E − (I − ρK) B‖∞` over elements and channels at most `max(abs_tol, rel_tol · max E)`.
+//! Clusters are not unknowns: their radiosity is pulled from the face roots.
 
 use super::clusters::Clusters;
 use super::elements::Elements;
 use super::links::{LinkSet, Radiosity};
 use super::node::Node;
+use crate::solve::{self, Jacobi, SolveError, SolveInfo, SolveParams, Start, System};
 
 /// Per input face: reflectance and emitted radiosity `E = π L_e`, per channel.
 #[derive(Clone, Debug)]
@@ -21,7 +27,7 @@ pub struct FaceData {
     pub e: Vec<[f64; 3]>,
 }
 
-/// `B ↦ E + ρ K B` on one hierarchy and link set.
+/// The gather and push-pull on one hierarchy and link set (see the module docs).
 pub struct Operator<'a> {
     pub links: &'a LinkSet,
     pub elements: &'a Elements,
@@ -29,47 +35,23 @@ pub struct Operator<'a> {
     pub faces: &'a FaceData,
 }
 
-/// How a solve went.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SolveInfo {
-    pub iterations: usize,
-    /// Largest change of any element's radiosity in the last iteration.
-    pub change: f64,
-}
-
-/// The iteration ran out before converging.
-#[derive(Debug, thiserror::Error)]
-#[error("hierarchical solve did not converge in {iterations} iterations (last change {change:.3e}, tolerance {tol:.3e})")]
-pub struct NoConvergence {
-    pub iterations: usize,
-    pub change: f64,
-    pub tol: f64,
-}
-
 impl Operator<'_> {
-    /// `E + ρ K b` with radiosity pulled up to every element and cluster.
-    pub fn apply(&self, b: &Radiosity) -> Radiosity {
-        let mut gathered = vec![[0.0; 3]; self.elements.len()];
-        self.links.gather(b, &mut gathered);
-        self.push_pull(&gathered)
-    }
-
     /// Pushes `gathered` down every face's tree and pulls the radiosity up (see the module
     /// docs); `gathered` has one entry per element.
     pub fn push_pull(&self, gathered: &[[f64; 3]]) -> Radiosity {
         let n = self.elements.len();
-        let mut out = Radiosity {
-            elements: vec![[0.0; 3]; n],
-            clusters: vec![[0.0; 3]; self.clusters.items.len()],
-            cluster_max: vec![[0.0; 3]; self.clusters.items.len()],
-        };
+        let mut elements = vec![[0.0; 3]; n];
         let faces = self.faces.e.len();
         let mut face_max = vec![[0.0; 3]; faces];
         for (f, m) in face_max.iter_mut().enumerate() {
-            *m = self.push(f, [0.0; 3], gathered, &mut out.elements).1;
+            *m = self.push(f, [0.0; 3], gathered, &mut elements).1;
         }
-        self.pull_clusters(&mut out, &face_max);
-        out
+        let (clusters, cluster_max) = self.pull_clusters(&elements, Some(&face_max));
+        Radiosity {
+            elements,
+            clusters,
+            cluster_max,
+        }
     }
 
     /// Radiosity of element `e` and its brightest leaf, given what its ancestors gathered.
@@ -104,16 +86,57 @@ impl Operator<'_> {
         result
     }
 
-    /// Clusters in index order (children first): area-weighted averages and maxima.
-    fn pull_clusters(&self, out: &mut Radiosity, face_max: &[[f64; 3]]) {
+    /// `(K x)` below element `e`: what reached it and its ancestors, area-averaged over its
+    /// leaves (no reflectance, no emission).
+    fn push_gathered(
+        &self,
+        e: usize,
+        inherited: [f64; 3],
+        gathered: &[[f64; 3]],
+        out: &mut [[f64; 3]],
+    ) -> [f64; 3] {
+        let el = &self.elements.items[e];
+        let g = [0, 1, 2].map(|c| inherited[c] + gathered[e][c]);
+        let v = if el.is_leaf() {
+            g
+        } else {
+            let (mut sum, mut area) = ([0.0; 3], 0.0);
+            for c in el.children() {
+                let v = self.push_gathered(c, g, gathered, out);
+                let a = self.elements.items[c].area;
+                for k in 0..3 {
+                    sum[k] += a * v[k];
+                }
+                area += a;
+            }
+            [0, 1, 2].map(|k| sum[k] / area)
+        };
+        out[e] = v;
+        v
+    }
+
+    /// Clusters in index order (children first): area-weighted averages of the face roots'
+    /// radiosity in `elements` and, given each face's brightest leaf, the maxima (else empty).
+    fn pull_clusters(
+        &self,
+        elements: &[[f64; 3]],
+        face_max: Option<&[[f64; 3]]>,
+    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let count = self.clusters.items.len();
+        let mut avg = vec![[0.0; 3]; count];
+        let mut top = vec![[0.0; 3]; if face_max.is_some() { count } else { 0 }];
         for (k, cl) in self.clusters.items.iter().enumerate() {
             let (mut sum, mut max) = ([0.0; 3], [0.0f64; 3]);
             for ch in cl.children {
                 let (v, m, a) = match ch.node() {
-                    Node::Element(e) => (out.elements[e], face_max[e], self.elements.items[e].area),
+                    Node::Element(e) => (
+                        elements[e],
+                        face_max.map_or([0.0; 3], |fm| fm[e]),
+                        self.elements.items[e].area,
+                    ),
                     Node::Cluster(j) => (
-                        out.clusters[j],
-                        out.cluster_max[j],
+                        avg[j],
+                        top.get(j).copied().unwrap_or([0.0; 3]),
                         self.clusters.items[j].area,
                     ),
                 };
@@ -122,45 +145,122 @@ impl Operator<'_> {
                     max[c] = max[c].max(m[c]);
                 }
             }
-            out.clusters[k] = [0, 1, 2].map(|c| if cl.area > 0.0 { sum[c] / cl.area } else { 0.0 });
-            out.cluster_max[k] = max;
+            avg[k] = [0, 1, 2].map(|c| if cl.area > 0.0 { sum[c] / cl.area } else { 0.0 });
+            if let Some(t) = top.get_mut(k) {
+                *t = max;
+            }
         }
+        (avg, top)
     }
 
     /// `E` pushed and pulled with nothing gathered: the first iterate.
     pub fn emission(&self) -> Radiosity {
         self.push_pull(&vec![[0.0; 3]; self.elements.len()])
     }
+
+    /// The full radiosity (clusters and brightest leaves pulled up) of element radiosities.
+    pub fn radiosity(&self, elements: Vec<[f64; 3]>) -> Radiosity {
+        let face_max: Vec<[f64; 3]> = (0..self.faces.e.len())
+            .map(|f| self.brightest_leaf(f, &elements))
+            .collect();
+        let (clusters, cluster_max) = self.pull_clusters(&elements, Some(&face_max));
+        Radiosity {
+            elements,
+            clusters,
+            cluster_max,
+        }
+    }
+
+    /// Per channel, the largest radiosity of a leaf under element `e`.
+    fn brightest_leaf(&self, e: usize, elements: &[[f64; 3]]) -> [f64; 3] {
+        let el = &self.elements.items[e];
+        if el.is_leaf() {
+            return elements[e];
+        }
+        el.children().fold([0.0f64; 3], |m, c| {
+            let v = self.brightest_leaf(c, elements);
+            [0, 1, 2].map(|k| m[k].max(v[k]))
+        })
+    }
+
+    /// Reflectance and emission of every element (its face's), channels interleaved.
+    fn element_data(&self) -> (Vec<f64>, Vec<f64>) {
+        let faces = self.elements.items.iter().map(|el| el.face as usize);
+        let rho = faces.clone().flat_map(|f| self.faces.rho[f]).collect();
+        let e = faces.flat_map(|f| self.faces.e[f]).collect();
+        (rho, e)
+    }
 }
 
-/// Iterates `b ← E + ρ K b` from `b` until no element changes by more than `tol`.
+impl solve::Operator for Operator<'_> {
+    /// Three unknowns (channels) per element.
+    fn n(&self) -> usize {
+        3 * self.elements.len()
+    }
+
+    /// `out = K x`: gather with clusters pulled from `x`'s face roots, then push and pull
+    /// without reflectance or emission.
+    fn apply(&self, x: &[f64], out: &mut [f64]) {
+        let (x, rest) = x.as_chunks::<3>();
+        let (out, out_rest) = out.as_chunks_mut::<3>();
+        assert!(
+            rest.is_empty()
+                && out_rest.is_empty()
+                && x.len() == self.elements.len()
+                && out.len() == x.len(),
+            "dimension mismatch: {} elements",
+            self.elements.len()
+        );
+        let (clusters, _) = self.pull_clusters(x, None);
+        let mut gathered = vec![[0.0; 3]; x.len()];
+        self.links.gather_with(&mut gathered, |l| {
+            let s = match l.source.node() {
+                Node::Element(i) => x[i],
+                Node::Cluster(i) => clusters[i],
+            };
+            let f = l.f as f64;
+            [f * s[0], f * s[1], f * s[2]]
+        });
+        for f in 0..self.faces.e.len() {
+            self.push_gathered(f, [0.0; 3], &gathered, out);
+        }
+    }
+}
+
+/// Solves `B = E + ρ K B` by Jacobi from `b` (a warm start: the previous pass's radiosity)
+/// until the true residual over elements and channels is at most
+/// `max(abs_tol, rel_tol · max E)`, and sets `b` to the result (clusters pulled up). The
+/// returned report's `b` is the same element radiosity, channels interleaved.
+///
+/// # Errors
+/// The solve's: [`SolveError::NoConvergence`] after `max_iters` iterations, bad tolerances.
+///
+/// # Panics
+/// If `b` does not have one radiosity per element.
+#[track_caller]
 pub fn solve(
     op: &Operator,
     b: &mut Radiosity,
-    tol: f64,
+    abs_tol: f64,
+    rel_tol: f64,
     max_iters: usize,
-) -> Result<SolveInfo, NoConvergence> {
-    let mut info = SolveInfo::default();
-    for it in 1..=max_iters {
-        let next = op.apply(b);
-        let change = next
-            .elements
-            .iter()
-            .zip(&b.elements)
-            .flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs()))
-            .fold(0.0, f64::max);
-        *b = next;
-        info = SolveInfo {
-            iterations: it,
-            change,
-        };
-        if change <= tol {
-            return Ok(info);
-        }
-    }
-    Err(NoConvergence {
-        iterations: info.iterations,
-        change: info.change,
-        tol,
-    })
+) -> Result<SolveInfo, SolveError> {
+    let (rho, e) = op.element_data();
+    let area: Vec<f64> = op
+        .elements
+        .items
+        .iter()
+        .flat_map(|el| [el.area; 3])
+        .collect();
+    let sys = System::new(op, &area, &rho, &e);
+    let params = SolveParams {
+        abs_tol,
+        rel_tol,
+        max_iters,
+        start: Start::Emission,
+    };
+    let start = b.elements.as_flattened().to_vec();
+    let info = Jacobi.solve_from(&sys, &params, start, &mut |_| {})?;
+    *b = op.radiosity(info.b.as_chunks::<3>().0.to_vec());
+    Ok(info)
 }
