@@ -172,8 +172,9 @@ fn line(run: Option<&Run>) -> String {
     })
 }
 
-/// Every solver on the reference matrix to 1e-12 of the largest emitted radiosity, recording
-/// the residual per iteration (channel 0).
+/// Every solver on the reference matrix under the same stopping rule (a true residual of at
+/// most 1e-12 of the channel's largest emitted radiosity), so the rows compare like with
+/// like; records the residual per iteration (channel 0).
 pub fn solvers(reference: &FormFactorMatrix, truth: &Truth) -> Vec<SolverHistory> {
     let params = truth.params(1e-12);
     SolverKind::ALL
