@@ -333,6 +333,7 @@ fn a_scene_bakes_through_the_library_without_the_command_line() {
         solve: SolveSettings {
             solver: SolverKind::GaussSeidel,
             tol: 1e-12,
+            abs_tol: 0.0,
             max_iters: 10_000,
             start: Start::Emission,
             bounces: None,

@@ -298,7 +298,8 @@ fn hierarchical_series_error_shrinks_with_epsilon() {
     let settings = radiosity::hierarchical::Settings {
         epsilon: EPSILONS[0],
         min_element: f32::MAX,
-        tol: 1e-10,
+        abs_tol: 0.0,
+        rel_tol: 1e-10,
         ..radiosity::hierarchical::Settings::for_scene(&scene)
     };
     let b = radiosity::hierarchical::solve_scene(&scene, Some(&tracer), &settings)

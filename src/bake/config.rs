@@ -26,8 +26,11 @@ pub enum PatchSize {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveSettings {
     pub solver: SolverKind,
-    /// Tolerance as a fraction of the largest emitted radiosity.
+    /// Relative tolerance: the solve stops when the true residual is at most this fraction
+    /// of the channel's largest emitted radiosity, or `abs_tol` if larger.
     pub tol: f64,
+    /// Absolute tolerance on the true residual, in radiosity units (W m⁻²).
+    pub abs_tol: f64,
     pub max_iters: usize,
     pub start: Start,
     /// Light limited to this many bounces (the first K+1 terms of the power series).
@@ -192,6 +195,12 @@ impl BakeConfig {
         if tol >= 1.0 {
             return Err(setting(format!(
                 "--tol {tol} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)"
+            )));
+        }
+        let abs = self.solve.abs_tol;
+        if !(abs.is_finite() && abs >= 0.0) {
+            return Err(setting(format!(
+                "--abs-tol must be a non-negative finite radiosity (such as 0), got {abs}"
             )));
         }
         if self.solve.max_iters == 0 {

@@ -195,8 +195,8 @@ fn form_factors(
     Ok(pass)
 }
 
-/// Solves the three channels with the configured solver; `--tol` is relative to the largest
-/// emitted radiosity.
+/// Solves the three channels with the configured solver, each to a true residual of at most
+/// `max(abs_tol, tol · ‖e‖∞)` of its own channel.
 fn solve(
     config: &BakeConfig,
     system: &RgbSystem,
@@ -204,7 +204,8 @@ fn solve(
 ) -> Result<(RgbSolution, f64), BakeError> {
     let s = &config.solve;
     let params = SolveParams {
-        tol: s.tol * system.emission_scale(),
+        abs_tol: s.abs_tol,
+        rel_tol: s.tol,
         max_iters: s.max_iters,
         start: s.start,
     };
@@ -288,16 +289,6 @@ impl<'a> RgbSystem<'a> {
             area: scene.areas(),
             rho: scene.reflectances(),
             e: scene.emitted_radiosity(),
-        }
-    }
-
-    /// Largest emitted radiosity (1 for a dark scene), the scale of `--tol`.
-    fn emission_scale(&self) -> f64 {
-        let m = self.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
-        if m > 0.0 {
-            m
-        } else {
-            1.0
         }
     }
 

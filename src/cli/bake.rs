@@ -89,6 +89,7 @@ fn config(args: &BakeArgs, method: Method) -> Result<BakeConfig> {
         solve: SolveSettings {
             solver: args.solver,
             tol: args.tol,
+            abs_tol: args.abs_tol,
             max_iters: args.max_iters,
             start: args.start.0,
             bounces: args.bounces,

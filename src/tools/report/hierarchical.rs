@@ -75,7 +75,8 @@ pub fn measure(
         epsilon,
         min_element: f32::MAX,
         seed,
-        tol: 1e-10,
+        abs_tol: 0.0,
+        rel_tol: 1e-10,
         ..Settings::for_scene(scene)
     };
     let start = Instant::now();
