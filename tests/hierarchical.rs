@@ -390,7 +390,7 @@ fn bake_hierarchical_refuses_to_outgrow_max_memory() {
 fn bake_hierarchical_refuses_a_city_over_max_memory_and_names_an_epsilon_that_fits() {
     let dir = tempfile::tempdir().expect("tempdir");
     let obj = dir.path().join("city.obj");
-    radiosity::generate::generate(radiosity::generate::SceneKind::City, 2500, 0)
+    radiosity::tools::generate::generate(radiosity::tools::generate::SceneKind::City, 2500, 0)
         .write_obj(&obj, "# test city")
         .expect("written");
     let exr = dir.path().join("c.exr");

@@ -23,7 +23,6 @@ use rayon::prelude::*;
 use super::analytic::exact_estimate;
 use super::projected::Projected;
 use super::AreaSampling;
-use crate::formfactor::adaptive::T_FACTOR;
 use crate::formfactor::counters::CounterCells;
 use crate::formfactor::{cull, Counters, Estimate, Estimator, PairCull};
 use crate::geometry::QuadratureOptions;
@@ -135,9 +134,8 @@ impl Estimator for Auto<'_> {
     fn estimate(&self, i: usize, j: usize) -> Estimate {
         if !self.shafts.is_empty(i, j) {
             if let Some(area) = self.area_for(i, j) {
-                // Student-t calibrated like the other estimators' bars (adaptive.rs).
-                let mut e = area.estimate(i, j);
-                e.stderr *= T_FACTOR;
+                // Student-t calibrated like the other estimators' bars (montecarlo.rs).
+                let e = area.estimate(i, j);
                 self.cells.area();
                 self.cells.stderr(e.stderr);
                 return e;
