@@ -4,10 +4,10 @@
 use glam::Vec3;
 
 use radiosity::formfactor::Method;
-use radiosity::hierarchical::{solve_scene, Settings};
+use radiosity::hierarchical::{solve_scene, Operator, Settings};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Patch, Scene};
-use radiosity::solve::{solve_rgb, GaussSeidel, SolveParams};
+use radiosity::solve::{solve_rgb, true_residual, GaussSeidel, SolveParams, System};
 
 use crate::support::{howell, method_form_factors, scene_path};
 
@@ -21,7 +21,7 @@ fn settings(scene: &Scene, epsilon: f64, min_element: f32) -> Settings {
     Settings {
         epsilon,
         min_element,
-        tol: 1e-9,
+        rel_tol: 1e-9,
         ..Settings::for_scene(scene)
     }
 }
@@ -115,6 +115,24 @@ fn furnace_gives_e_over_one_minus_rho() {
         );
         last = worst_leaf;
         assert!(sol.stats.cluster_links == 0 || sol.links.len() > 6);
+        // The last solve met the rule every solver shares: the true residual of the final
+        // radiosity under its own operator, over elements and channels, within the tolerance.
+        let op = Operator {
+            links: &sol.links,
+            elements: &sol.elements,
+            clusters: &sol.clusters,
+            faces: &sol.faces,
+        };
+        let faces = sol.elements.items.iter().map(|el| el.face as usize);
+        let rho: Vec<f64> = faces.clone().flat_map(|f| sol.faces.rho[f]).collect();
+        let e: Vec<f64> = faces.flat_map(|f| sol.faces.e[f]).collect();
+        let area = vec![1.0; e.len()];
+        let sys = System::new(&op, &area, &rho, &e);
+        let residual = true_residual(&sys, sol.b.elements.as_flattened());
+        assert!(
+            residual <= 1e-9 * sol.e_max,
+            "eps {eps}: residual {residual:e}"
+        );
     }
 }
 
@@ -146,7 +164,8 @@ fn cornell_box_approaches_the_full_matrix_as_epsilon_shrinks() {
     let rho: Vec<[f64; 3]> = scene.reflectances();
     let e: Vec<[f64; 3]> = scene.emitted_radiosity();
     let params = SolveParams {
-        tol: 1e-9,
+        abs_tol: 1e-9,
+        rel_tol: 0.0,
         ..SolveParams::default()
     };
     let full = solve_rgb(&f, &area, &rho, &e, &GaussSeidel, &params, &mut |_, _| {})
@@ -303,23 +322,26 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(one.b.elements, two.b.elements);
 }
 
-/// A refinement that would outgrow `--max-memory` stops with the figure, before writing.
+/// A run whose estimate exceeds `--max-memory` is refused before refinement, naming the
+/// estimate and what would fit, and writes nothing; under a limit above the estimate it runs
+/// and its summary prints the estimate beside the measured peak. (Refinement's own stop at
+/// the limit is tested in the library, where the estimate can be bypassed.)
 #[test]
 fn bake_hierarchical_refuses_to_outgrow_max_memory() {
     let dir = tempfile::tempdir().expect("tempdir");
     let exr = dir.path().join("p.exr");
     let scene = scene_path("parallel-squares");
-    let run = |limit: &str| {
+    let run = |limit: &str, epsilon: &str| {
         crate::support::run_cli(
             &[
                 "bake",
                 path_str(&scene),
+                "--min-element",
+                "0.05",
                 "--method",
                 "hierarchical",
                 "--epsilon",
-                "1e-4",
-                "--min-element",
-                "0.05",
+                epsilon,
                 "--max-memory",
                 limit,
                 "--out",
@@ -335,15 +357,68 @@ fn bake_hierarchical_refuses_to_outgrow_max_memory() {
             &[],
         )
     };
-    let o = run("64K");
+    // Below what the program itself takes: nothing fits.
+    let o = run("64K", "1e-4");
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--max-memory") && err.contains("bytes"),
+        err.contains("needs an estimated")
+            && err.contains("links")
+            && err.contains("over --max-memory 64 KiB")
+            && err.contains("no larger --epsilon fits"),
         "{err}"
     );
     assert!(!exr.exists());
-    let o = run("1G");
+    assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
+    let o = run("1G", "1e-4");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(exr.exists());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.lines().any(
+            |l| l.starts_with("memory       peak") && l.contains("estimated before refinement")
+        ),
+        "{out}"
+    );
+}
+
+/// The generated city at 2,537 faces (1,753 of them reflecting) at ε = 1e-4: about 2.8 M
+/// links of 61 bytes with no face split (1,600 per face), so refused under 100 MiB before
+/// refinement; ε = 3.16e-4 still needs about 115 MB, ε = 1e-3 about 73 MB, so 1e-3 is named
+/// as fitting; nothing is written.
+#[test]
+fn bake_hierarchical_refuses_a_city_over_max_memory_and_names_an_epsilon_that_fits() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = dir.path().join("city.obj");
+    radiosity::tools::generate::generate(radiosity::tools::generate::SceneKind::City, 2500, 0)
+        .write_obj(&obj, "# test city")
+        .expect("written");
+    let exr = dir.path().join("c.exr");
+    let o = crate::support::run_cli(
+        &[
+            "bake",
+            path_str(&obj),
+            "--method",
+            "hierarchical",
+            "--epsilon",
+            "1e-4",
+            "--max-memory",
+            "100M",
+            "--out",
+            path_str(&exr),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("over --max-memory 100.0 MiB"), "{err}");
+    let fit: f64 = err
+        .split("would fit: --epsilon ")
+        .nth(1)
+        .and_then(|t| t.split(',').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no --epsilon that fits in {err}"));
+    assert!((fit / 1e-3 - 1.0).abs() < 1e-3, "{err}");
+    assert!(!exr.exists());
 }

@@ -51,9 +51,10 @@ pub struct SceneArgs {
     #[arg(long, value_name = "N", default_value_t = 100_000)]
     pub max_patches: u64,
     /// Refuse a form factor pass whose matrix may need more memory than this (e.g. 8G;
-    /// default: half the physical memory); with `bake --method hierarchical`, stop
-    /// refinement with an error before links and elements take more (default: all of it).
-    #[arg(long, value_name = "BYTES", value_parser = super::limits::parse_bytes)]
+    /// default: half the physical memory); with `bake --method hierarchical`, refuse a run
+    /// whose estimate exceeds it and stop refinement before links and elements take more
+    /// (default: all of it).
+    #[arg(long, value_name = "BYTES", value_parser = radiosity::bake::limits::parse_bytes)]
     pub max_memory: Option<u64>,
 }
 
@@ -195,10 +196,13 @@ pub struct BakeArgs {
     /// Solver.
     #[arg(long, default_value = "gauss-seidel")]
     pub solver: radiosity::solve::SolverKind,
-    /// Stop when an iteration changes no radiosity by more than this fraction of the largest
-    /// emitted radiosity.
+    /// Relative tolerance: stop when the true residual ‖e − (I − RF) b‖∞ is at most this
+    /// fraction of the largest emitted radiosity (per channel), or --abs-tol if larger.
     #[arg(long, value_name = "T", default_value_t = 1e-7)]
     pub tol: f64,
+    /// Absolute tolerance on the true residual, in radiosity units (W m⁻²).
+    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    pub abs_tol: f64,
     /// Iteration limit (reaching it is an error that says how far the solve got).
     #[arg(long, value_name = "N", default_value_t = 10_000)]
     pub max_iters: usize,
@@ -270,9 +274,10 @@ impl std::fmt::Display for BakeMethod {
 #[derive(Args, Clone)]
 pub struct BakeEstimatorArgs {
     /// Form factor method for the full matrix (area, solid-angle, projected, analytic, auto,
-    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix.
-    #[arg(long, default_value_t = BakeMethod::Matrix(Method::default()))]
-    pub method: BakeMethod,
+    /// hemicube), or hierarchical: links refined to --epsilon, no full matrix (default: auto
+    /// up to 4,000 patches, hierarchical above).
+    #[arg(long)]
+    pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
     /// more than E times the largest emitted radiosity (π L_e).
     #[arg(long, value_name = "E", default_value_t = 0.01)]
@@ -291,24 +296,7 @@ pub struct BakeEstimatorArgs {
     pub accuracy: super::accuracy::AccuracyArgs,
 }
 
-impl BakeArgs {
-    /// `--patch-size`, or one sixteenth of the longest side of the scene's bounding box
-    /// (about 1,700 patches for the Cornell box), as fine as bake can go within a minute.
-    pub fn auto_patch_size(&self) -> PatchSize {
-        match self.scene.patch_size {
-            Some(l) => PatchSize::Fixed(l),
-            None => PatchSize::FractionOfBounds(16.0),
-        }
-    }
-}
-
-/// How bake chooses the patch size.
-#[derive(Clone, Copy, Debug)]
-pub enum PatchSize {
-    Fixed(f32),
-    /// Longest bounding-box side divided by this.
-    FractionOfBounds(f32),
-}
+pub use radiosity::bake::PatchSize;
 
 /// `generate` scene kinds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

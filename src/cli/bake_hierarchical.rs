@@ -10,24 +10,26 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 
-use radiosity::hierarchical::{default_min_element, solve_scene, Settings, Solution};
+use radiosity::hierarchical::memory::human_bytes;
+use radiosity::hierarchical::{
+    check_memory_estimate, default_min_element, solve_scene, Settings, Solution,
+};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions};
 use radiosity::scene::Scene;
 
 use super::args::{BakeArgs, Layer, PatchSize};
-use super::bake::{check_outputs, choose_camera, describe_camera, write_outputs, BakeOutputs};
+use radiosity::bake::{choose_camera, describe_camera, write_outputs, BakeFiles};
+
+use super::bake::{camera_choice, output_paths};
 use super::formfactors::load_scene_unchecked;
 use super::progress;
 
 pub fn run(args: &BakeArgs) -> Result<()> {
-    check_outputs(args)?;
-    if let Some(p) = &args.leaves_out {
-        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if ext != "json" && ext != "csv" {
-            bail!("{}: --leaves-out must end in .json or .csv", p.display());
-        }
-    }
+    let outputs = output_paths(args);
+    outputs.check(&args.scene.scene)?;
+    let camera_choice = camera_choice(&args.camera);
+    camera_choice.check()?;
     if let Some(l) = args.layers.iter().find(|l| **l != Layer::Patch) {
         bail!("--layers {l:?} is not available with --method hierarchical (only patch)");
     }
@@ -37,20 +39,23 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let est = &args.estimator;
     let load_start = Instant::now();
     let scene = load_scene_unchecked(&args.scene, args.scene.patch_size.map(PatchSize::Fixed))?;
-    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
-    let camera = choose_camera(&args.camera, &args.scene.scene, &scene)?;
-    let load_seconds = load_start.elapsed().as_secs_f64();
     let settings = Settings {
         epsilon: est.epsilon,
         min_element: est
             .min_element
             .unwrap_or_else(|| default_min_element(&scene)),
         seed: est.seed,
-        tol: args.tol,
+        abs_tol: args.abs_tol,
+        rel_tol: args.tol,
         max_iters: args.max_iters,
         max_memory: args.scene.max_memory.or_else(physical_memory_bytes),
         ..Settings::for_scene(&scene)
     };
+    // Refused here, before the ray tracer and the hierarchy take any memory.
+    let estimate = check_memory_estimate(&scene, &settings).context("hierarchical radiosity")?;
+    let tracer = Tracer::new(&scene).context("building the Embree scene")?;
+    let camera = choose_camera(&camera_choice, &args.scene.scene, &scene)?;
+    let load_seconds = load_start.elapsed().as_secs_f64();
     let bar = progress::spinner("hierarchical", args.quiet);
     bar.set_message("refining and solving");
     let sol = solve_scene(&scene, Some(&tracer), &settings).context("hierarchical radiosity")?;
@@ -98,14 +103,16 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     ];
     // The glTF holds the leaf elements, shaded as the image is.
     write_outputs(
-        args,
-        &BakeOutputs {
+        &outputs,
+        &BakeFiles {
             frame: &frame,
             attributes: &attributes,
             camera: &camera,
             per_face: (&scene, &face_b, &[]),
             leaves: Some((&leaves, &leaf_b)),
             mesh: (&leaves, &leaf_b),
+            patch_layer: args.layers.contains(&Layer::Patch),
+            smooth: args.shading == super::args::ShadingArg::Smooth,
         },
     )?;
     print_summary(&scene, &settings, &sol, load_seconds, render_seconds);
@@ -122,10 +129,15 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         leaves.patches.len(),
         render_seconds
     );
-    match peak_memory_bytes() {
-        Some(b) => say!("memory       peak {:.1} MiB", b as f64 / (1 << 20) as f64),
-        None => say!("memory       peak unknown (no /proc/self/status)"),
-    }
+    let peak = peak_memory_bytes().map_or("unknown (no /proc/self/status)".into(), human_bytes);
+    say!(
+        "memory       peak {peak}; estimated before refinement {} with no face split ({} links), {} with every face split to the minimum ({} elements, {} links)",
+        human_bytes(estimate.bytes),
+        estimate.links,
+        human_bytes(estimate.bytes_max),
+        estimate.elements_max,
+        estimate.links_max
+    );
     say!("wrote        {}", args.out.display());
     for p in [
         &args.preview,

@@ -12,6 +12,7 @@ macro_rules! say {
 mod accuracy;
 mod args;
 mod bake;
+mod bake_choice;
 mod bake_hierarchical;
 mod bench;
 mod compare;
@@ -19,7 +20,6 @@ mod compare_sweep;
 mod formfactors;
 mod generate;
 mod hemicube;
-mod limits;
 mod out;
 mod progress;
 mod report;

@@ -1,12 +1,9 @@
 //! Choosing an estimator: one function from `--method` and its settings to an [`Estimator`].
 
 use super::adaptive::SampleBudget;
-use super::analytic::Analytic;
-use super::auto::{all_shafts_empty, Auto};
-use super::projected::Projected;
-use super::quadrature::QuadratureOptions;
-use super::solid_angle::SolidAngle;
-use super::{AreaSampling, Estimator, Method};
+use super::estimators::hemicube::{HemicubeError, HemicubeEstimator, HemicubeOptions};
+use super::estimators::{all_shafts_empty, Analytic, AreaSampling, Auto, Projected, SolidAngle};
+use super::{Estimator, Method, QuadratureOptions};
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
@@ -17,6 +14,9 @@ pub struct EstimatorSettings {
     pub seed: u64,
     /// Accuracy of the analytic values (empty shafts and `--method analytic`).
     pub quadrature: QuadratureOptions,
+    /// `--method hemicube`: resolution, points per patch, weights, orientation (its `seed`
+    /// is the seed above).
+    pub hemicube: HemicubeOptions,
 }
 
 impl EstimatorSettings {
@@ -26,6 +26,10 @@ impl EstimatorSettings {
             budget: SampleBudget::fixed(samples),
             seed,
             quadrature: QuadratureOptions::default(),
+            hemicube: HemicubeOptions {
+                seed,
+                ..HemicubeOptions::default()
+            },
         }
     }
 }
@@ -37,12 +41,14 @@ pub enum EstimatorError {
     MinAboveMax { min: u32, max: u32 },
     #[error("--max-samples {0} is more than the {max} samples per pair the replicates' streams hold", max = super::adaptive::MOST_SAMPLES)]
     MaxTooLarge(u32),
-    #[error("method {0} has no adaptive refinement (--target-error)")]
+    #[error("--min-samples must be at least 1")]
+    NoMinSamples,
+    #[error("--target-error needs --method solid-angle, projected or auto (not {0})")]
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
     NeedsTracer(Method),
-    #[error("method {0} is not built by build_estimator")]
-    Unsupported(Method),
+    #[error("invalid hemicube settings: {0}")]
+    Hemicube(#[from] HemicubeError),
 }
 
 /// Builds the estimator for `method`, checking the settings first.
@@ -56,7 +62,7 @@ pub fn build_estimator<'a>(
     tracer: &'a Tracer,
     s: &EstimatorSettings,
 ) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
-    check(method, s)?;
+    check_settings(method, s)?;
     let b = s.budget;
     Ok(match method {
         Method::Area => Box::new(AreaSampling::new(scene, tracer, b.samples, s.seed)),
@@ -65,6 +71,7 @@ pub fn build_estimator<'a>(
             Box::new(Projected::new(scene, tracer, b, s.seed).with_control_variate(s.quadrature))
         }
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
+        Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
         Method::Auto => Box::new(Auto::new(
             scene,
             s.quadrature,
@@ -76,15 +83,35 @@ pub fn build_estimator<'a>(
                 .is_none()
                 .then(|| AreaSampling::new(scene, tracer, b.samples, s.seed)),
         )),
-        #[allow(unreachable_patterns)]
-        other => return Err(EstimatorError::Unsupported(other)),
     })
 }
 
-/// The settings checks every estimator shares.
-fn check(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
+/// The hemicube with the settings' seed.
+fn hemicube_estimator<'a>(
+    scene: &'a Scene,
+    s: &EstimatorSettings,
+) -> Result<HemicubeEstimator<'a>, EstimatorError> {
+    let options = HemicubeOptions {
+        seed: s.seed,
+        ..s.hemicube
+    };
+    Ok(HemicubeEstimator::new(scene, &options)?)
+}
+
+/// The settings checks every estimator shares, callable before any work.
+///
+/// # Errors
+/// A target error with a bad sample range or for a method that cannot refine; invalid
+/// hemicube settings for the hemicube.
+pub fn check_settings(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
     let b = s.budget;
+    if method == Method::Hemicube {
+        s.hemicube.validate()?;
+    }
     if b.target.is_some() {
+        if b.min_samples == 0 {
+            return Err(EstimatorError::NoMinSamples);
+        }
         if b.min_samples > b.max_samples {
             return Err(EstimatorError::MinAboveMax {
                 min: b.min_samples,
@@ -94,7 +121,7 @@ fn check(method: Method, s: &EstimatorSettings) -> Result<(), EstimatorError> {
         if b.max_samples > super::adaptive::MOST_SAMPLES {
             return Err(EstimatorError::MaxTooLarge(b.max_samples));
         }
-        if matches!(method, Method::Area | Method::Analytic) {
+        if matches!(method, Method::Area | Method::Analytic | Method::Hemicube) {
             return Err(EstimatorError::NoTarget(method));
         }
     }
@@ -121,10 +148,11 @@ pub fn build_estimator_without_tracer<'a>(
     scene: &'a Scene,
     s: &EstimatorSettings,
 ) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
-    check(method, s)?;
+    check_settings(method, s)?;
     Ok(match method {
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Auto => Box::new(Auto::without_rays(scene, s.quadrature)),
+        Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
         other => return Err(EstimatorError::NeedsTracer(other)),
     })
 }
@@ -136,7 +164,7 @@ pub fn samples_per_pair(method: Method, samples: u32) -> u32 {
         Method::Analytic => 0,
         Method::Area => {
             let samples = samples.max(1);
-            let r = super::montecarlo::REPLICATES.min(samples);
+            let r = super::estimators::area::REPLICATES.min(samples);
             r * samples.div_ceil(r).min(crate::sampling::MAX_STREAM_SAMPLES)
         }
         _ => SampleBudget::fixed(samples).samples_per_pair(),

@@ -12,31 +12,38 @@
 //! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
-//! - [`solve`]: gather / push-pull and the iteration;
+//! - [`solve`]: gather / push-pull as an operator, solved by the engine's Jacobi;
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
-//! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices.
+//! - [`memory`]: what a run will need, estimated before anything is allocated;
+//! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
+//! - [`choice`]: when `bake` without `--method` uses the hierarchy.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
 //! receiver may be off by more than `ε · max π L_e` (one bounce, one link). The solver's
-//! tolerance `tol` is in the same units.
+//! relative tolerance `rel_tol` is in the same units: each solve stops when its true residual
+//! is at most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
 
-pub mod clusters;
-pub mod driver;
-pub mod elements;
-pub mod leaves;
-pub mod links;
-pub mod node;
-pub mod oracle;
-pub mod solve;
+pub mod choice;
+pub(crate) mod clusters;
+pub(crate) mod driver;
+pub(crate) mod elements;
+pub(crate) mod leaves;
+pub(crate) mod links;
+pub mod memory;
+pub(crate) mod node;
+pub(crate) mod oracle;
+pub(crate) mod solve;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
+pub use choice::{choose_bake_method, describe_choice, BakeChoice, AUTO_HIERARCHICAL_ABOVE};
 pub use clusters::Clusters;
 pub use elements::Elements;
 pub use links::{LinkSet, Radiosity};
-pub use solve::{FaceData, NoConvergence, Operator};
+pub use memory::MemoryEstimate;
+pub use solve::{FaceData, Operator};
 
 /// What can go wrong before or during a hierarchical run.
 #[derive(Debug, thiserror::Error)]
@@ -45,16 +52,77 @@ pub enum HierarchicalError {
     Epsilon(f64),
     #[error("--min-element must be a positive finite length, got {0}")]
     MinElement(f32),
-    #[error("solver tolerance must be a positive finite number, got {0}")]
-    Tolerance(f64),
+    #[error("solver tolerances must be finite, non-negative and not both zero, got absolute {abs_tol} and relative {rel_tol}")]
+    Tolerance { abs_tol: f64, rel_tol: f64 },
     #[error("{0} faces: more than a hierarchy can index")]
     TooManyFaces(usize),
     #[error("refinement made {0} elements: more than a hierarchy can index (raise --min-element or --epsilon)")]
     TooManyElements(usize),
     #[error("refinement needs at least {needed} bytes for its links and elements, over the limit of {limit} bytes (raise --max-memory or --epsilon)")]
     Memory { needed: u64, limit: u64 },
-    #[error(transparent)]
-    Solve(#[from] NoConvergence),
+    #[error("{0}")]
+    MemoryEstimate(Box<MemoryRefusal>),
+    #[error("hierarchical solve: {0}")]
+    Solve(#[from] crate::solve::SolveError),
+}
+
+/// A run refused before refinement: its estimate, the limit, and the ε that would fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryRefusal {
+    pub estimate: MemoryEstimate,
+    pub limit: u64,
+    pub epsilon: f64,
+    /// The smallest ε (by factors of √10 up) whose estimate fits, if any.
+    pub epsilon_fit: Option<f64>,
+}
+
+impl std::fmt::Display for MemoryRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let e = &self.estimate;
+        write!(
+            f,
+            "at --epsilon {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to --min-element), over --max-memory {}; ",
+            self.epsilon,
+            memory::human_bytes(e.bytes),
+            e.links,
+            memory::human_bytes(e.bytes_max),
+            memory::human_bytes(self.limit)
+        )?;
+        match self.epsilon_fit {
+            Some(x) => write!(
+                f,
+                "would fit: --epsilon {x:.2e}, or fewer faces, or raise --max-memory"
+            ),
+            None => write!(
+                f,
+                "no larger --epsilon fits: use fewer faces or raise --max-memory"
+            ),
+        }
+    }
+}
+
+/// The memory estimate of a run on `scene` ([`memory::estimate`]), or the refusal if its
+/// figure for unsplit faces exceeds `settings.max_memory`; cheap (one pass over the faces), made before anything of
+/// the hierarchy is allocated.
+///
+/// # Errors
+/// [`HierarchicalError::MemoryEstimate`] with the estimate and what would fit.
+pub fn check_memory_estimate(
+    scene: &Scene,
+    settings: &Settings,
+) -> Result<MemoryEstimate, HierarchicalError> {
+    let estimate = memory::estimate(scene, settings);
+    match settings.max_memory {
+        Some(limit) if estimate.bytes > limit => {
+            Err(HierarchicalError::MemoryEstimate(Box::new(MemoryRefusal {
+                estimate,
+                limit,
+                epsilon: settings.epsilon,
+                epsilon_fit: memory::epsilon_that_fits(scene, settings, limit),
+            })))
+        }
+        _ => Ok(estimate),
+    }
 }
 
 /// How a hierarchical run refines and solves.
@@ -67,13 +135,18 @@ pub struct Settings {
     /// Occlusion rays per link with geometry in its shaft.
     pub rays: u32,
     pub seed: u64,
-    /// Solve until no element changes by more than this fraction of the largest emission.
-    pub tol: f64,
+    /// Each solve stops when its true residual is at most
+    /// `max(abs_tol, rel_tol · largest emitted radiosity)`.
+    pub abs_tol: f64,
+    /// See `abs_tol`.
+    pub rel_tol: f64,
     pub max_iters: usize,
     /// Refinement passes at most (each followed by a solve).
     pub max_passes: usize,
-    /// Refinement stops with [`HierarchicalError::Memory`] before its links and elements
-    /// would take more than this many bytes (`None`: no limit).
+    /// A run whose estimate ([`memory`]) exceeds this many bytes is refused before
+    /// refinement ([`HierarchicalError::MemoryEstimate`]); refinement stops with
+    /// [`HierarchicalError::Memory`] before its links and elements would take more (`None`:
+    /// no limit).
     pub max_memory: Option<u64>,
 }
 
@@ -85,7 +158,8 @@ impl Settings {
             min_element: default_min_element(scene),
             rays: 16,
             seed: 0,
-            tol: 1e-6,
+            abs_tol: 0.0,
+            rel_tol: 1e-6,
             max_iters: 10_000,
             max_passes: 12,
             max_memory: None,
@@ -99,8 +173,10 @@ impl Settings {
         if !(self.min_element.is_finite() && self.min_element > 0.0) {
             return Err(HierarchicalError::MinElement(self.min_element));
         }
-        if !(self.tol.is_finite() && self.tol > 0.0) {
-            return Err(HierarchicalError::Tolerance(self.tol));
+        let (abs_tol, rel_tol) = (self.abs_tol, self.rel_tol);
+        if crate::solve::check_tolerances(abs_tol, rel_tol).is_err() || abs_tol.max(rel_tol) == 0.0
+        {
+            return Err(HierarchicalError::Tolerance { abs_tol, rel_tol });
         }
         Ok(())
     }

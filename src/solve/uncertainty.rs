@@ -13,17 +13,17 @@
 //! entry's bar is treated that way, as independent. Entries without an error bar (NaN) count
 //! as exact.
 //!
-//! [`FormFactorMatrix::deviations`]: crate::formfactor::FormFactorMatrix::deviations
+//! [`FormFactorMatrix::deviations`]: crate::matrix::FormFactorMatrix::deviations
 
 use super::{GaussSeidel, SolveParams, Solver, Start, System};
-use crate::formfactor::matrix::{replicate_stderr, REPLICATES};
+use crate::matrix::{replicate_stderr, REPLICATES};
 
-/// Per-patch standard error of `b` propagated from the errors of `sys.f`.
+/// Per-patch standard error of `b` propagated from the errors of the matrix `sys.k`.
 pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
     let n = sys.n();
     let unshown = |i: usize| -> f64 {
-        let (cols, _, errs) = sys.f.row(i);
-        let var: f64 = match sys.f.deviations(i) {
+        let (cols, _, errs) = sys.k.row(i);
+        let var: f64 = match sys.k.deviations(i) {
             Some((_, u)) => cols
                 .iter()
                 .zip(u)
@@ -56,9 +56,11 @@ fn carried(sys: &System, direct: &[f64]) -> Vec<f64> {
     if scale == 0.0 {
         return direct.to_vec();
     }
-    let carried = System::new(sys.f, sys.area, sys.rho, direct);
+    let carried = System::new(sys.k, sys.area, sys.rho, direct);
+    // The residual to 1e-6 of the largest direct error (`scale = ‖direct‖∞`).
     let params = SolveParams {
-        tol: 1e-6 * scale,
+        abs_tol: 0.0,
+        rel_tol: 1e-6,
         max_iters: 100_000,
         start: Start::Emission,
     };
@@ -74,15 +76,15 @@ const MAX_SWEEPS: usize = 100_000;
 /// keeps no deviations (or the sweeps do not settle, which a solvable system never does).
 fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
     let n = sys.n();
-    if !sys.f.has_deviations() {
+    if !sys.k.has_deviations() {
         return None;
     }
     // The right-hand sides R δF_r b, one row of 16 per patch.
     let rhs: Vec<[f64; REPLICATES]> = (0..n)
         .map(|i| {
             let mut r = [0.0f64; REPLICATES];
-            let (cols, _, _) = sys.f.row(i);
-            let (devs, _) = sys.f.deviations(i)?;
+            let (cols, _, _) = sys.k.row(i);
+            let (devs, _) = sys.k.deviations(i)?;
             for (&j, d) in cols.iter().zip(devs) {
                 let bj = b[j as usize];
                 for (r, d) in r.iter_mut().zip(d) {
@@ -100,7 +102,7 @@ fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
         for _ in 0..MAX_SWEEPS {
             let mut step = 0.0f64;
             for i in 0..n {
-                let (cols, vals, _) = sys.f.row(i);
+                let (cols, vals, _) = sys.k.row(i);
                 let mut acc = [0.0f64; REPLICATES];
                 for (&j, &f) in cols.iter().zip(vals) {
                     for (a, xj) in acc.iter_mut().zip(&x[j as usize]) {
@@ -135,7 +137,7 @@ fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formfactor::{Entry, FormFactorMatrix};
+    use crate::matrix::{Entry, FormFactorMatrix};
 
     #[test]
     fn correlated_perturbations_of_both_rows_add_through_the_bounces() {
@@ -158,7 +160,7 @@ mod tests {
         let f = FormFactorMatrix::from_replicated_rows(vec![vec![entry(1)], vec![entry(0)]], true);
         let (area, rho, e) = ([1.0, 1.0], [0.5, 0.5], [1.0, 0.0]);
         let s = uncertainty(&System::new(&f, &area, &rho, &e), &[1.0, 2.0]);
-        let unit = crate::formfactor::matrix::T_FACTOR * d as f64 * (16.0f64 / 240.0).sqrt();
+        let unit = crate::matrix::T_FACTOR * d as f64 * (16.0f64 / 240.0).sqrt();
         assert!((s[0] - 1.2 * unit).abs() < 1e-4 * unit, "{s:?}");
         assert!((s[1] - 0.8 * unit).abs() < 1e-4 * unit, "{s:?}");
     }
@@ -197,8 +199,7 @@ mod tests {
         let sys = System::new(&f, &area, &rho, &e);
         let s = uncertainty(&sys, &[1.0, 2.0]);
         let gain = 0.5 * 2.0 / (1.0 - 0.25 * 0.25);
-        let expect0 =
-            crate::formfactor::matrix::T_FACTOR * gain * d as f64 * (16.0f64 / 240.0).sqrt();
+        let expect0 = crate::matrix::T_FACTOR * gain * d as f64 * (16.0f64 / 240.0).sqrt();
         assert!(
             (s[0] - expect0).abs() < 1e-4 * expect0,
             "{} vs {expect0}",

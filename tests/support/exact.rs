@@ -12,7 +12,7 @@
 
 use glam::Vec3;
 use radiosity::scene::{Patch, Scene};
-use radiosity::stress::scenes::rect;
+use radiosity::tools::stress::scenes::rect;
 
 use super::howell::{
     parallel_offset, parallel_rectangles, perpendicular_rectangles, perpendicular_with_gap,
@@ -58,12 +58,12 @@ impl Exact {
                 .max_by(|&x, &y| a[x][k].abs().total_cmp(&a[y][k].abs()))
                 .expect("rows");
             a.swap(k, pivot);
-            let (top, below) = a.split_at_mut(k + 1);
-            let p = &top[k];
-            for row in below {
-                let m = row[k] / p[k];
-                for (x, y) in row[k..].iter_mut().zip(&p[k..]) {
-                    *x -= m * y;
+            let (top, rest) = a.split_at_mut(k + 1);
+            let pivot_row = &top[k];
+            for row in rest.iter_mut() {
+                let m = row[k] / pivot_row[k];
+                for (x, p) in row[k..=n].iter_mut().zip(&pivot_row[k..=n]) {
+                    *x -= m * p;
                 }
             }
         }
