@@ -8,6 +8,8 @@
 #![deny(unsafe_code)]
 
 pub mod bake;
+#[cfg(feature = "mpi")]
+pub mod distributed;
 pub mod formfactor;
 pub mod geometry;
 pub mod hierarchical;

@@ -53,6 +53,11 @@ fn load_with_size(args: &SceneArgs, size: Option<PatchSize>) -> Result<(Scene, O
 }
 
 pub fn run(args: &FormFactorArgs) -> Result<()> {
+    // Started by mpirun in a build with MPI: one rank of the distributed pass.
+    #[cfg(feature = "mpi")]
+    if radiosity::distributed::launched_by_mpirun() {
+        return super::formfactors_mpi::run(args);
+    }
     let inputs = radiosity::output::scene_files(&args.scene.scene);
     let outputs: Vec<_> = args
         .json

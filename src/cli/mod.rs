@@ -17,6 +17,8 @@ mod bench;
 mod compare;
 mod compare_sweep;
 mod formfactors;
+#[cfg(feature = "mpi")]
+mod formfactors_mpi;
 mod generate;
 mod hemicube;
 mod out;

@@ -1,0 +1,180 @@
+//! `mpirun -n K radiosity formfactors SCENE --json F.json` (`--features mpi`): the pass
+//! sharded over the job's ranks by estimated row cost, the JSON streamed out by rank 0 as it
+//! receives the other ranks' rows; the file is the one a single process writes.
+//!
+//! Rank 0 writes (not every rank into one file): the JSON's byte offset of a row depends on
+//! the printed length of every row before it, so a parallel write would need a prefix sum of
+//! byte lengths and MPI-IO, while one writer streaming ~10⁷ entries a second is far from the
+//! bottleneck of a pass that traces ~10⁹ rays for them.
+
+use anyhow::{bail, Context, Result};
+
+use radiosity::distributed::inputs::{check_same_inputs, hash_inputs};
+use radiosity::distributed::pass::{run_rank_pass, RankPass};
+use radiosity::distributed::rows::{gather_rows_in_order, send_rows};
+use radiosity::distributed::{agree, World};
+use radiosity::formfactor::{
+    needs_tracer, samples_per_pair, EstimatorSettings, Method, QuadratureOptions,
+};
+use radiosity::matrix::diagnostics::Reciprocity;
+use radiosity::output::json::{FormFactorJson, RunInfo, TargetRecord};
+use radiosity::raytrace::Tracer;
+use radiosity::scene::Scene;
+
+use super::args::FormFactorArgs;
+use super::formfactors::load_scene;
+use super::{accuracy, hemicube, progress};
+
+/// Runs `formfactors` as one rank of the MPI job; every rank returns the same error if any
+/// rank fails.
+pub fn run(args: &FormFactorArgs) -> Result<()> {
+    let world = World::init()?;
+    let rank = world.rank();
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let inputs = radiosity::output::scene_files(&args.scene.scene);
+    // The OBJ and its MTLs: the sidecars (`.camera.json`, `.reference*.json`) are not read
+    // by this command, so a reference cache on one node only is no mismatch.
+    let read: Vec<_> = inputs
+        .iter()
+        .skip(1)
+        .filter(|f| f.extension().is_none_or(|e| e != "json"))
+        .cloned()
+        .collect();
+    check_same_inputs(&world, hash_inputs(&argv, &args.scene.scene, &read))?;
+    let (scene, tracer, settings) = agree(&world, set_up(args, rank, &inputs))?;
+    let est = &args.estimator;
+    let bar = progress::bar(
+        "form factors",
+        scene.patches.len() as u64,
+        args.quiet || rank != 0,
+    );
+    let pass = run_rank_pass(
+        &world,
+        &scene,
+        tracer.as_ref(),
+        est.method,
+        &settings,
+        false,
+        &|| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    let samples = match est.method {
+        Method::Hemicube => settings.hemicube.samples,
+        _ => samples_per_pair(est.method, est.samples),
+    };
+    if rank == 0 {
+        print_summary(&scene, &pass, samples, world.size());
+    }
+    if let Some(path) = &args.json {
+        let run = RunInfo {
+            scene: &scene.name,
+            method: &est.method.to_string(),
+            samples,
+            seed: est.seed,
+            target: est.accuracy.target_error.map(|t| TargetRecord {
+                error: t.to_string(),
+                min_samples: est.accuracy.min_samples,
+                max_samples: est.accuracy.max_samples,
+            }),
+        };
+        let written: Result<()> = if rank == 0 {
+            radiosity::output::write_atomically::<_, std::io::Error, std::io::Error>(path, |w| {
+                let mut out = FormFactorJson::begin(&mut *w, &run, &scene)?;
+                gather_rows_in_order(&world, &pass.matrix, &pass.shards, |i, entries| {
+                    out.row(i, entries)
+                })?;
+                out.finish(&pass.stats).map(drop)
+            })
+            .with_context(|| format!("writing {}", path.display()))
+        } else {
+            send_rows(&world, &pass.matrix, pass.shards[rank].clone()).map_err(Into::into)
+        };
+        agree(&world, written)?;
+        if rank == 0 {
+            say!("wrote        {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+/// What every rank must have before the pass: settings this mode can run, the outputs
+/// checked (rank 0, which writes them), the scene and its Embree scene.
+fn set_up(
+    args: &FormFactorArgs,
+    rank: usize,
+    inputs: &[std::path::PathBuf],
+) -> Result<(Scene, Option<Tracer>, EstimatorSettings)> {
+    if !args.view3d.outputs().is_empty() {
+        bail!("--view3d-out and --sparse-out need the whole matrix on one rank: run them without mpirun");
+    }
+    let est = &args.estimator;
+    if est.accuracy.reciprocity == Reciprocity::Average {
+        bail!("--reciprocity average needs both rows of every pair on one rank: run it without mpirun");
+    }
+    if rank == 0 {
+        let outputs: Vec<_> = args.json.iter().cloned().collect();
+        radiosity::output::check_outputs(inputs, &outputs)?;
+    }
+    let mut settings = EstimatorSettings {
+        quadrature: QuadratureOptions::default(),
+        ..accuracy::settings(est.samples, est.seed, &est.accuracy)
+    };
+    if est.method == Method::Hemicube {
+        settings.hemicube = hemicube::options(&args.hemicube, est.seed)?;
+    }
+    radiosity::formfactor::check_settings(est.method, &settings)?;
+    let scene = load_scene(&args.scene)?;
+    let tracer = match needs_tracer(est.method, &scene) {
+        true => Some(Tracer::new(&scene).context("building the Embree scene")?),
+        false => None,
+    };
+    Ok((scene, tracer, settings))
+}
+
+/// The summary lines of the single-process run that the reduced statistics give, and the
+/// ranks' shards and times.
+fn print_summary(scene: &Scene, pass: &RankPass, samples: u32, size: usize) {
+    let (s, m) = (&pass.stats, &pass.summary);
+    say!("scene        {}", scene.name);
+    say!(
+        "patches      {} ({} warning{})",
+        scene.patches.len(),
+        scene.warnings.len(),
+        if scene.warnings.len() == 1 { "" } else { "s" }
+    );
+    say!("samples      {samples} point pairs per patch pair");
+    say!(
+        "pairs        {} considered, {} culled (behind each other's plane), {} nonzero, {} unresolved (every ray blocked: 0 with a bound)",
+        s.pairs, s.culled, s.nonzero, s.unresolved
+    );
+    say!(
+        "rays         {} cast, {:.3} Mrays/s",
+        s.rays,
+        s.rays_per_second() / 1e6
+    );
+    say!("time         {:.3} s (slowest rank)", s.seconds);
+    say!(
+        "stderr       largest {:.3e}, mean {:.3e}",
+        m.max_stderr,
+        m.mean_stderr()
+    );
+    say!(
+        "row sums     min {:.6}, max {:.6}",
+        m.min_row_sum,
+        m.max_row_sum
+    );
+    say!(
+        "matrix       {} entries, distributed over {size} rank{}; largest rank {} bytes",
+        m.nnz,
+        if size == 1 { "" } else { "s" },
+        m.max_rank_bytes
+    );
+    for (r, (rows, secs)) in pass.shards.iter().zip(&pass.rank_seconds).enumerate() {
+        say!(
+            "rank {r:<7} rows {}..{} ({}), {secs:.3} s",
+            rows.start,
+            rows.end,
+            rows.len()
+        );
+    }
+}
