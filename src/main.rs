@@ -14,7 +14,7 @@ fn main() -> ExitCode {
             let closed = e
                 .downcast_ref::<std::io::Error>()
                 .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe);
-            if !closed {
+            if !closed && !cli::already_reported(&e) {
                 eprintln!("error: {e:#}");
             }
             ExitCode::FAILURE

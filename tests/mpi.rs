@@ -78,7 +78,8 @@ fn k_ranks_write_the_single_process_json() {
     let run = single(&formfactors(SCENE, &PASS, &one));
     assert!(run.status.success(), "{}", text(&run));
     let expected = without_timing(&one);
-    let parsed: serde_json::Value = serde_json::from_str(&expected).expect("parses");
+    let parsed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&one).expect("written")).expect("parses");
     let entries = parsed["form_factors"].as_array().map_or(0, Vec::len);
     let patches = parsed["patches"].as_array().map_or(0, Vec::len);
     assert!(
@@ -137,7 +138,7 @@ fn a_scene_only_one_rank_cannot_read_stops_every_rank() {
     ]);
     let said = text(&run);
     assert!(!run.status.success(), "{said}");
-    let message = format!("error: rank 1 of 3: cannot read {}", missing.display());
+    let message = format!("rank 1 of 3: cannot read {}", missing.display());
     assert_eq!(said.matches(&message).count(), 3, "{said}");
     assert_eq!(
         std::fs::read_dir(dir.path()).map(|d| d.count()).ok(),

@@ -9,6 +9,7 @@
 
 use anyhow::{bail, Context, Result};
 
+use mpi::traits::CommunicatorCollectives;
 use radiosity::distributed::inputs::{check_same_inputs, hash_inputs};
 use radiosity::distributed::pass::{run_rank_pass, RankPass};
 use radiosity::distributed::rows::{gather_rows_in_order, send_rows};
@@ -25,10 +26,31 @@ use super::args::FormFactorArgs;
 use super::formfactors::load_scene;
 use super::{accuracy, hemicube, progress};
 
-/// Runs `formfactors` as one rank of the MPI job; every rank returns the same error if any
-/// rank fails.
+/// An error this rank has already printed (every rank prints the failed rank's message
+/// before any of them exits: `mpirun` kills the rest of the job once one rank has exited
+/// non-zero, which would cut off the others' messages).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Reported(String);
+
+/// Runs `formfactors` as one rank of the MPI job; every rank prints and returns the same
+/// error if any rank fails.
 pub fn run(args: &FormFactorArgs) -> Result<()> {
     let world = World::init()?;
+    let result = run_rank(args, &world);
+    if let Err(e) = &result {
+        // Every error below is collective: all ranks are here, with the same message.
+        // One write, so the ranks' lines do not interleave.
+        let line = format!("error: {e:#}\n");
+        let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
+        world.comm().barrier();
+        drop(world);
+        return Err(Reported(format!("{e:#}")).into());
+    }
+    result
+}
+
+fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
     let rank = world.rank();
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let inputs = radiosity::output::scene_files(&args.scene.scene);
@@ -40,8 +62,8 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
         .filter(|f| f.extension().is_none_or(|e| e != "json"))
         .cloned()
         .collect();
-    check_same_inputs(&world, hash_inputs(&argv, &args.scene.scene, &read))?;
-    let (scene, tracer, settings) = agree(&world, set_up(args, rank, &inputs))?;
+    check_same_inputs(world, hash_inputs(&argv, &args.scene.scene, &read))?;
+    let (scene, tracer, settings) = agree(world, set_up(args, rank, &inputs))?;
     let est = &args.estimator;
     let bar = progress::bar(
         "form factors",
@@ -49,7 +71,7 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
         args.quiet || rank != 0,
     );
     let pass = run_rank_pass(
-        &world,
+        world,
         &scene,
         tracer.as_ref(),
         est.method,
@@ -80,16 +102,16 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
         let written: Result<()> = if rank == 0 {
             radiosity::output::write_atomically::<_, std::io::Error, std::io::Error>(path, |w| {
                 let mut out = FormFactorJson::begin(&mut *w, &run, &scene)?;
-                gather_rows_in_order(&world, &pass.matrix, &pass.shards, |i, entries| {
+                gather_rows_in_order(world, &pass.matrix, &pass.shards, |i, entries| {
                     out.row(i, entries)
                 })?;
                 out.finish(&pass.stats).map(drop)
             })
             .with_context(|| format!("writing {}", path.display()))
         } else {
-            send_rows(&world, &pass.matrix, pass.shards[rank].clone()).map_err(Into::into)
+            send_rows(world, &pass.matrix, pass.shards[rank].clone()).map_err(Into::into)
         };
-        agree(&world, written)?;
+        agree(world, written)?;
         if rank == 0 {
             say!("wrote        {}", path.display());
         }

@@ -32,6 +32,16 @@ use clap::Parser;
 
 use args::{Cli, Command};
 
+/// Whether `e` was printed where it happened (an MPI rank prints before the job is torn down).
+pub fn already_reported(e: &anyhow::Error) -> bool {
+    #[cfg(feature = "mpi")]
+    if e.downcast_ref::<formfactors_mpi::Reported>().is_some() {
+        return true;
+    }
+    let _ = e;
+    false
+}
+
 /// Parses the command line and runs the chosen subcommand; then standard output must have
 /// taken every line (a closed pipe is [`std::io::ErrorKind::BrokenPipe`]).
 pub fn run() -> Result<()> {
