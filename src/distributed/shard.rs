@@ -4,7 +4,7 @@
 //! per other patch ([`CULL_COST`] rays each) plus, for every pair that passes culling, the
 //! method's point pairs ([`pair_cost`]). How many pairs of a row pass culling is counted over
 //! at most [`SAMPLED_COLUMNS`] columns spread evenly across the scene and scaled to `n`, so
-//! the model costs `O(n · 1024)` and every rank computes the same shards from the same scene.
+//! the model costs `O(n · 1024)` cull tests (over the rank's threads) and every rank computes the same shards from the same scene.
 //! It knows nothing of occlusion: a pair solved without rays (empty shaft) is charged as many
 //! rays as one that is traced, and a target error's refinement is charged its start only.
 //!
@@ -12,6 +12,8 @@
 //! and the settings, so they only balance the ranks' time.
 
 use std::ops::Range;
+
+use rayon::prelude::*;
 
 use crate::formfactor::{cull, samples_per_pair, Method, PairCull};
 use crate::scene::Scene;
@@ -37,7 +39,10 @@ pub fn row_costs(scene: &Scene, method: Method, samples: u32) -> Vec<f64> {
     let stride = n.div_ceil(SAMPLED_COLUMNS).max(1);
     let per_pair = pair_cost(method, samples);
     let others = n.saturating_sub(1) as f64;
+    // Rows in parallel; each row's cost depends on that row alone, so the costs (and the
+    // shards) are the same for any thread count.
     (0..n)
+        .into_par_iter()
         .map(|i| {
             let pi = &scene.patches[i];
             let (mut seen, mut kept) = (0usize, 0usize);
