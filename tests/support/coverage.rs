@@ -226,11 +226,3 @@ pub fn run(under: Under, scenes: &[Exact], samples: u32, seeds: Range<u64>) -> T
     }
     t
 }
-
-/// `|err| ≤ bound`, false when either is NaN (a NaN bar covers nothing).
-fn within(err: f64, bound: f64) -> bool {
-    matches!(
-        err.abs().partial_cmp(&bound),
-        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-    )
-}
