@@ -21,4 +21,4 @@ pub use config::{
 };
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};
-pub use run::{bake, load_scene, Baked, Observer};
+pub use run::{bake, load_scene, max_residual, Baked, Observer};

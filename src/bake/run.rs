@@ -363,7 +363,8 @@ fn bounce_layers(system: &RgbSystem, sol: &RgbSolution, k: usize) -> Vec<(String
     out
 }
 
-fn max_residual(sol: &RgbSolution) -> f64 {
+/// The largest true residual of the channels solved (a reused channel has its source's).
+pub fn max_residual(sol: &RgbSolution) -> f64 {
     sol.channels
         .iter()
         .filter_map(|c| match c {

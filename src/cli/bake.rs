@@ -276,20 +276,10 @@ fn print_solve(config: &BakeConfig, sol: &RgbSolution, seconds: f64) {
         config.solve.solver,
         sol.solves,
         iters.join(", "),
-        max_residual(sol),
+        radiosity::bake::max_residual(sol),
         seconds
     );
     if let Some(k) = config.solve.bounces {
         say!("bounces      light limited to {k} bounce(s)");
     }
-}
-
-fn max_residual(sol: &RgbSolution) -> f64 {
-    sol.channels
-        .iter()
-        .filter_map(|c| match c {
-            ChannelSolve::Solved(info) => Some(info.residual),
-            ChannelSolve::ScaledFrom { .. } => None,
-        })
-        .fold(0.0, f64::max)
 }
