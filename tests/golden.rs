@@ -15,6 +15,10 @@ use std::path::{Path, PathBuf};
 
 use crate::support::run_cli;
 
+#[path = "support/exr.rs"]
+mod exr;
+use exr::exr_content;
+
 /// One command whose outputs are hashed: a name, the arguments (the outputs are appended as
 /// `--json`/`--out`/`--patches-out` into a temporary directory), and which outputs it writes.
 struct Case {
@@ -164,27 +168,6 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
-}
-
-/// The EXR's size, sorted string attributes and every channel's samples, as bytes.
-fn exr_content(path: &Path) -> Vec<u8> {
-    use radiosity::output::exr::{read_exr_channel, read_exr_channel_u32, read_exr_summary};
-    let summary = read_exr_summary(path).expect("EXR header");
-    let mut out = format!(
-        "{}x{} {:?} {:?}",
-        summary.width, summary.height, summary.attributes, summary.channels
-    )
-    .into_bytes();
-    for ch in &summary.channels {
-        match read_exr_channel_u32(path, ch) {
-            Ok(ids) => ids.iter().for_each(|v| out.extend(v.to_le_bytes())),
-            Err(_) => read_exr_channel(path, ch)
-                .expect("EXR channel")
-                .iter()
-                .for_each(|v| out.extend(v.to_bits().to_le_bytes())),
-        }
-    }
-    out
 }
 
 /// The JSON without what legitimately differs between runs: timings and the scene's path.

@@ -1,6 +1,7 @@
-//! The MPI pass (`--features mpi`): `mpirun -n K radiosity formfactors` for K = 1, 2, 3 against
-//! the single-process run (the same JSON but for the timing), the shards' balance, and the
-//! faults every rank must report. Needs `mpirun` (Open MPI: `--allow-run-as-root
+//! The MPI pass and bake (`--features mpi`): `mpirun -n K radiosity formfactors` and
+//! `mpirun -n K radiosity bake` for K = 1, 2, 3 against the single-process run (the same JSON
+//! but for the timing, the same image), the shards' balance, and the faults every rank must
+//! report. Needs `mpirun` (Open MPI: `--allow-run-as-root
 //! --oversubscribe`, as CI runs as root on two cores).
 
 #![cfg(feature = "mpi")]
@@ -9,6 +10,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use radiosity::distributed::shard::partition;
+
+#[path = "support/exr.rs"]
+mod exr;
+use exr::exr_content;
 
 const BIN: &str = env!("CARGO_BIN_EXE_radiosity");
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cornell-box.obj");
@@ -98,6 +103,75 @@ fn k_ranks_write_the_single_process_json() {
         );
         assert!(said.contains(&format!("rank {}", k - 1)), "{said}");
         assert_eq!(without_timing(&out), expected, "K = {k}");
+    }
+}
+
+fn bake(solver: &str, exr: &Path) -> Vec<String> {
+    let mut a: Vec<String> = vec!["bake".into(), SCENE.into()];
+    a.extend(PASS.iter().map(|s| s.to_string()));
+    a.extend(
+        [
+            "--solver", solver, "--layers", "bounces", "--width", "48", "--height", "48", "--spp",
+            "2", "--quiet", "--out",
+        ]
+        .map(String::from),
+    );
+    a.push(exr.display().to_string());
+    a
+}
+
+#[test]
+fn k_ranks_bake_the_single_process_image_with_jacobi_and_cg() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for solver in ["jacobi", "cg"] {
+        let one = dir.path().join(format!("one-{solver}.exr"));
+        let run = single(&bake(solver, &one));
+        assert!(run.status.success(), "{}", text(&run));
+        let expected = exr_content(&one);
+        for k in 1..=3 {
+            let out = dir.path().join(format!("k{k}-{solver}.exr"));
+            let run = mpirun(&[(k, bake(solver, &out))]);
+            let said = text(&run);
+            assert!(run.status.success(), "{solver}, K = {k}: {said}");
+            assert!(
+                said.contains(&format!("distributed over {k} rank")),
+                "{said}"
+            );
+            // The solve gathered the iterate per product; CG's transpose crossed ranks.
+            assert!(said.contains("all-gathers"), "{said}");
+            assert!(
+                exr_content(&out) == expected,
+                "{solver}, K = {k}: images differ"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_bake_that_cannot_run_split_is_refused_by_every_rank() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("b.exr");
+    for (extra, message) in [
+        (
+            vec!["--solver", "gauss-seidel"],
+            "--solver gauss-seidel updates one patch at a time",
+        ),
+        (
+            vec!["--layers", "stderr"],
+            "the stderr layer and --patches-out",
+        ),
+    ] {
+        let mut args: Vec<String> = vec!["bake".into(), SCENE.into()];
+        args.extend(PASS.iter().chain(&extra).map(|s| s.to_string()));
+        args.extend(["--out".into(), out.display().to_string()]);
+        let run = mpirun(&[(2, args)]);
+        let said = text(&run);
+        assert!(!run.status.success(), "{said}");
+        assert_eq!(said.matches(message).count(), 2, "{said}");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).map(|d| d.count()).ok(),
+            Some(0)
+        );
     }
 }
 

@@ -21,4 +21,7 @@ pub use config::{
 };
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};
-pub use run::{bake, load_scene, max_residual, Baked, Observer};
+pub use run::{
+    bake, finish, light, load_scene, max_residual, prepare, wants_stderr, Baked, Lit, Observer,
+    Prepared, StageSeconds,
+};

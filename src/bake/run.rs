@@ -13,7 +13,7 @@ use crate::render::{self, Camera, Frame};
 use crate::scene::{self, LoadOptions, Scene};
 use crate::solve::{
     bounce_terms, row_sum_violations, solve_rgb, truncated, uncertainty, ChannelSolve,
-    IterationRecord, RgbSolution, RowSumViolation, SolveParams, System,
+    IterationRecord, RgbSolution, RowOperator, RowSumViolation, SolveParams, System,
 };
 
 /// What a caller hears while a bake runs (all no-ops by default).
@@ -98,6 +98,36 @@ pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
     Ok(loaded)
 }
 
+/// The scene split into patches, its Embree scene and the camera: what every stage needs.
+pub struct Prepared {
+    pub scene: Scene,
+    pub tracer: Tracer,
+    pub camera: Camera,
+}
+
+/// Checks the configuration, loads the scene, builds its Embree scene and chooses the camera.
+///
+/// # Errors
+/// The configuration's own ([`BakeConfig::validate`]), a scene that does not load or is too
+/// large, a camera that does not fit the scene.
+pub fn prepare(config: &BakeConfig, observer: &dyn Observer) -> Result<Prepared, BakeError> {
+    config.validate()?;
+    let scene = load_scene(config)?;
+    observer.scene_loaded(&scene);
+    let tracer = Tracer::new(&scene)?;
+    let camera = choose_camera(&config.camera, &config.scene, &scene)?;
+    Ok(Prepared {
+        scene,
+        tracer,
+        camera,
+    })
+}
+
+/// Whether an output needs the error bar of `B` (the `stderr` layer, `--patches-out`).
+pub fn wants_stderr(config: &BakeConfig) -> bool {
+    config.layers.stderr || config.outputs.patches.is_some()
+}
+
 /// Runs a validated configuration: form factors, solve and render (no file is written:
 /// see [`super::write_outputs`]).
 ///
@@ -105,61 +135,118 @@ pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
 /// The configuration's own ([`BakeConfig::validate`]), a scene that does not load or is too
 /// large, and a solve that does not converge.
 pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeError> {
-    config.validate()?;
-    let scene = load_scene(config)?;
-    observer.scene_loaded(&scene);
-    let tracer = Tracer::new(&scene)?;
-    let camera = choose_camera(&config.camera, &config.scene, &scene)?;
-    let want_stderr = config.layers.stderr || config.outputs.patches.is_some();
-    let pass = form_factors(config, &scene, &tracer, want_stderr, observer)?;
-    let row_sum_violations = row_sum_violations(&pass.matrix, 4.0);
-    let system = RgbSystem::new(&scene, &pass.matrix);
-    let (solution, solve_seconds) = solve(config, &system, observer)?;
+    let prepared = prepare(config, observer)?;
+    let want_stderr = wants_stderr(config);
+    let pass = form_factors(
+        config,
+        &prepared.scene,
+        &prepared.tracer,
+        want_stderr,
+        observer,
+    )?;
+    let violations = row_sum_violations(&pass.matrix, 4.0);
+    let mut lit = light(config, &prepared.scene, &pass.matrix, observer)?;
+    if want_stderr {
+        // Timed: it is what the correlation-aware bar costs over the solve.
+        let start = Instant::now();
+        let system = RgbSystem::new(&prepared.scene, &pass.matrix);
+        let stderr = system.map_channels_with(&lit.solution, uncertainty);
+        lit.seconds.stderr = start.elapsed().as_secs_f64();
+        if config.layers.stderr {
+            lit.layers.push(("stderr".into(), stderr.clone()));
+        }
+        lit.stderr = Some(stderr);
+        lit.stderr_from_replicates = pass.matrix.has_deviations();
+    }
+    Ok(finish(config, prepared, pass.stats, violations, lit))
+}
 
+/// The light of a solved scene: the solution, the radiosity written, the image layers.
+pub struct Lit {
+    pub solution: RgbSolution,
+    /// Radiosity per patch: the solution, or its first `bounces + 1` terms.
+    pub b: Vec<[f64; 3]>,
+    /// Named per-patch layers to render, `rgb` first.
+    pub layers: Vec<(String, Vec<[f64; 3]>)>,
+    /// The error bar of `b` per patch, when a layer or file needs it.
+    pub stderr: Option<Vec<[f64; 3]>>,
+    /// Whether that error bar comes from the entries' replicates.
+    pub stderr_from_replicates: bool,
+    pub seconds: StageSeconds,
+}
+
+/// Solves the three channels on the operator `k` (the matrix, or this process's rows of it
+/// under MPI) and derives the radiosity and layers the configuration asks for; no error bar
+/// (that needs the matrix itself: see [`bake`]).
+///
+/// # Errors
+/// A solve that does not converge, or a solver that cannot run on `k`.
+pub fn light<K: RowOperator + ?Sized>(
+    config: &BakeConfig,
+    scene: &Scene,
+    k: &K,
+    observer: &dyn Observer,
+) -> Result<Lit, BakeError> {
+    let system = RgbSystem::new(scene, k);
+    let (solution, solve_seconds) = solve(config, &system, observer)?;
     let b = match config.solve.bounces {
-        Some(k) => system.map_channels(|sys| truncated(sys, k)),
+        Some(bounces) => system.map_channels(|sys| truncated(sys, bounces)),
         None => solution.b.clone(),
     };
     let mut layers: Vec<(String, Vec<[f64; 3]>)> = vec![("rgb".into(), b.clone())];
     if config.layers.bounces {
-        let k = config.solve.bounces.unwrap_or(3);
-        layers.extend(bounce_layers(&system, &solution, k));
+        let bounces = config.solve.bounces.unwrap_or(3);
+        layers.extend(bounce_layers(&system, &solution, bounces));
     }
-    // Timed: it is what the correlation-aware bar costs over the solve.
-    let stderr_start = Instant::now();
-    let stderr = want_stderr.then(|| system.map_channels_with(&solution, uncertainty));
-    let stderr_seconds = stderr_start.elapsed().as_secs_f64();
-    if let (true, Some(s)) = (config.layers.stderr, &stderr) {
-        layers.push(("stderr".into(), s.clone()));
-    }
+    Ok(Lit {
+        solution,
+        b,
+        layers,
+        stderr: None,
+        stderr_from_replicates: false,
+        seconds: StageSeconds {
+            solve: solve_seconds,
+            ..StageSeconds::default()
+        },
+    })
+}
 
+/// Renders the layers of `lit` and describes the run: the finished bake.
+pub fn finish(
+    config: &BakeConfig,
+    prepared: Prepared,
+    form_factors: FormFactorStats,
+    row_sum_violations: Vec<RowSumViolation>,
+    mut lit: Lit,
+) -> Baked {
+    let Prepared {
+        scene,
+        tracer,
+        camera,
+    } = prepared;
     let render_start = Instant::now();
-    let refs: Vec<(&str, &[[f64; 3]])> = layers
+    let refs: Vec<(&str, &[[f64; 3]])> = lit
+        .layers
         .iter()
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
     let frame = render::render(&scene, &tracer, &camera, &config.render, &refs);
-    let render_seconds = render_start.elapsed().as_secs_f64();
-
+    lit.seconds.render = render_start.elapsed().as_secs_f64();
     let mut baked = Baked {
         attributes: Vec::new(),
-        stderr_from_replicates: pass.matrix.has_deviations(),
+        stderr_from_replicates: lit.stderr_from_replicates,
         scene,
         camera,
         frame,
-        form_factors: pass.stats,
+        form_factors,
         row_sum_violations,
-        solution,
-        b,
-        stderr,
-        seconds: StageSeconds {
-            solve: solve_seconds,
-            stderr: stderr_seconds,
-            render: render_seconds,
-        },
+        solution: lit.solution,
+        b: lit.b,
+        stderr: lit.stderr,
+        seconds: lit.seconds,
     };
     baked.attributes = attributes(config, &baked);
-    Ok(baked)
+    baked
 }
 
 /// The form factor pass of `config` over `scene`. Rows of black patches are not needed to
@@ -197,9 +284,9 @@ fn form_factors(
 
 /// Solves the three channels with the configured solver, each to a true residual of at most
 /// `max(abs_tol, tol · ‖e‖∞)` of its own channel.
-fn solve(
+fn solve<K: RowOperator + ?Sized>(
     config: &BakeConfig,
-    system: &RgbSystem,
+    system: &RgbSystem<K>,
     observer: &dyn Observer,
 ) -> Result<(RgbSolution, f64), BakeError> {
     let s = &config.solve;
@@ -209,7 +296,7 @@ fn solve(
         max_iters: s.max_iters,
         start: s.start,
     };
-    let solver = s.solver.solver();
+    let solver = s.solver.solver_on::<K>();
     let start = Instant::now();
     let solution = solve_rgb(
         system.f,
@@ -274,16 +361,16 @@ fn attributes(config: &BakeConfig, baked: &Baked) -> Vec<(String, String)> {
 }
 
 /// Per-channel inputs of the radiosity system built from a scene and its form factors.
-struct RgbSystem<'a> {
-    f: &'a FormFactorMatrix,
+struct RgbSystem<'a, K: ?Sized = FormFactorMatrix> {
+    f: &'a K,
     area: Vec<f64>,
     rho: Vec<[f64; 3]>,
     /// Emitted radiosity `E = π L_e`.
     e: Vec<[f64; 3]>,
 }
 
-impl<'a> RgbSystem<'a> {
-    fn new(scene: &Scene, f: &'a FormFactorMatrix) -> RgbSystem<'a> {
+impl<'a, K: RowOperator + ?Sized> RgbSystem<'a, K> {
+    fn new(scene: &Scene, f: &'a K) -> RgbSystem<'a, K> {
         RgbSystem {
             f,
             area: scene.areas(),
@@ -292,14 +379,14 @@ impl<'a> RgbSystem<'a> {
         }
     }
 
-    fn channel<T>(&self, c: usize, f: impl FnOnce(&System) -> T) -> T {
+    fn channel<T>(&self, c: usize, f: impl FnOnce(&System<K>) -> T) -> T {
         let rho: Vec<f64> = self.rho.iter().map(|v| v[c]).collect();
         let e: Vec<f64> = self.e.iter().map(|v| v[c]).collect();
         f(&System::new(self.f, &self.area, &rho, &e))
     }
 
     /// Applies a per-channel computation and gathers the results per patch.
-    fn map_channels(&self, f: impl Fn(&System) -> Vec<f64>) -> Vec<[f64; 3]> {
+    fn map_channels(&self, f: impl Fn(&System<K>) -> Vec<f64>) -> Vec<[f64; 3]> {
         let ch: Vec<Vec<f64>> = (0..3).map(|c| self.channel(c, &f)).collect();
         (0..self.area.len())
             .map(|i| [ch[0][i], ch[1][i], ch[2][i]])
@@ -309,7 +396,7 @@ impl<'a> RgbSystem<'a> {
     fn map_channels_with(
         &self,
         sol: &RgbSolution,
-        f: impl Fn(&System, &[f64]) -> Vec<f64>,
+        f: impl Fn(&System<K>, &[f64]) -> Vec<f64>,
     ) -> Vec<[f64; 3]> {
         let ch: Vec<Vec<f64>> = (0..3)
             .map(|c| {
@@ -324,7 +411,11 @@ impl<'a> RgbSystem<'a> {
 }
 
 /// `direct`, `bounce1` … `bounceK` and `rest` layers, which add up to the full solution.
-fn bounce_layers(system: &RgbSystem, sol: &RgbSolution, k: usize) -> Vec<(String, Vec<[f64; 3]>)> {
+fn bounce_layers<K: RowOperator + ?Sized>(
+    system: &RgbSystem<K>,
+    sol: &RgbSolution,
+    k: usize,
+) -> Vec<(String, Vec<[f64; 3]>)> {
     let per_channel: Vec<(Vec<Vec<f64>>, Vec<f64>)> = (0..3)
         .map(|c| {
             let b: Vec<f64> = sol.b.iter().map(|v| v[c]).collect();

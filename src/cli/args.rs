@@ -193,9 +193,9 @@ pub struct BakeArgs {
     /// Output OpenEXR file.
     #[arg(long, value_name = "FILE.exr")]
     pub out: PathBuf,
-    /// Solver.
-    #[arg(long, default_value = "gauss-seidel")]
-    pub solver: radiosity::solve::SolverKind,
+    /// Solver [default: gauss-seidel; under mpirun jacobi, and only jacobi or cg].
+    #[arg(long)]
+    pub solver: Option<radiosity::solve::SolverKind>,
     /// Relative tolerance: stop when the true residual ‖e − (I − RF) b‖∞ is at most this
     /// fraction of the largest emitted radiosity (per channel), or --abs-tol if larger.
     #[arg(long, value_name = "T", default_value_t = 1e-7)]

@@ -13,7 +13,7 @@ use radiosity::bake::{
 use radiosity::formfactor::{EstimatorSettings, Method, QuadratureOptions};
 use radiosity::render::RenderOptions;
 use radiosity::scene::Scene;
-use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution};
+use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, SolverKind};
 
 use super::args::{BakeArgs, BakeMethod, CameraArgs, Layer};
 use super::{hemicube, progress};
@@ -32,6 +32,11 @@ const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
 pub(super) const DEFAULT_PATCH_FRACTION: f32 = 16.0;
 
 pub fn run(args: &BakeArgs) -> Result<()> {
+    // Started by mpirun in a build with MPI: one rank of the distributed bake.
+    #[cfg(feature = "mpi")]
+    if radiosity::distributed::launched_by_mpirun() {
+        return super::bake_mpi::run(args);
+    }
     let method = match args.estimator.method {
         Some(BakeMethod::Hierarchical) => return super::bake_hierarchical::run(args),
         Some(BakeMethod::Matrix(m)) => m,
@@ -40,8 +45,16 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             BakeMethod::Matrix(m) => m,
         },
     };
-    let config = config(args, method)?;
+    let config = config(args, method, SolverKind::GaussSeidel)?;
     let baked = bake::bake(&config, &Progress::new(args.quiet))?;
+    warn_row_sums(&baked);
+    bake::write_outputs(&config.outputs, &files(&config, &baked))?;
+    print_summary(&config, &baked);
+    Ok(())
+}
+
+/// Warns of the rows of F summing above 1 + 4 error bars (the first five, then the count).
+pub(super) fn warn_row_sums(baked: &Baked) {
     for v in baked.row_sum_violations.iter().take(5) {
         eprintln!(
             "warning: patch {} row of F sums to {:.6} (> 1 by {:.1} error bars): the matrix overestimates it",
@@ -56,13 +69,11 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             baked.row_sum_violations.len()
         );
     }
-    bake::write_outputs(&config.outputs, &files(&config, &baked))?;
-    print_summary(&config, &baked);
-    Ok(())
 }
 
-/// The bake's configuration from its arguments (checked by the library before any work).
-fn config(args: &BakeArgs, method: Method) -> Result<BakeConfig> {
+/// The bake's configuration from its arguments (checked by the library before any work),
+/// with `solver` where `--solver` is not given.
+pub(super) fn config(args: &BakeArgs, method: Method, solver: SolverKind) -> Result<BakeConfig> {
     let est = &args.estimator;
     let mut estimator = EstimatorSettings {
         quadrature: BAKE_QUADRATURE,
@@ -87,7 +98,7 @@ fn config(args: &BakeArgs, method: Method) -> Result<BakeConfig> {
         estimator,
         reciprocity: est.accuracy.reciprocity,
         solve: SolveSettings {
-            solver: args.solver,
+            solver: args.solver.unwrap_or(solver),
             tol: args.tol,
             abs_tol: args.abs_tol,
             max_iters: args.max_iters,
@@ -133,7 +144,7 @@ pub(super) fn camera_choice(c: &CameraArgs) -> CameraChoice {
 }
 
 /// The files of a full-matrix bake.
-fn files<'a>(config: &BakeConfig, baked: &'a Baked) -> BakeFiles<'a> {
+pub(super) fn files<'a>(config: &BakeConfig, baked: &'a Baked) -> BakeFiles<'a> {
     BakeFiles {
         frame: &baked.frame,
         attributes: &baked.attributes,
@@ -151,14 +162,14 @@ fn files<'a>(config: &BakeConfig, baked: &'a Baked) -> BakeFiles<'a> {
 }
 
 /// Progress bars for the form factor pass and the solve, and the scene's warnings.
-struct Progress {
+pub(super) struct Progress {
     quiet: bool,
     rows: Mutex<Option<ProgressBar>>,
     solve: Mutex<Option<ProgressBar>>,
 }
 
 impl Progress {
-    fn new(quiet: bool) -> Progress {
+    pub(super) fn new(quiet: bool) -> Progress {
         Progress {
             quiet,
             rows: Mutex::new(None),
@@ -204,7 +215,7 @@ impl Observer for Progress {
     }
 }
 
-fn print_summary(config: &BakeConfig, baked: &Baked) {
+pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
     let scene = &baked.scene;
     let ff = &baked.form_factors;
     say!(

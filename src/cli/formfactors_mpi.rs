@@ -36,8 +36,15 @@ pub struct Reported(String);
 /// Runs `formfactors` as one rank of the MPI job; every rank prints and returns the same
 /// error if any rank fails.
 pub fn run(args: &FormFactorArgs) -> Result<()> {
+    collective(|world| run_rank(args, world))
+}
+
+/// Runs `rank` as this process's part of the MPI job. Every error it returns must be
+/// collective (all ranks fail with the same message, [`agree`]): every rank prints it and
+/// returns it as [`Reported`].
+pub fn collective(rank: impl FnOnce(&World) -> Result<()>) -> Result<()> {
     let world = World::init()?;
-    let result = run_rank(args, &world);
+    let result = rank(&world);
     if let Err(e) = &result {
         // Every error below is collective: all ranks are here, with the same message.
         // One write, so the ranks' lines do not interleave.
@@ -52,17 +59,10 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
 
 fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
     let rank = world.rank();
-    let argv: Vec<String> = std::env::args().skip(1).collect();
     let inputs = radiosity::output::scene_files(&args.scene.scene);
     // The OBJ and its MTLs: the sidecars (`.camera.json`, `.reference*.json`) are not read
     // by this command, so a reference cache on one node only is no mismatch.
-    let read: Vec<_> = inputs
-        .iter()
-        .skip(1)
-        .filter(|f| f.extension().is_none_or(|e| e != "json"))
-        .cloned()
-        .collect();
-    check_same_inputs(world, hash_inputs(&argv, &args.scene.scene, &read))?;
+    check_same_scene(world, &args.scene.scene, &inputs, |_| false)?;
     let (scene, tracer, settings) = agree(world, set_up(args, rank, &inputs))?;
     let est = &args.estimator;
     let bar = progress::bar(
@@ -77,6 +77,7 @@ fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
         est.method,
         &settings,
         false,
+        None,
         &|| bar.inc(1),
     )?;
     bar.finish_and_clear();
@@ -116,6 +117,25 @@ fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
             say!("wrote        {}", path.display());
         }
     }
+    Ok(())
+}
+
+/// Checks that every rank has the same arguments and reads the same scene `obj`: the OBJ, its
+/// MTLs, and the JSON sidecars of `inputs` that `reads_sidecar` accepts.
+pub fn check_same_scene(
+    world: &World,
+    obj: &std::path::Path,
+    inputs: &[std::path::PathBuf],
+    reads_sidecar: impl Fn(&std::path::Path) -> bool,
+) -> Result<()> {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let read: Vec<_> = inputs
+        .iter()
+        .skip(1)
+        .filter(|f| f.extension().is_none_or(|e| e != "json") || reads_sidecar(f))
+        .cloned()
+        .collect();
+    check_same_inputs(world, hash_inputs(&argv, obj, &read))?;
     Ok(())
 }
 

@@ -14,6 +14,8 @@ mod args;
 mod bake;
 mod bake_choice;
 mod bake_hierarchical;
+#[cfg(feature = "mpi")]
+mod bake_mpi;
 mod bench;
 mod compare;
 mod compare_sweep;

@@ -13,7 +13,9 @@
 //! compared at start-up ([`inputs`]).
 
 pub mod agree;
+pub mod bake;
 pub mod inputs;
+pub mod operator;
 pub mod pass;
 pub mod rows;
 pub mod shard;

@@ -53,8 +53,10 @@ impl RowSummary {
 }
 
 /// Runs `method` over the rows of this rank's shard (shards by [`row_costs`]) and reduces
-/// the statistics; `row_done` is called once per row of the whole matrix (skipped rows
-/// included), on this rank. A collective: every rank calls it with the same inputs.
+/// the statistics; the rows flagged in `not_needed` are left out (they cost nothing in the
+/// sharding and count as skipped). `row_done` is called once per row of the whole matrix
+/// (skipped rows included), on this rank. A collective: every rank calls it with the same
+/// inputs.
 ///
 /// # Errors
 /// Settings an estimator refuses, on any rank (every rank returns it).
@@ -65,10 +67,17 @@ pub fn run_rank_pass(
     method: Method,
     settings: &EstimatorSettings,
     keep_deviations: bool,
+    not_needed: Option<&[bool]>,
     row_done: &(dyn Fn() + Sync),
 ) -> Result<RankPass, DistributedError> {
     let n = scene.patches.len();
-    let costs = row_costs(scene, method, settings.budget.samples);
+    let left_out = |i: usize| not_needed.is_some_and(|s| s.get(i).copied().unwrap_or(false));
+    let mut costs = row_costs(scene, method, settings.budget.samples);
+    for (i, c) in costs.iter_mut().enumerate() {
+        if left_out(i) {
+            *c = 0.0;
+        }
+    }
     let shards = partition(&costs, world.size());
     let owned = shards[world.rank()].clone();
     let estimator = agree(
@@ -78,7 +87,10 @@ pub fn run_rank_pass(
             None => build_estimator_without_tracer(method, scene, settings),
         },
     )?;
-    let skip = skip_outside(n, &owned);
+    let mut skip = skip_outside(n, &owned);
+    for (i, s) in skip.iter_mut().enumerate() {
+        *s |= left_out(i);
+    }
     let (matrix, local) = compute_rows_keeping(
         scene,
         estimator.as_ref(),
@@ -86,7 +98,8 @@ pub fn run_rank_pass(
         keep_deviations,
         row_done,
     );
-    let stats = reduce_stats(world, &local);
+    let mut stats = reduce_stats(world, &local);
+    stats.rows_skipped = (0..n).filter(|&i| left_out(i)).count() as u64;
     let summary = reduce_summary(world, &matrix, &owned);
     let mut rank_seconds = vec![0.0f64; world.size()];
     world

@@ -16,8 +16,11 @@
 //! [`SolveError::Stagnated`] with the residual it reached. With an exactly reciprocal F one
 //! inner CG run does the whole solve.
 
-use super::csr::Csr;
+use std::ops::Range;
+
+use super::csr::{merge_half_sum, Csr};
 use super::monitor::Monitor;
+use super::split::{compact_shards, RowSplit, Whole};
 use super::{
     initial_guess, max_abs, norm_inf, residual_vector, true_residual, validate, IterationRecord,
     RowOperator, SolveError, SolveInfo, SolveParams, Solver, System,
@@ -86,26 +89,55 @@ impl<K: RowOperator + ?Sized> Solver<K> for Cg {
 }
 
 /// `M = diag(A/ρ) − G` on the patches with `ρ > 0`, in compact numbering.
-struct SymOperator {
+///
+/// When the operator's rows are split over processes, this process stores the rows of `G`
+/// of its own unknowns (`own`) and gathers the rest of every product `M x` from the others;
+/// the vectors are whole on every process.
+struct SymOperator<'s> {
     /// Patch of each unknown.
     free: Vec<usize>,
     /// `A_i/ρ_i` of each unknown.
     d: Vec<f64>,
-    /// Symmetrised `A_i F_ij` between unknowns.
+    /// Symmetrised `A_i F_ij` between unknowns: the rows of `own`, columns of all.
     g: Csr,
+    /// The unknowns whose rows of `G` this process holds.
+    own: Range<usize>,
     /// Inverse diagonal of M (the preconditioner).
     inv_diag: Vec<f64>,
+    split: Splitting<'s>,
 }
 
-impl SymOperator {
-    fn new<K: RowOperator + ?Sized>(sys: &System<'_, K>) -> SymOperator {
-        let free: Vec<usize> = (0..sys.n()).filter(|&i| sys.rho[i] > 0.0).collect();
+/// The split of the operator's rows, or the whole (an owned [`Whole`] for one process).
+enum Splitting<'s> {
+    Whole(Whole),
+    Split(&'s dyn RowSplit),
+}
+
+impl Splitting<'_> {
+    fn get(&self) -> &dyn RowSplit {
+        match self {
+            Splitting::Whole(w) => w,
+            Splitting::Split(s) => *s,
+        }
+    }
+}
+
+impl<'s> SymOperator<'s> {
+    fn new<K: RowOperator + ?Sized>(sys: &System<'s, K>) -> SymOperator<'s> {
+        let split = match sys.k.split() {
+            Some(s) => Splitting::Split(s),
+            None => Splitting::Whole(Whole::new(sys.n())),
+        };
+        let is_free: Vec<bool> = sys.rho.iter().map(|&r| r > 0.0).collect();
+        let free: Vec<usize> = (0..sys.n()).filter(|&i| is_free[i]).collect();
+        let shards = compact_shards(split.get().shards(), &is_free);
+        let own = shards[split.get().rank()].clone();
         let mut pos = vec![u32::MAX; sys.n()];
         for (p, &i) in free.iter().enumerate() {
             pos[i] = p as u32;
         }
         let mut weighted = Csr::with_capacity(sys.k.nnz());
-        for &i in &free {
+        for &i in &free[own.clone()] {
             for (j, value) in sys.k.row_entries(i) {
                 let p = pos[j as usize];
                 if p != u32::MAX {
@@ -114,16 +146,25 @@ impl SymOperator {
             }
             weighted.end_row();
         }
-        let g = weighted.symmetric_part();
+        let g = match split.get().is_split() {
+            false => weighted.symmetric_part(),
+            true => symmetric_rows(&weighted, &own, &shards, split.get()),
+        };
         let d: Vec<f64> = free.iter().map(|&i| sys.area[i] / sys.rho[i]).collect();
-        let inv_diag = (0..free.len())
-            .map(|p| 1.0 / (d[p] - g.diagonal(p)))
+        let own_inv_diag: Vec<f64> = own
+            .clone()
+            .enumerate()
+            .map(|(r, p)| 1.0 / (d[p] - g.entry(r, p)))
             .collect();
+        let mut inv_diag = vec![0.0; free.len()];
+        split.get().all_gather(&own_inv_diag, &mut inv_diag);
         SymOperator {
             free,
             d,
             g,
+            own,
             inv_diag,
+            split,
         }
     }
 
@@ -131,18 +172,76 @@ impl SymOperator {
         self.free.len()
     }
 
-    /// `y = M x`.
+    /// `y = M x`: this process's rows, then the others' gathered.
     fn apply(&self, x: &[f64], y: &mut [f64]) {
-        self.g.mul_vec(x, y);
-        for ((yi, &di), &xi) in y.iter_mut().zip(&self.d).zip(x) {
-            *yi = di * xi - *yi;
+        let mine: Vec<f64> = self
+            .own
+            .clone()
+            .enumerate()
+            .map(|(r, p)| {
+                let (c, v) = self.g.row(r);
+                let gx: f64 = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
+                self.d[p] * x[p] - gx
+            })
+            .collect();
+        self.split.get().all_gather(&mine, y);
+    }
+}
+
+/// The rows `own` of `(W + Wᵀ)/2` where this process holds the rows `own` of `W` (`weighted`,
+/// row `r` is unknown `own.start + r`) and the others hold theirs (`shards`, in compact
+/// numbering): each entry `W_pq` is sent to the owner of row `q` as `(q, p)`, and each row is
+/// merged with the column received, exactly as [`Csr::symmetric_part`] does in one process.
+fn symmetric_rows(
+    weighted: &Csr,
+    own: &Range<usize>,
+    shards: &[Range<usize>],
+    split: &dyn RowSplit,
+) -> Csr {
+    let owner = |q: usize| shards.partition_point(|s| s.end <= q);
+    let mut outgoing = vec![Vec::new(); shards.len()];
+    for r in 0..weighted.rows() {
+        let p = (own.start + r) as u64;
+        let (c, v) = weighted.row(r);
+        for (&q, &w) in c.iter().zip(v) {
+            outgoing[owner(q as usize)].extend([(u64::from(q) << 32) | p, w.to_bits()]);
         }
     }
+    // From process 0 up, and each process's rows in order: every column arrives sorted.
+    let incoming = split.all_to_all(&outgoing);
+    let column = |w: &[u64]| (w[0] >> 32) as usize - own.start;
+    let mut count = vec![0usize; own.len() + 1];
+    for words in &incoming {
+        for w in words.chunks_exact(2) {
+            count[column(w) + 1] += 1;
+        }
+    }
+    for k in 0..own.len() {
+        count[k + 1] += count[k];
+    }
+    let start = count.clone();
+    let total = count[own.len()];
+    let (mut cols, mut vals) = (vec![0u32; total], vec![0.0f64; total]);
+    for words in &incoming {
+        for w in words.chunks_exact(2) {
+            let slot = &mut count[column(w)];
+            cols[*slot] = (w[0] & u64::from(u32::MAX)) as u32;
+            vals[*slot] = f64::from_bits(w[1]);
+            *slot += 1;
+        }
+    }
+    let mut out = Csr::with_capacity(weighted.rows() + total);
+    for r in 0..own.len() {
+        let (a, b) = (start[r], start[r + 1]);
+        merge_half_sum(weighted.row(r), (&cols[a..b], &vals[a..b]), &mut out);
+        out.end_row();
+    }
+    out
 }
 
 /// State of one CG solve across refinement steps.
 struct Run<'s, 'p, K: ?Sized> {
-    op: SymOperator,
+    op: SymOperator<'s>,
     sys: &'s System<'s, K>,
     max_iters: usize,
     /// The stopping threshold on the true residual.

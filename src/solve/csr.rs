@@ -41,18 +41,10 @@ impl Csr {
         (&self.cols[a..b], &self.vals[a..b])
     }
 
-    /// Entry `(i, i)`, 0 if not stored.
-    pub(crate) fn diagonal(&self, i: usize) -> f64 {
+    /// Entry `(i, j)`, 0 if not stored.
+    pub(crate) fn entry(&self, i: usize, j: usize) -> f64 {
         let (c, v) = self.row(i);
-        c.binary_search(&(i as u32)).map_or(0.0, |k| v[k])
-    }
-
-    /// `y = M x`.
-    pub(crate) fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
-        for (i, yi) in y.iter_mut().enumerate() {
-            let (c, v) = self.row(i);
-            *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
-        }
+        c.binary_search(&(j as u32)).map_or(0.0, |k| v[k])
     }
 
     /// The transpose, with `n_cols` rows; its rows come out sorted.
@@ -92,7 +84,11 @@ impl Csr {
 }
 
 /// Pushes `(a + b) / 2` of two sorted sparse rows onto `out`.
-fn merge_half_sum((ac, av): (&[u32], &[f64]), (bc, bv): (&[u32], &[f64]), out: &mut Csr) {
+pub(crate) fn merge_half_sum(
+    (ac, av): (&[u32], &[f64]),
+    (bc, bv): (&[u32], &[f64]),
+    out: &mut Csr,
+) {
     let (mut p, mut q) = (0, 0);
     while p < ac.len() || q < bc.len() {
         let ja = ac.get(p).copied().unwrap_or(u32::MAX);

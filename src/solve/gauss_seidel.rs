@@ -2,8 +2,8 @@
 
 use super::monitor::Monitor;
 use super::{
-    initial_guess, max_abs, true_residual, validate, IterationRecord, RowOperator, SolveError,
-    SolveInfo, SolveParams, Solver, System,
+    initial_guess, max_abs, refuse_split, true_residual, validate, IterationRecord, RowOperator,
+    SolveError, SolveInfo, SolveParams, Solver, System,
 };
 
 /// Gauss–Seidel sweeps `b_i ← e_i + ρ_i Σ_j K_ij b_j` for `i = 0..n`; stops after the first
@@ -30,6 +30,7 @@ impl<K: RowOperator + ?Sized> Solver<K> for GaussSeidel {
         params: &SolveParams,
         progress: &mut dyn FnMut(&IterationRecord),
     ) -> Result<SolveInfo, SolveError> {
+        refuse_split(sys, NAME)?;
         let tol = validate(sys, params, false)?;
         let mut mon = Monitor::new(NAME, progress);
         let mut b = initial_guess(sys, params.start);

@@ -1,6 +1,6 @@
 //! Choosing a solver by name.
 
-use super::{Cg, GaussSeidel, Jacobi, Solver, Southwell};
+use super::{Cg, GaussSeidel, Jacobi, RowOperator, Solver, Southwell};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -29,14 +29,24 @@ impl SolverKind {
         self.solver().name()
     }
 
-    /// A solver of this kind.
+    /// A solver of this kind, of the matrix system.
     pub fn solver(&self) -> Box<dyn Solver> {
+        self.solver_on()
+    }
+
+    /// A solver of this kind, of the system of any operator stored by rows.
+    pub fn solver_on<K: RowOperator + ?Sized>(&self) -> Box<dyn Solver<K>> {
         match self {
             SolverKind::Jacobi => Box::new(Jacobi),
             SolverKind::GaussSeidel => Box::new(GaussSeidel),
             SolverKind::Cg => Box::new(Cg),
             SolverKind::Southwell => Box::new(Southwell),
         }
+    }
+
+    /// Whether it runs on rows split over the processes of an MPI job.
+    pub fn runs_split(&self) -> bool {
+        matches!(self, SolverKind::Jacobi | SolverKind::Cg)
     }
 }
 

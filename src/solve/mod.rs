@@ -31,6 +31,7 @@ mod operator;
 mod rgb;
 mod rowsum;
 pub(crate) mod southwell;
+mod split;
 mod uncertainty;
 
 pub use cg::Cg;
@@ -42,6 +43,7 @@ pub use operator::{Operator, RowOperator};
 pub use rgb::{solve_rgb, ChannelSolve, RgbSolution};
 pub use rowsum::{row_sum_violations, RowSumViolation};
 pub use southwell::Southwell;
+pub use split::{RowSplit, Whole};
 pub use uncertainty::uncertainty;
 
 use crate::matrix::FormFactorMatrix;
@@ -267,6 +269,10 @@ pub enum SolveError {
         solver: &'static str,
         iterations: usize,
     },
+    /// The solver updates one patch at a time in patch order, which the rows of an operator
+    /// split over processes do not allow (Jacobi and CG run split).
+    #[error("{solver} cannot run on rows split over processes: use jacobi or cg")]
+    NotDistributable { solver: &'static str },
     /// A tolerance of [`SolveParams`] is negative, infinite or NaN.
     #[error("invalid {what} {value}: tolerances must be finite and non-negative")]
     InvalidTolerance { what: &'static str, value: f64 },
@@ -362,6 +368,18 @@ pub(crate) fn validate<K: Operator + ?Sized>(
         }
     }
     Ok(params.threshold(sys.e))
+}
+
+/// Refuses an operator whose rows are split over processes (for the solvers that sweep
+/// patch by patch).
+pub(crate) fn refuse_split<K: RowOperator + ?Sized>(
+    sys: &System<'_, K>,
+    solver: &'static str,
+) -> Result<(), SolveError> {
+    match sys.k.split() {
+        Some(s) if s.is_split() => Err(SolveError::NotDistributable { solver }),
+        _ => Ok(()),
+    }
 }
 
 /// `b⁰` for `start`, with every black patch (`ρ = 0`) at its `e`.

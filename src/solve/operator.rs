@@ -8,6 +8,7 @@
 //! transposing the rows) and CG's symmetrised matrix `(A_i K_ij + A_j K_ji)/2` (built from
 //! the rows and their transpose). [`FormFactorMatrix`] implements both, with `K = F`.
 
+use super::RowSplit;
 use crate::matrix::FormFactorMatrix;
 
 /// A square linear operator `x ↦ K x` on `f64` vectors.
@@ -44,6 +45,13 @@ pub trait RowOperator: Operator {
 
     /// Number of stored entries (a capacity hint for derived matrices).
     fn nnz(&self) -> usize;
+
+    /// How the rows are split over the processes of a job, if they are: then only the rows
+    /// of this process's shard are stored here (the others' [`RowOperator::row_entries`] are
+    /// empty), and [`Operator::apply`] gathers the rest. `None`: every row is here.
+    fn split(&self) -> Option<&dyn RowSplit> {
+        None
+    }
 }
 
 impl Operator for FormFactorMatrix {

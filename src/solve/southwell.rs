@@ -19,8 +19,8 @@ use super::blockmax::BlockMax;
 use super::csr::Csr;
 use super::monitor::Monitor;
 use super::{
-    initial_guess, max_abs, true_residual, validate, IterationRecord, RowOperator, SolveError,
-    SolveInfo, SolveParams, Solver, System,
+    initial_guess, max_abs, refuse_split, true_residual, validate, IterationRecord, RowOperator,
+    SolveError, SolveInfo, SolveParams, Solver, System,
 };
 
 /// Southwell / progressive refinement; stops at the first check whose true residual is at
@@ -54,6 +54,7 @@ impl<K: RowOperator + ?Sized> Solver<K> for Southwell {
         params: &SolveParams,
         progress: &mut dyn FnMut(&IterationRecord),
     ) -> Result<SolveInfo, SolveError> {
+        refuse_split(sys, NAME)?;
         let tol = validate(sys, params, true)?;
         let mut mon = Monitor::new(NAME, progress);
         if sys.n() == 0 {

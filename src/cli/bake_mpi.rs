@@ -1,0 +1,90 @@
+//! `mpirun -n K radiosity bake SCENE --out F.exr` (`--features mpi`): the full-matrix bake
+//! with its form factor pass sharded over the job's ranks and its solve distributed (Jacobi
+//! by default, or CG); rank 0 renders and writes the files a single process writes.
+
+use anyhow::{bail, Result};
+
+use radiosity::bake;
+use radiosity::distributed::bake::RankBake;
+use radiosity::distributed::World;
+use radiosity::formfactor::Method;
+use radiosity::solve::SolverKind;
+
+use super::args::{BakeArgs, BakeMethod};
+use super::bake::{config, files, print_summary, warn_row_sums, Progress};
+use super::formfactors_mpi::{check_same_scene, collective};
+
+/// Runs `bake` as one rank of the MPI job; every rank prints and returns the same error if
+/// any rank fails, and no file is written.
+pub fn run(args: &BakeArgs) -> Result<()> {
+    collective(|world| run_rank(args, world))
+}
+
+fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
+    let rank = world.rank();
+    let inputs = radiosity::output::scene_files(&args.scene.scene);
+    // The OBJ, its MTLs and the camera sidecar (bake reads it when no --eye is given).
+    let camera = radiosity::render::camera_file_beside(&args.scene.scene);
+    check_same_scene(world, &args.scene.scene, &inputs, |f| f == camera)?;
+    let method = radiosity::distributed::agree(world, method(args))?;
+    let config = radiosity::distributed::agree(world, config(args, method, SolverKind::Jacobi))?;
+    let observer: Box<dyn bake::Observer> = match rank {
+        0 => Box::new(Progress::new(args.quiet)),
+        _ => Box::new(Silent),
+    };
+    let done = radiosity::distributed::bake::bake(world, &config, observer.as_ref())?;
+    let written = match &done.baked {
+        Some(baked) => {
+            warn_row_sums(baked);
+            bake::write_outputs(&config.outputs, &files(&config, baked))
+                .map_err(anyhow::Error::from)
+        }
+        None => Ok(()),
+    };
+    radiosity::distributed::agree(world, written)?;
+    if let Some(baked) = &done.baked {
+        print_summary(&config, baked);
+        print_ranks(&done, world.size());
+    }
+    Ok(())
+}
+
+/// The full-matrix method: `--method`, or `auto` (the hierarchy is not distributed).
+fn method(args: &BakeArgs) -> Result<Method> {
+    Ok(match args.estimator.method {
+        Some(BakeMethod::Matrix(m)) => m,
+        Some(BakeMethod::Hierarchical) => {
+            bail!("the hierarchical bake runs in one process: run it without mpirun, or give a full-matrix --method")
+        }
+        None => Method::default(),
+    })
+}
+
+/// How the work and the solve's traffic were spread over the ranks.
+fn print_ranks(done: &RankBake, size: usize) {
+    say!(
+        "matrix       distributed over {size} rank{}; largest rank {} bytes",
+        if size == 1 { "" } else { "s" },
+        done.max_rank_bytes
+    );
+    for (r, (rows, secs)) in done.shards.iter().zip(&done.rank_seconds).enumerate() {
+        say!(
+            "rank {r:<7} rows {}..{} ({}), {secs:.3} s",
+            rows.start,
+            rows.end,
+            rows.len()
+        );
+    }
+    say!(
+        "solve comm   rank 0: {} all-gathers, {} bytes received ({} per all-gather), {} bytes sent in the transpose",
+        done.gathers,
+        done.gathered_bytes,
+        done.gathered_bytes.checked_div(done.gathers).unwrap_or(0),
+        done.exchanged_bytes
+    );
+}
+
+/// The observer of the ranks other than 0: rank 0 alone reports.
+struct Silent;
+
+impl bake::Observer for Silent {}
