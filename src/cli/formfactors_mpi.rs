@@ -15,7 +15,7 @@ use radiosity::distributed::pass::{run_rank_pass, RankPass};
 use radiosity::distributed::rows::{gather_rows_in_order, send_rows};
 use radiosity::distributed::{agree, World};
 use radiosity::formfactor::{
-    needs_tracer, samples_per_pair, EstimatorSettings, Method, QuadratureOptions,
+    needs_tracer, samples_per_pair, EstimatorSettings, Method, PassOptions, QuadratureOptions,
 };
 use radiosity::matrix::diagnostics::Reciprocity;
 use radiosity::output::json::{FormFactorJson, RunInfo, TargetRecord};
@@ -76,8 +76,7 @@ fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
         tracer.as_ref(),
         est.method,
         &settings,
-        false,
-        None,
+        PassOptions::default(),
         &|| bar.inc(1),
     )?;
     bar.finish_and_clear();

@@ -15,6 +15,7 @@ use super::operator::{MpiSplit, ShardOperator, Traffic};
 use super::pass::run_rank_pass;
 use super::{agree, DistributedError, World};
 use crate::bake::{finish, light, prepare, wants_stderr, BakeConfig, Baked, Observer};
+use crate::formfactor::PassOptions;
 use crate::matrix::diagnostics::Reciprocity;
 use crate::matrix::FormFactorMatrix;
 use crate::solve::{row_sum_violations, RowSplit, RowSumViolation};
@@ -91,8 +92,10 @@ pub fn bake(
         Some(&prepared.tracer),
         config.method,
         &config.estimator,
-        false,
-        Some(&black),
+        PassOptions {
+            skip: Some(&black),
+            ..PassOptions::default()
+        },
         &|| observer.row_done(),
     )?;
     observer.rows_end();

@@ -10,7 +10,7 @@ use super::shard::{partition, row_costs, skip_outside};
 use super::{agree, DistributedError, World};
 use crate::formfactor::{
     build_estimator, build_estimator_without_tracer, compute_rows_keeping, EstimatorSettings,
-    FormFactorMatrix, FormFactorStats, Method,
+    FormFactorMatrix, FormFactorStats, Method, PassOptions,
 };
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -53,8 +53,9 @@ impl RowSummary {
 }
 
 /// Runs `method` over the rows of this rank's shard (shards by [`row_costs`]) and reduces
-/// the statistics; the rows flagged in `not_needed` are left out (they cost nothing in the
-/// sharding and count as skipped). `row_done` is called once per row of the whole matrix
+/// the statistics; the rows `options.skip` flags are left out (they cost nothing in the
+/// sharding and count as skipped). `options.reciprocity` must be `Keep` (averaging needs
+/// both rows of a pair on one rank). `row_done` is called once per row of the whole matrix
 /// (skipped rows included), on this rank. A collective: every rank calls it with the same
 /// inputs.
 ///
@@ -66,12 +67,15 @@ pub fn run_rank_pass(
     tracer: Option<&Tracer>,
     method: Method,
     settings: &EstimatorSettings,
-    keep_deviations: bool,
-    not_needed: Option<&[bool]>,
+    options: PassOptions,
     row_done: &(dyn Fn() + Sync),
 ) -> Result<RankPass, DistributedError> {
     let n = scene.patches.len();
-    let left_out = |i: usize| not_needed.is_some_and(|s| s.get(i).copied().unwrap_or(false));
+    let left_out = |i: usize| {
+        options
+            .skip
+            .is_some_and(|s| s.get(i).copied().unwrap_or(false))
+    };
     let mut costs = row_costs(scene, method, settings.budget.samples);
     for (i, c) in costs.iter_mut().enumerate() {
         if left_out(i) {
@@ -95,7 +99,7 @@ pub fn run_rank_pass(
         scene,
         estimator.as_ref(),
         Some(&skip),
-        keep_deviations,
+        options.keep_deviations,
         row_done,
     );
     let mut stats = reduce_stats(world, &local);

@@ -47,7 +47,7 @@ pub struct Whole([Range<usize>; 1]);
 impl Whole {
     /// All `n` rows.
     pub fn new(n: usize) -> Whole {
-        Whole([0..n])
+        Whole([Range { start: 0, end: n }])
     }
 }
 
