@@ -83,6 +83,11 @@ fn k_ranks_write_the_single_process_json() {
     let run = single(&formfactors(SCENE, &PASS, &one));
     assert!(run.status.success(), "{}", text(&run));
     let expected = without_timing(&one);
+    let reports = accuracy_lines(&text(&run));
+    assert!(
+        reports.len() >= 3 && reports.iter().any(|l| l.starts_with("reciprocity")),
+        "{reports:?}"
+    );
     let parsed: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&one).expect("written")).expect("parses");
     let entries = parsed["form_factors"].as_array().map_or(0, Vec::len);
@@ -103,7 +108,22 @@ fn k_ranks_write_the_single_process_json() {
         );
         assert!(said.contains(&format!("rank {}", k - 1)), "{said}");
         assert_eq!(without_timing(&out), expected, "K = {k}");
+        // The reports that need other ranks' rows (reciprocity) or all rows (closure) too.
+        assert_eq!(accuracy_lines(&said), reports, "K = {k}");
     }
+}
+
+/// The summary's shaft, reciprocity and closure lines.
+fn accuracy_lines(said: &str) -> Vec<String> {
+    said.lines()
+        .filter(|l| {
+            ["shafts", "reciprocity", "closure"]
+                .iter()
+                .any(|k| l.starts_with(k))
+                || l.contains("pairs with geometry in the shaft")
+        })
+        .map(String::from)
+        .collect()
 }
 
 fn bake(solver: &str, exr: &Path) -> Vec<String> {

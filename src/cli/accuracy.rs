@@ -5,10 +5,10 @@ use anyhow::Result;
 use clap::Args;
 
 use radiosity::formfactor::{
-    EstimatorSettings, HemicubeOptions, Method, Pass, PassOptions, QuadratureOptions, SampleBudget,
-    TargetError,
+    EstimatorSettings, FormFactorStats, HemicubeOptions, Method, Pass, PassOptions,
+    QuadratureOptions, SampleBudget, TargetError,
 };
-use radiosity::matrix::diagnostics::{closure, Reciprocity};
+use radiosity::matrix::diagnostics::{closure, Closure, Reciprocity};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::Scene;
 
@@ -82,7 +82,22 @@ pub fn settings(samples: u32, seed: u64, acc: &AccuracyArgs) -> EstimatorSetting
 
 /// Summary lines on shaft culling, target error, reciprocity and closure.
 pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
-    let s = &pass.stats;
+    print_accuracy_of(
+        &pass.stats,
+        pass.reciprocity_sigmas,
+        closure(&pass.matrix),
+        acc,
+    );
+}
+
+/// [`print_accuracy`] from the pass's counts, its largest reciprocity violation and its
+/// row-sum report (also as reduced over the ranks of an MPI job).
+pub fn print_accuracy_of(
+    s: &FormFactorStats,
+    reciprocity_sigmas: Option<f64>,
+    closure: Option<Closure>,
+    acc: &AccuracyArgs,
+) {
     if !s.embree_scene {
         say!("embree       no scene built: no pair that passes culling can be occluded");
     }
@@ -110,7 +125,7 @@ pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
             s.largest_stderr_left
         );
     }
-    if let Some(r) = pass.reciprocity_sigmas {
+    if let Some(r) = reciprocity_sigmas {
         let note = if acc.reciprocity == Reciprocity::Average {
             " (before averaging)"
         } else {
@@ -118,7 +133,7 @@ pub fn print_accuracy(pass: &Pass, acc: &AccuracyArgs) {
         };
         say!("reciprocity  largest violation {r:.2} error bars{note}");
     }
-    if let Some(c) = closure(&pass.matrix) {
+    if let Some(c) = closure {
         say!(
             "closure      row sums in [{:.6}, {:.6}]; if the scene is closed, farthest from 1: row {} at {:.2} error bars",
             c.min_sum, c.max_sum, c.worst_row, c.worst_sigmas

@@ -11,9 +11,10 @@ use anyhow::{bail, Context, Result};
 
 use mpi::traits::CommunicatorCollectives;
 use radiosity::distributed::inputs::{check_same_inputs, hash_inputs};
+use radiosity::distributed::operator::MpiSplit;
 use radiosity::distributed::pass::{run_rank_pass, RankPass};
 use radiosity::distributed::rows::{gather_rows_in_order, send_rows};
-use radiosity::distributed::{agree, World};
+use radiosity::distributed::{agree, diagnostics, World};
 use radiosity::formfactor::{
     needs_tracer, samples_per_pair, EstimatorSettings, Method, PassOptions, QuadratureOptions,
 };
@@ -84,8 +85,17 @@ fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
         Method::Hemicube => settings.hemicube.samples,
         _ => samples_per_pair(est.method, est.samples),
     };
+    let split = MpiSplit::new(world, pass.shards.clone());
+    let reciprocity = diagnostics::reciprocity(&split, &pass.matrix, &scene.areas());
+    let closure = diagnostics::closure(&split, &pass.matrix);
     if rank == 0 {
         print_summary(&scene, &pass, samples, world.size());
+        accuracy::print_accuracy_of(
+            &pass.stats,
+            reciprocity.map(|v| v.sigmas),
+            closure,
+            &est.accuracy,
+        );
     }
     if let Some(path) = &args.json {
         let run = RunInfo {

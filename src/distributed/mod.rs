@@ -14,6 +14,7 @@
 
 pub mod agree;
 pub mod bake;
+pub mod diagnostics;
 pub mod inputs;
 pub mod operator;
 pub mod pass;

@@ -59,11 +59,23 @@ fn deviations(m: &FormFactorMatrix, i: usize, j: usize) -> Option<Deviations> {
 
 /// The pair farthest from reciprocity, in error-bar units (`None` for an empty matrix).
 pub fn reciprocity_violation(m: &FormFactorMatrix, area: &[f64]) -> Option<ReciprocityViolation> {
+    reciprocity_violation_of_rows(m, 0..m.n(), area, |i, j| entry_or_zero(m, j, i))
+}
+
+/// [`reciprocity_violation`] over the entries of the rows `rows`, with `transposed(i, j)` the
+/// value and error bar of `F_ji` (0 and 0 if not stored): the first largest violation in row
+/// order.
+pub fn reciprocity_violation_of_rows(
+    m: &FormFactorMatrix,
+    rows: std::ops::Range<usize>,
+    area: &[f64],
+    transposed: impl Fn(usize, usize) -> (f64, f64),
+) -> Option<ReciprocityViolation> {
     let mut worst: Option<ReciprocityViolation> = None;
-    for i in 0..m.n() {
+    for i in rows {
         for e in m.row_entries(i) {
             let j = e.j as usize;
-            let (fji, sji) = entry_or_zero(m, j, i);
+            let (fji, sji) = transposed(i, j);
             let (a, b) = (area[i] * e.value as f64, area[j] * fji);
             let s_ij = if e.stderr.is_finite() {
                 e.stderr as f64
@@ -148,30 +160,34 @@ pub struct Closure {
 
 /// Row-sum diagnostics of `m` (`None` for an empty matrix).
 pub fn closure(m: &FormFactorMatrix) -> Option<Closure> {
-    (0..m.n())
-        .map(|i| {
-            let (s, se) = (m.row_sum(i), m.row_sum_stderr(i));
-            let sig = if se > 0.0 {
-                (s - 1.0).abs() / se
-            } else {
-                f64::INFINITY
-            };
-            (i, s, sig)
-        })
-        .fold(None, |acc: Option<Closure>, (i, s, sig)| {
-            let mut c = acc.unwrap_or(Closure {
-                min_sum: s,
-                max_sum: s,
-                worst_row: i,
-                worst_sigmas: sig,
-            });
-            c.min_sum = c.min_sum.min(s);
-            c.max_sum = c.max_sum.max(s);
-            if sig > c.worst_sigmas {
-                (c.worst_row, c.worst_sigmas) = (i, sig);
-            }
-            Some(c)
-        })
+    closure_of_rows(m, 0..m.n())
+}
+
+/// [`closure`] over the rows `rows` only (`None` if there are none).
+pub fn closure_of_rows(m: &FormFactorMatrix, rows: std::ops::Range<usize>) -> Option<Closure> {
+    rows.map(|i| {
+        let (s, se) = (m.row_sum(i), m.row_sum_stderr(i));
+        let sig = if se > 0.0 {
+            (s - 1.0).abs() / se
+        } else {
+            f64::INFINITY
+        };
+        (i, s, sig)
+    })
+    .fold(None, |acc: Option<Closure>, (i, s, sig)| {
+        let mut c = acc.unwrap_or(Closure {
+            min_sum: s,
+            max_sum: s,
+            worst_row: i,
+            worst_sigmas: sig,
+        });
+        c.min_sum = c.min_sum.min(s);
+        c.max_sum = c.max_sum.max(s);
+        if sig > c.worst_sigmas {
+            (c.worst_row, c.worst_sigmas) = (i, sig);
+        }
+        Some(c)
+    })
 }
 
 #[cfg(test)]
