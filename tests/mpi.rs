@@ -180,6 +180,10 @@ fn a_bake_that_cannot_run_split_is_refused_by_every_rank() {
             vec!["--layers", "stderr"],
             "the stderr layer and --patches-out",
         ),
+        (
+            vec!["--method", "hierarchical"],
+            "the hierarchical bake runs in one process",
+        ),
     ] {
         let mut args: Vec<String> = vec!["bake".into(), SCENE.into()];
         args.extend(PASS.iter().chain(&extra).map(|s| s.to_string()));
