@@ -21,6 +21,12 @@
 //! R = 32), over SEEDS seeds (300) and SEEDS_4096 at 4096 (50; the hemicube a fifth of
 //! each), as the Markdown table of docs/error-bars.md.
 //!
+//! `cargo run --release --example calibration -- cornell [SEEDS]`: coverage and σ-ratio of
+//! every estimator's row sums on the Cornell box at patch size 180 (129 rows) against 40,000
+//! cosine rays per row, at 32, 256 and 4096 samples (hemicube: points per patch, R = 32) over
+//! SEEDS seeds (16; a quarter at 4096), as a Markdown table; `area` also on the rows that
+//! touch no patch of another plane only.
+//!
 //! `cargo run --release --example calibration -- entries SCENE.obj SAMPLES [ROWS] [RAYS]`:
 //! entries and row sums of ROWS rows (60, spread over the scene) against the cosine-ray
 //! reference with RAYS rays per row (200,000): ±3-bar coverage, RMS z-score, σ-ratio, and
@@ -53,6 +59,7 @@ fn main() {
             arg(1, "300").parse().expect("SEEDS"),
             arg(2, "50").parse().expect("SEEDS_4096"),
         ),
+        "cornell" => cornell(arg(1, "16").parse().expect("SEEDS")),
         "entries" => entries(
             &arg(1, "scene.obj"),
             arg(2, "32").parse().expect("SAMPLES"),
@@ -60,7 +67,7 @@ fn main() {
             arg(4, "200000").parse().expect("RAYS"),
         ),
         _ => eprintln!(
-            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] | table [SEEDS] [SEEDS_4096] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
+            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] | table [SEEDS] [SEEDS_4096] | cornell [SEEDS] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
         ),
     }
 }
@@ -335,6 +342,50 @@ fn table(seeds: u64, seeds_4096: u64) {
             for w in t.exact_off.iter().chain(&t.dropped) {
                 eprintln!("  {u} at {samples}: {w}");
             }
+        }
+    }
+}
+
+fn cornell(seeds: u64) {
+    use coverage::Under;
+    let scene = load("scenes/cornell-box.obj", Some(180.0));
+    let tracer = Tracer::new(&scene).expect("embree");
+    let all: Vec<usize> = (0..scene.patches.len()).collect();
+    let reference = hemisphere::row_sums(&scene, &tracer, &all, 40_000, 5);
+    let apart: Vec<_> = reference
+        .iter()
+        .copied()
+        .filter(|r| !coverage::touches(&scene, r.0))
+        .collect();
+    println!(
+        "Cornell box, patch size 180 ({} rows, {} touching no other plane), row sums against 40,000 cosine rays per row",
+        all.len(),
+        apart.len()
+    );
+    println!("| estimator | rows | samples | seeds | coverage | σ-ratio | trials | seconds |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let under = [
+        (Under::Method(Method::Area), true),
+        (Under::Method(Method::Area), false),
+        (Under::Method(Method::SolidAngle), false),
+        (Under::Method(Method::Projected), false),
+        (Under::Method(Method::Auto), false),
+        (Under::Hemicube(32), false),
+    ];
+    for (u, only_apart) in under {
+        for samples in [32u32, 256, 4096] {
+            let k = if samples == 4096 { (seeds / 4).max(2) } else { seeds };
+            let rows = if only_apart { &apart } else { &reference };
+            let start = std::time::Instant::now();
+            let t = coverage::run_row_sums(u, &scene, &tracer, rows, samples, 0..k);
+            println!(
+                "| {u} | {} | {samples} | {k} | {:.2} % | {:.2} | {} | {:.1} |",
+                if only_apart { "not touching" } else { "all" },
+                100.0 * t.coverage(),
+                t.sigma_ratio(),
+                t.trials,
+                start.elapsed().as_secs_f64()
+            );
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Two-sided calibration of the error bars: of every estimator's entries, row sums and
-//! radiosity on scenes known in closed form ([`support::exact`]), and of `auto`'s row sums on
-//! the Cornell box against an independent reference. The hemicube's bar is an upper
-//! estimate and is tested as one.
+//! radiosity on scenes known in closed form ([`support::exact`]), and of every estimator's
+//! row sums on the Cornell box against an independent reference. The hemicube's bar is an
+//! upper estimate on the closed forms and is tested as one.
 //!
 //! **What is counted** ([`support::coverage`]): a trial is a value, its reported bar `σ` and
 //! its true error `e`; it misses when `|e| > 3σ`. Coverage is the share that does not miss,
@@ -29,17 +29,50 @@
 //! bounds say how unlikely a pass of a wrong bar, or a failure of a right one, would be on
 //! another seed set.
 //!
-//! The Cornell reference is plain cosine rays from uniform points of each patch (the
-//! fraction whose first hit is a patch's front, [`support::hemisphere`]), which shares no
-//! sampling with the engine; its own agreement with a closed form is tested first. With
-//! `N` = 1,672 (418 rows × 4 seeds) 4.5 misses are expected. Measured: 8 misses (99.52 %),
-//! σ-ratio 1.19; the old bar (entries as independent) misses 51 (96.9 %) and fails, the bar
-//! × 1.6 gives a σ-ratio of 1.91 and fails. The reference's binomial variance is taken out
-//! of the squared error.
+//! **The Cornell box's row sums.** The reference is plain cosine rays from uniform points of
+//! each patch (the fraction whose first hit is a patch's front, [`support::hemisphere`]),
+//! which shares no sampling with the engine; its own agreement with a closed form is tested
+//! first. 40,000 rays per row; its binomial variance is taken out of the squared error and
+//! added to the bar for coverage ([`coverage::Tally::add_against`]). Patch size 180 (129
+//! rows) keeps the passes cheap; `auto` runs at patch size 90 (418 rows × 4 seeds), where its
+//! rows hold enough area-sampled pairs for their shared points to matter. The same binomial
+//! bounds hold: `N` = 1,672 to 2,064 trials, 4.5 to 5.6 misses expected, none at all
+//! (coverage above 99.95 %) with probability 1.1 % to 0.4 %. The σ-ratio must lie in
+//! [0.9, 1.6] here: calibrated Student-t bars give about 1.2, and 0.9 is 25 % below that,
+//! ten times the estimate's spread, so bars × 0.6 fail also where the bar carries a
+//! conservative part (`auto`'s analytic values) that keeps its coverage above 97 %.
+//! Measured at 32 samples (`cargo run --release --example calibration -- cornell` has the
+//! other sample counts):
+//!
+//! | estimator | trials | coverage | σ-ratio | entries as independent | bar × 0.6 | bar × 1.6 |
+//! |---|---|---|---|---|---|---|
+//! | area (47 rows touching no other plane, 40 seeds) | 1,880 | 99.31 % | 1.22 | 94.04 %, 0.77: fails | 93.78 %: fails | 1.95: fails |
+//! | solid-angle (16 seeds) | 2,064 | 99.47 % | 1.22 | 99.71 %, 1.22 (no change) | 95.59 %: fails | 1.95: fails |
+//! | auto (patch size 90, 4 seeds) | 1,672 | 99.52 % | 1.29 | 97.49 %, 0.68: fails | 0.78: fails | 2.07: fails |
+//! | projected (8 seeds) | 1,032 | 99.90 % | 1.40 | 100 %, 1.39 (no change) | 98.74 %: fails | 2.24: fails |
+//! | hemicube, 16 points (16 seeds) | 2,064 | 99.27 % | 2.31 | (its bar is already that) | 1.39: fails | 3.70: fails |
+//!
+//! - `area` on the 82 rows that touch a patch of another plane: 96.0 % over 16 seeds. There
+//!   the kernel's second moment is infinite, rare huge values are missed and the sums come
+//!   out low by 4 to 5 bars, as on the closed forms' touching patches: not tested.
+//! - `solid-angle` and `projected` rows barely correlate at this patch size: their bar from
+//!   independent entries is the same, so that mutation cannot show.
+//! - `projected` adds its control variate's quadrature error estimate to every bar as
+//!   independent; it measures the coarser rule, so it overstates, and on the Cornell box it
+//!   is about half a row's variance (and the unresolved pairs' bounds a tenth). So its row
+//!   bars are an upper estimate and are tested as one: coverage at least 99.5 % (2.8 misses
+//!   expected of a calibrated bar over 1,032 trials, more than 5 with probability 6 %) and
+//!   σ-ratio in [1, 1.9] (its pass is the dearest here: 8 seeds).
+//! - The hemicube (R = 32) is not an upper estimate on these rows: 15 of 2,064 trials miss
+//!   (0.7 %), its spread over the points does not hold its discretisation error everywhere.
+//!   What is tested is what holds: coverage at least 97 % and σ-ratio in [1.5, 3.5], within
+//!   a factor 1.5 of the measured 2.31 (its spread over 16 seeds is a few per cent), so a
+//!   change of its bar by that factor either way fails.
 
 use radiosity::formfactor::{build_estimator, compute, EstimatorSettings, Method};
 use radiosity::raytrace::Tracer;
-use radiosity::scene::{self, LoadOptions};
+use radiosity::scene::{self, LoadOptions, Scene};
+use std::sync::OnceLock;
 
 use crate::support::coverage::{self, Under};
 use crate::support::{exact, hemisphere, howell, scene_path};
@@ -186,52 +219,92 @@ fn the_cosine_ray_reference_agrees_with_a_closed_form() {
     assert!((f - exact).abs() < 3.0 * se, "{f} ± {se} vs {exact}");
 }
 
-#[test]
-fn cornell_row_sum_bars_cover_the_reference_and_are_not_inflated() {
-    let scene = scene::load(
-        &scene_path("cornell-box"),
-        &LoadOptions {
-            patch_size: Some(90.0),
-        },
-    )
-    .expect("scene");
-    let tracer = Tracer::new(&scene).expect("embree");
-    let n = scene.patches.len();
-    let rays = 40_000;
-    let reference: Vec<(f64, f64)> = (0..n)
-        .map(|i| {
-            let (per, _) = hemisphere::hits(&scene, &tracer, i, rays, 5);
-            hemisphere::fraction(per.iter().sum(), rays)
-        })
-        .collect();
-    let (mut trials, mut misses) = (0usize, 0usize);
-    let (mut bar2, mut err2) = (0.0f64, 0.0f64);
-    for seed in 0..4 {
-        let est = build_estimator(
-            Method::Auto,
-            &scene,
-            &tracer,
-            &EstimatorSettings::new(32, seed),
+/// The Cornell box at `patch_size` and each row's reference sum from 40,000 cosine rays,
+/// computed once per patch size for every estimator's test.
+fn cornell_rows(patch_size: f32) -> &'static (Scene, Vec<(usize, f64, f64)>) {
+    type Rows = (Scene, Vec<(usize, f64, f64)>);
+    static AT_90: OnceLock<Rows> = OnceLock::new();
+    static AT_180: OnceLock<Rows> = OnceLock::new();
+    let cell = if patch_size == 90.0 { &AT_90 } else { &AT_180 };
+    cell.get_or_init(|| {
+        let scene = scene::load(
+            &scene_path("cornell-box"),
+            &LoadOptions {
+                patch_size: Some(patch_size),
+            },
         )
-        .expect("estimator");
-        let (m, _) = compute(&scene, est.as_ref(), &|| {});
-        for (i, &(r, rse)) in reference.iter().enumerate() {
-            let (err, bar) = (m.row_sum(i) - r, m.row_sum_stderr(i));
-            trials += 1;
-            misses += usize::from(err.abs() > 3.0 * bar.hypot(rse));
-            // The reference's own variance is taken out of the squared error.
-            bar2 += bar * bar;
-            err2 += err * err - rse * rse;
-        }
-    }
-    let coverage = 1.0 - misses as f64 / trials as f64;
-    let sigma_ratio = (bar2 / err2).sqrt();
-    assert!(
-        (0.97..=0.9995).contains(&coverage),
-        "coverage {coverage} over {trials} row sums ({misses} beyond 3 bars)"
-    );
-    assert!(
-        (0.7..=1.6).contains(&sigma_ratio),
-        "σ-ratio {sigma_ratio} over {trials} row sums"
-    );
+        .expect("scene");
+        let tracer = Tracer::new(&scene).expect("embree");
+        let rows: Vec<usize> = (0..scene.patches.len()).collect();
+        let reference = hemisphere::row_sums(&scene, &tracer, &rows, 40_000, 5);
+        (scene, reference)
+    })
+}
+
+/// The Cornell row sums of `under` at `samples` over `seeds`, at `patch_size` (90 or 180),
+/// on the rows `keep` accepts.
+fn cornell_row_sums(
+    under: Under,
+    patch_size: f32,
+    samples: u32,
+    seeds: std::ops::Range<u64>,
+    keep: impl Fn(&Scene, usize) -> bool,
+) -> coverage::Tally {
+    let (scene, reference) = cornell_rows(patch_size);
+    let kept: Vec<_> = reference
+        .iter()
+        .copied()
+        .filter(|r| keep(scene, r.0))
+        .collect();
+    let tracer = Tracer::new(scene).expect("embree");
+    coverage::run_row_sums(under, scene, &tracer, &kept, samples, seeds)
+}
+
+/// Coverage in [97 %, 99.95 %] and σ-ratio in [0.9, 1.6] of the Cornell row sums at 32
+/// samples, over at least 1,500 trials.
+fn assert_cornell_rows_calibrated(under: Under, t: &coverage::Tally) {
+    let at = format!("{under}, Cornell row sums at 32 samples: {}", t.summary());
+    assert!(t.trials >= 1500, "{at}");
+    assert!((0.97..=0.9995).contains(&t.coverage()), "{at}");
+    assert!((0.9..=1.6).contains(&t.sigma_ratio()), "{at}");
+}
+
+#[test]
+fn cornell_row_sum_bars_of_area_sampling_are_calibrated_away_from_touching_patches() {
+    let under = Under::Method(Method::Area);
+    let t = cornell_row_sums(under, 180.0, 32, 0..40, |s, i| !coverage::touches(s, i));
+    assert_cornell_rows_calibrated(under, &t);
+}
+
+#[test]
+fn cornell_row_sum_bars_of_solid_angle_sampling_are_calibrated() {
+    let under = Under::Method(Method::SolidAngle);
+    let t = cornell_row_sums(under, 180.0, 32, 0..16, |_, _| true);
+    assert_cornell_rows_calibrated(under, &t);
+}
+
+#[test]
+fn cornell_row_sum_bars_of_auto_are_calibrated() {
+    let under = Under::Method(Method::Auto);
+    let t = cornell_row_sums(under, 90.0, 32, 0..4, |_, _| true);
+    assert_cornell_rows_calibrated(under, &t);
+}
+
+#[test]
+fn cornell_row_sum_bars_of_projected_sampling_are_upper_estimates() {
+    let under = Under::Method(Method::Projected);
+    let t = cornell_row_sums(under, 180.0, 32, 0..8, |_, _| true);
+    let at = format!("{under}, Cornell row sums at 32 samples: {}", t.summary());
+    assert!(t.trials >= 1000, "{at}");
+    assert!(t.coverage() >= 0.995, "{at}");
+    assert!((1.0..=1.9).contains(&t.sigma_ratio()), "{at}");
+}
+
+#[test]
+fn cornell_row_sum_bars_of_the_hemicube_are_bounded() {
+    let t = cornell_row_sums(Under::Hemicube(32), 180.0, 16, 0..16, |_, _| true);
+    let at = format!("hemicube at 16 points, Cornell row sums: {}", t.summary());
+    assert!(t.trials >= 1500, "{at}");
+    assert!(t.coverage() >= 0.97, "{at}");
+    assert!((1.5..=3.5).contains(&t.sigma_ratio()), "{at}");
 }

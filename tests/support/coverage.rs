@@ -20,6 +20,7 @@ use radiosity::formfactor::{
     HemicubeOptions, Method,
 };
 use radiosity::raytrace::Tracer;
+use radiosity::scene::Scene;
 use radiosity::solve::{uncertainty, GaussSeidel, SolveParams, Solver, System};
 
 use super::exact::Exact;
@@ -87,6 +88,36 @@ impl Under {
             }
         }
     }
+
+    /// Only the rows `rows` of `scene` (the others left empty) at `samples` and `seed`.
+    pub fn rows_of(
+        &self,
+        scene: &Scene,
+        tracer: &Tracer,
+        rows: &[usize],
+        samples: u32,
+        seed: u64,
+    ) -> FormFactorMatrix {
+        let mut settings = EstimatorSettings::new(samples, seed);
+        let method = match *self {
+            Under::Method(m) => m,
+            Under::Hemicube(resolution) => {
+                settings.hemicube = HemicubeOptions {
+                    resolution,
+                    samples,
+                    weighting: Weighting::Delta,
+                    rotate: true,
+                    seed,
+                };
+                Method::Hemicube
+            }
+        };
+        let est = build_estimator(method, scene, tracer, &settings).expect("estimator");
+        let skip: Vec<bool> = (0..scene.patches.len())
+            .map(|i| rows.binary_search(&i).is_err())
+            .collect();
+        compute_rows_keeping(scene, est.as_ref(), Some(&skip), false, &|| {}).0
+    }
 }
 
 /// Trials of one kind (entries, rows or B).
@@ -105,6 +136,18 @@ impl Tally {
         let g = self.groups.entry(group).or_default();
         g.0 += bar * bar;
         g.1 += err * err;
+        g.2 += err;
+    }
+
+    /// [`Tally::add`] against a reference with its own standard error `ref_se`: the trial
+    /// misses beyond 3 bars of both combined, and the reference's variance is taken out of the
+    /// squared error (what is left estimates the squared error of the value alone).
+    pub fn add_against(&mut self, group: String, err: f64, bar: f64, ref_se: f64) {
+        self.trials += 1;
+        self.misses += usize::from(!within(err, 3.0 * bar.hypot(ref_se)));
+        let g = self.groups.entry(group).or_default();
+        g.0 += bar * bar;
+        g.1 += err * err - ref_se * ref_se;
         g.2 += err;
     }
 
@@ -225,4 +268,51 @@ pub fn run(under: Under, scenes: &[Exact], samples: u32, seeds: Range<u64>) -> T
         }
     }
     t
+}
+
+/// The row sums of `rows` of `scene` by `under` at `samples` over `seeds`, against a
+/// reference `(value, standard error)` per row ([`Tally::add_against`]), one group per row.
+pub fn run_row_sums(
+    under: Under,
+    scene: &Scene,
+    tracer: &Tracer,
+    reference: &[(usize, f64, f64)],
+    samples: u32,
+    seeds: Range<u64>,
+) -> Tally {
+    let rows: Vec<usize> = reference.iter().map(|r| r.0).collect();
+    let mut t = Tally::default();
+    for seed in seeds {
+        let m = under.rows_of(scene, tracer, &rows, samples, seed);
+        for &(i, r, rse) in reference {
+            t.add_against(
+                format!("row {i}"),
+                m.row_sum(i) - r,
+                m.row_sum_stderr(i),
+                rse,
+            );
+        }
+    }
+    t
+}
+
+/// Whether patch `i` touches a patch that is not in its plane (a vertex of one on an edge of
+/// the other, to 1e-4 of the scene's size): there the area estimator's kernel has an
+/// infinite second moment ([`Under::valid_on`]).
+pub fn touches(scene: &Scene, i: usize) -> bool {
+    let eps = 1e-4 * scene.scale();
+    let near = |p: glam::Vec3, a: &[glam::Vec3]| {
+        (0..a.len()).any(|k| {
+            let (u, v) = (a[k], a[(k + 1) % a.len()]);
+            let t = ((p - u).dot(v - u) / (v - u).length_squared()).clamp(0.0, 1.0);
+            (u + (v - u) * t).distance(p) <= eps
+        })
+    };
+    let pi = &scene.patches[i];
+    scene.patches.iter().enumerate().any(|(j, pj)| {
+        j != i
+            && pi.normal.dot(pj.normal) < 0.999
+            && (pi.vertices.iter().any(|&p| near(p, &pj.vertices))
+                || pj.vertices.iter().any(|&p| near(p, &pi.vertices)))
+    })
 }

@@ -99,3 +99,24 @@ pub fn fraction(count: u64, rays: u64) -> (f64, f64) {
     let q = p.max(1.0 / rays as f64);
     (p, (q * (1.0 - p) / rays as f64).sqrt())
 }
+
+/// The reference row sums of `rows`, `(row, value, standard error)`: the fraction of `rays`
+/// cosine rays from each whose first hit is a patch's front (a back is never a form factor's
+/// target). Rows in parallel, each with its own stream, so the result does not depend on the
+/// thread count.
+pub fn row_sums(
+    scene: &Scene,
+    tracer: &Tracer,
+    rows: &[usize],
+    rays: u64,
+    seed: u64,
+) -> Vec<(usize, f64, f64)> {
+    use rayon::prelude::*;
+    rows.par_iter()
+        .map(|&i| {
+            let (per, _) = hits(scene, tracer, i, rays, seed);
+            let (r, rse) = fraction(per.iter().sum(), rays);
+            (i, r, rse)
+        })
+        .collect()
+}
