@@ -308,3 +308,67 @@ fn cornell_row_sum_bars_of_the_hemicube_are_bounded() {
     assert!(t.coverage() >= 0.97, "{at}");
     assert!((1.5..=3.5).contains(&t.sigma_ratio()), "{at}");
 }
+
+/// The bake's bad-matrix warning (a row sum above 1 + 4 bars, `row_sum_violations`) on the
+/// Cornell box at patch size 180 and 32 samples, `auto`. On the right matrix, over 8 seeds,
+/// no row fires: each fires with probability at most `P(t₁₅ > 4.78)` = 1.2·10⁻⁴ (module doc
+/// of docs/error-bars.md), 0.12 rows expected over the 1,032, none with probability 89 %.
+/// Then every row whose true sum is near 1 (the reference `r` above 0.9, 45 rows) is scaled
+/// alone by `(1 + 10 σ) / r` (`σ` its bar), its replicates with it (a bias of all its samples
+/// that takes its expected sum 10 bars above 1; the sum's own error is about 1.2 bars, so it
+/// comes out below 4 bars with probability 10⁻⁶): the warning must fire on that row and on no
+/// other. (A 2 % excess, `1.02 / r`, fires on 20 and 15 of the 45 rows at seeds 0 and 1: those
+/// whose bar is below about 0.5 %.)
+#[test]
+fn the_bad_matrix_warning_fires_on_a_biased_row_and_not_on_a_right_matrix() {
+    use radiosity::formfactor::{compute_rows_keeping, Entry, FormFactorMatrix};
+    use radiosity::solve::row_sum_violations;
+    let (scene, reference) = cornell_rows(180.0);
+    let tracer = Tracer::new(scene).expect("embree");
+    let n = scene.patches.len();
+    let closed: Vec<(usize, f64)> = reference
+        .iter()
+        .filter(|r| r.1 > 0.9)
+        .map(|r| (r.0, r.1))
+        .collect();
+    assert!(closed.len() >= 10, "{} rows sum to about 1", closed.len());
+    for seed in 0..8 {
+        let est = build_estimator(
+            Method::Auto,
+            scene,
+            &tracer,
+            &EstimatorSettings::new(32, seed),
+        )
+        .expect("estimator");
+        let m = compute_rows_keeping(scene, est.as_ref(), None, true, &|| {}).0;
+        let fired = row_sum_violations(&m, 4.0);
+        assert!(fired.is_empty(), "seed {seed}: {fired:?}");
+        if seed > 1 {
+            continue;
+        }
+        for &(biased, r) in &closed {
+            let factor = (1.0 + 10.0 * m.row_sum_stderr(biased)) / r;
+            let rows = (0..n)
+                .map(|i| {
+                    let (devs, _) = m.deviations(i).expect("kept");
+                    let scale = if i == biased { factor as f32 } else { 1.0 };
+                    m.row_entries(i)
+                        .zip(devs)
+                        .map(|(e, d)| {
+                            let e = Entry {
+                                value: e.value * scale,
+                                stderr: e.stderr * scale,
+                                ..e
+                            };
+                            let replicated = d.iter().any(|&x| x != 0.0);
+                            (e, replicated.then(|| d.map(|x| x * scale)))
+                        })
+                        .collect()
+                })
+                .collect();
+            let m = FormFactorMatrix::from_replicated_rows(rows, false);
+            let fired: Vec<usize> = row_sum_violations(&m, 4.0).iter().map(|v| v.row).collect();
+            assert_eq!(fired, [biased], "seed {seed}, row {biased} × {factor}");
+        }
+    }
+}
