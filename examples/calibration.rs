@@ -11,9 +11,22 @@
 //! spread of B across seeds against its mean error bar, propagated per replicate (new) and
 //! with the entries as independent (old); summarised as RMS bar / spread over the patches.
 //!
-//! `cargo run --release --example calibration -- warnings [SEEDS]`: the bake's bad-matrix
-//! warning (a row sum above 1 + 4 bars) on the Cornell box at the bake's defaults over SEEDS
-//! seeds (20): how many rows fire per seed.
+//! `cargo run --release --example calibration -- warnings [SEEDS] [SCENE.obj ...]`: the
+//! bake's bad-matrix warning (a row sum above 1 + 4 bars) on each scene (the Cornell box) at
+//! the bake's defaults (`auto`, 32 samples, patches a sixteenth of the bounds, rows of
+//! reflectance 0 skipped) over SEEDS seeds (20): how many rows fire per seed. On the Cornell
+//! box also the rows 140, 155, 230 and 628 scaled alone by `1.02 / r` (`r` their reference
+//! sum, 10⁶ cosine rays): at how many bars each fires.
+//!
+//! `cargo run --release --example calibration -- shared [SEEDS] [area|projected]`: whether
+//! sharing a patch's points along its row makes B's error larger or smaller than independent
+//! points per pair, at equal rays. The Cornell box at patch size 90, area sampling (or
+//! projected sampling without its control variate) at 32 samples, red channel,
+//! SEEDS (20) trials each: (a) every pair of a row from the same points (the pass), (b) the
+//! pair `(i, j)` from an estimator seeded by its column `j` and the trial, so each pair's
+//! points are independent of the rest of its row. Both have the same expectation per pair,
+//! so their errors are compared as spreads over the trials: RMS over the patches of B's
+//! spread and of the row sums' spread, (b) / (a), and the per-patch ratios' quartiles.
 //!
 //! `cargo run --release --example calibration -- table [SEEDS] [SEEDS_4096]`: coverage and
 //! σ-ratio of every estimator's entries, row sums and B (red) on the scenes known in closed
@@ -21,10 +34,10 @@
 //! R = 32), over SEEDS seeds (300) and SEEDS_4096 at 4096 (50; the hemicube a fifth of
 //! each), as the Markdown table of docs/error-bars.md.
 //!
-//! `cargo run --release --example calibration -- cornell [SEEDS]`: coverage and σ-ratio of
-//! every estimator's row sums on the Cornell box at patch size 180 (129 rows) against 40,000
-//! cosine rays per row, at 32, 256 and 4096 samples (hemicube: points per patch, R = 32) over
-//! SEEDS seeds (16; a quarter at 4096), as a Markdown table; `area` also on the rows that
+//! `cargo run --release --example calibration -- cornell [SEEDS] [SEEDS_4096]`: coverage and
+//! σ-ratio of every estimator's row sums on the Cornell box at patch size 180 (129 rows)
+//! against 40,000 cosine rays per row, at 32, 256 and 4096 samples (hemicube: points per
+//! patch, R = 32) over SEEDS seeds (16; SEEDS_4096, 2, at 4096), as a Markdown table; `area` also on the rows that
 //! touch no patch of another plane only.
 //!
 //! `cargo run --release --example calibration -- entries SCENE.obj SAMPLES [ROWS] [RAYS]`:
@@ -54,12 +67,23 @@ fn main() {
     match arg(0, "").as_str() {
         "rows" => rows(arg(1, "20").parse().expect("SEEDS")),
         "b" => radiosity_spread(arg(1, "20").parse().expect("SEEDS")),
-        "warnings" => warnings(arg(1, "20").parse().expect("SEEDS")),
+        "warnings" => {
+            let scenes: Vec<String> = if args.len() > 2 {
+                args[2..].to_vec()
+            } else {
+                vec!["scenes/cornell-box.obj".to_string()]
+            };
+            warnings(arg(1, "20").parse().expect("SEEDS"), &scenes)
+        }
+        "shared" => shared(arg(1, "20").parse().expect("SEEDS"), &arg(2, "area")),
         "table" => table(
             arg(1, "300").parse().expect("SEEDS"),
             arg(2, "50").parse().expect("SEEDS_4096"),
         ),
-        "cornell" => cornell(arg(1, "16").parse().expect("SEEDS")),
+        "cornell" => cornell(
+            arg(1, "16").parse().expect("SEEDS"),
+            arg(2, "2").parse().expect("SEEDS_4096"),
+        ),
         "entries" => entries(
             &arg(1, "scene.obj"),
             arg(2, "32").parse().expect("SAMPLES"),
@@ -67,7 +91,7 @@ fn main() {
             arg(4, "200000").parse().expect("RAYS"),
         ),
         _ => eprintln!(
-            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] | table [SEEDS] [SEEDS_4096] | cornell [SEEDS] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
+            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] [SCENE.obj ...] | shared [SEEDS] [area|projected] | table [SEEDS] [SEEDS_4096] | cornell [SEEDS] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
         ),
     }
 }
@@ -230,23 +254,184 @@ fn entries(path: &str, samples: u32, nrows: usize, rays: u64) {
     );
 }
 
-fn warnings(seeds: u64) {
-    let scene = load("scenes/cornell-box.obj", Some(34.95));
+fn warnings(seeds: u64, scenes: &[String]) {
+    for path in scenes {
+        let whole = load(path, None);
+        let (lo, hi) = whole.bounds();
+        let size = (hi - lo).max_element() / 16.0;
+        let scene = load(path, Some(size));
+        let tracer = Tracer::new(&scene).expect("embree");
+        let n = scene.patches.len();
+        let rows: Vec<usize> = (0..n)
+            .filter(|&i| scene.patches[i].reflectance.iter().any(|&r| r > 0.0))
+            .collect();
+        let mut total = 0;
+        let mut biased = Vec::new();
+        let cornell = path.ends_with("cornell-box.obj");
+        let probes: Vec<(usize, f64)> = if cornell {
+            [140usize, 155, 230, 628]
+                .iter()
+                .map(|&i| {
+                    let (per, _) = hemisphere::hits(&scene, &tracer, i, 1_000_000, 7);
+                    (i, hemisphere::fraction(per.iter().sum(), 1_000_000).0)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        for seed in 0..seeds {
+            let m = some_rows(&scene, &tracer, &rows, 32, seed);
+            let v = radiosity::solve::row_sum_violations(&m, 4.0);
+            total += v.len();
+            println!(
+                "{path} seed {seed}: {} rows warned {:?}",
+                v.len(),
+                v.iter().map(|v| v.row).collect::<Vec<_>>()
+            );
+            for &(i, r) in &probes {
+                // All of row i's entries and bars (its replicates with them) scaled alone.
+                let k = 1.02 / r;
+                let (s, se) = (m.row_sum(i) * k, m.row_sum_stderr(i) * k);
+                biased.push((i, (s - 1.0) / se));
+            }
+        }
+        println!(
+            "{path}: patch size {size:.2}, {n} patches, {} rows: {total} warnings over {seeds} seeds, {:.3} rows per seed ({:.3} per seed at P(t15 > 4.78) = 1.2e-4 per row summing to 1)",
+            rows.len(),
+            total as f64 / seeds as f64,
+            1.2e-4 * rows.len() as f64
+        );
+        for &(i, _) in &probes {
+            let z: Vec<f64> = biased.iter().filter(|b| b.0 == i).map(|b| b.1).collect();
+            let fired = z.iter().filter(|&&z| z > 4.0).count();
+            let (lo, hi) = z
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), &z| (a.min(z), b.max(z)));
+            println!(
+                "  row {i} × 1.02 / reference: {lo:.1} to {hi:.1} bars above 1, fires at {fired} of {seeds} seeds"
+            );
+        }
+    }
+}
+
+/// B (red) and the row sums from a matrix of `values(i, j)` over every pair that passes the
+/// cull.
+fn solve_red(
+    scene: &Scene,
+    values: &(dyn Fn(usize, usize) -> f64 + Sync),
+) -> (Vec<f64>, Vec<f64>) {
+    use radiosity::formfactor::{cull, Entry, FormFactorMatrix, PairCull};
+    use radiosity::solve::{GaussSeidel, SolveParams, Solver, System};
+    use rayon::prelude::*;
+    let n = scene.patches.len();
+    let rows: Vec<Vec<Entry>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            (0..n)
+                .filter(|&j| {
+                    j != i && cull(&scene.patches[i], &scene.patches[j]) == PairCull::Keep
+                })
+                .filter_map(|j| {
+                    let v = values(i, j).max(0.0) as f32;
+                    (v > 0.0).then_some(Entry {
+                        j: j as u32,
+                        value: v,
+                        stderr: 0.0,
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let m = FormFactorMatrix::from_rows(rows);
+    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
+    let rho: Vec<f64> = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance[0] as f64)
+        .collect();
+    let e: Vec<f64> = scene
+        .patches
+        .iter()
+        .map(|p| std::f64::consts::PI * p.emission[0] as f64)
+        .collect();
+    let sys = System::new(&m, &area, &rho, &e);
+    let b = GaussSeidel
+        .solve(&sys, &SolveParams::default(), &mut |_| {})
+        .expect("solve")
+        .b;
+    (b, (0..n).map(|i| m.row_sum(i)).collect())
+}
+
+fn shared(seeds: u64, method: &str) {
+    use radiosity::formfactor::{AreaSampling, Estimator, Projected, SampleBudget};
+    let projected = method == "projected";
+    let scene = load("scenes/cornell-box.obj", Some(90.0));
     let tracer = Tracer::new(&scene).expect("embree");
     let n = scene.patches.len();
-    let mut total = 0;
-    for seed in 0..seeds {
-        let rows: Vec<usize> = (0..n).collect();
-        let m = some_rows(&scene, &tracer, &rows, 32, seed);
-        let v = radiosity::solve::row_sum_violations(&m, 4.0);
-        total += v.len();
+    let samples = 32;
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let start = std::time::Instant::now();
+    for t in 0..seeds {
+        // (b) seeds each column's estimator apart from every pass (a) uses.
+        let column_seed = |j: usize| 1_000_000 + t * n as u64 + j as u64;
+        if projected {
+            let budget = SampleBudget::fixed(samples);
+            let pass = Projected::new(&scene, &tracer, budget, t);
+            a.push(solve_red(&scene, &|i, j| pass.estimate(i, j).value));
+            let columns: Vec<Projected> = (0..n)
+                .map(|j| Projected::new(&scene, &tracer, budget, column_seed(j)))
+                .collect();
+            b.push(solve_red(&scene, &|i, j| columns[j].estimate(i, j).value));
+        } else {
+            let pass = AreaSampling::new(&scene, &tracer, samples, t);
+            a.push(solve_red(&scene, &|i, j| pass.estimate(i, j).value));
+            // With no point cache each makes its points per pair (same values as with it).
+            let columns: Vec<AreaSampling> = (0..n)
+                .map(|j| AreaSampling::with_cache_limit(&scene, &tracer, samples, column_seed(j), 0))
+                .collect();
+            b.push(solve_red(&scene, &|i, j| columns[j].estimate(i, j).value));
+        }
+        eprintln!("trial {t}: {:.0} s", start.elapsed().as_secs_f64());
+    }
+    fn part(r: &(Vec<f64>, Vec<f64>), k: usize) -> &[f64] {
+        if k == 0 {
+            &r.0
+        } else {
+            &r.1
+        }
+    }
+    let spread = |runs: &[(Vec<f64>, Vec<f64>)], k: usize, i: usize| {
+        let m = runs.len() as f64;
+        let mean = runs.iter().map(|r| part(r, k)[i]).sum::<f64>() / m;
+        runs.iter()
+            .map(|r| (part(r, k)[i] - mean).powi(2))
+            .sum::<f64>()
+            / (m - 1.0)
+    };
+    for (what, pick) in [("B (red)", 0), ("row sums", 1)] {
+        let (mut va, mut vb) = (0.0, 0.0);
+        let mut ratios = Vec::new();
+        for i in 0..n {
+            let (x, y) = (spread(&a, pick, i), spread(&b, pick, i));
+            va += x;
+            vb += y;
+            if x > 0.0 {
+                ratios.push((y / x).sqrt());
+            }
+        }
+        ratios.sort_by(f64::total_cmp);
+        let q = |p: f64| ratios[((ratios.len() - 1) as f64 * p).round() as usize];
         println!(
-            "seed {seed}: {} rows warned {:?}",
-            v.len(),
-            v.iter().map(|v| v.row).collect::<Vec<_>>()
+            "{what}: RMS spread over {n} patches, independent points / shared points = {:.3}; per patch: quartiles {:.2} / {:.2} / {:.2}, range {:.2} to {:.2}",
+            (vb / va).sqrt(),
+            q(0.25),
+            q(0.5),
+            q(0.75),
+            q(0.0),
+            q(1.0)
         );
     }
-    println!("{total} warnings over {seeds} seeds of {n} rows");
+    println!("Cornell box, patch size 90, {method} sampling (no control variate), {samples} samples, {seeds} trials each");
 }
 
 fn radiosity_spread(seeds: u64) {
@@ -346,7 +531,7 @@ fn table(seeds: u64, seeds_4096: u64) {
     }
 }
 
-fn cornell(seeds: u64) {
+fn cornell(seeds: u64, seeds_4096: u64) {
     use coverage::Under;
     let scene = load("scenes/cornell-box.obj", Some(180.0));
     let tracer = Tracer::new(&scene).expect("embree");
@@ -374,7 +559,7 @@ fn cornell(seeds: u64) {
     ];
     for (u, only_apart) in under {
         for samples in [32u32, 256, 4096] {
-            let k = if samples == 4096 { (seeds / 4).max(2) } else { seeds };
+            let k = if samples == 4096 { seeds_4096 } else { seeds };
             let rows = if only_apart { &apart } else { &reference };
             let start = std::time::Instant::now();
             let t = coverage::run_row_sums(u, &scene, &tracer, rows, samples, 0..k);
