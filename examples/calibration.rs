@@ -36,8 +36,8 @@
 //!
 //! `cargo run --release --example calibration -- cornell [SEEDS] [SEEDS_4096]`: coverage and
 //! σ-ratio of every estimator's row sums on the Cornell box at patch size 180 (129 rows)
-//! against 40,000 cosine rays per row, at 32, 256 and 4096 samples (hemicube: points per
-//! patch, R = 32) over SEEDS seeds (16; SEEDS_4096, 2, at 4096), as a Markdown table; `area` also on the rows that
+//! against 2,000,000 cosine rays per row, at 32, 256 and 4096 samples (hemicube: points per
+//! patch, R = 32) over SEEDS seeds (16; SEEDS_4096, 4, at 4096), as a Markdown table; `area` also on the rows that
 //! touch no patch of another plane only.
 //!
 //! `cargo run --release --example calibration -- entries SCENE.obj SAMPLES [ROWS] [RAYS]`:
@@ -82,7 +82,7 @@ fn main() {
         ),
         "cornell" => cornell(
             arg(1, "16").parse().expect("SEEDS"),
-            arg(2, "2").parse().expect("SEEDS_4096"),
+            arg(2, "4").parse().expect("SEEDS_4096"),
         ),
         "entries" => entries(
             &arg(1, "scene.obj"),
@@ -182,6 +182,7 @@ fn entries(path: &str, samples: u32, nrows: usize, rays: u64) {
     let (mut sig_sum, mut err2) = (0.0, 0.0);
     let (mut unresolved, mut above, mut worst_ratio, mut max_ref) =
         (0usize, 0usize, 0.0f64, 0.0f64);
+    let (mut above_raw, mut max_ref_bound) = (0usize, 0.0f64);
     let mut missing = (0usize, 0.0f64);
     let (mut rz2, mut rbeyond, mut rsig, mut rerr2) = (0.0, 0usize, 0.0, 0.0);
     for &i in &rows {
@@ -202,8 +203,12 @@ fn entries(path: &str, samples: u32, nrows: usize, rays: u64) {
                 Ok(k) => {
                     unresolved += 1;
                     let bound = 3.0 * errs[k] as f64;
-                    max_ref = max_ref.max(r);
                     above += usize::from(r - 3.0 * rse > bound);
+                    above_raw += usize::from(r > bound);
+                    if r >= max_ref {
+                        max_ref = r;
+                        max_ref_bound = bound;
+                    }
                     if bound > 0.0 {
                         worst_ratio = worst_ratio.max(r / bound);
                     }
@@ -240,7 +245,8 @@ fn entries(path: &str, samples: u32, nrows: usize, rays: u64) {
         (sig_sum / err2.max(0.0)).sqrt()
     );
     println!(
-        "unresolved {unresolved} pairs with every ray blocked: reference up to {max_ref:.2e}, above the bound (3 bars) beyond its own 3σ: {above}, largest reference / bound {worst_ratio:.2}"
+        "unresolved {unresolved} pairs with every ray blocked: reference above the bound (3 bars) at {above_raw}, by more than its own 3σ at {above}; largest reference {max_ref:.2e} (its bound {max_ref_bound:.2e}, ratio {:.2}); largest reference / bound {worst_ratio:.2}",
+        max_ref / max_ref_bound
     );
     println!(
         "missing   {} pairs the reference hits but the matrix lacks (culled), up to {:.2e}",
@@ -536,14 +542,15 @@ fn cornell(seeds: u64, seeds_4096: u64) {
     let scene = load("scenes/cornell-box.obj", Some(180.0));
     let tracer = Tracer::new(&scene).expect("embree");
     let all: Vec<usize> = (0..scene.patches.len()).collect();
-    let reference = hemisphere::row_sums(&scene, &tracer, &all, 40_000, 5);
+    // The reference's own error must stay below the estimators' at 4096 samples.
+    let reference = hemisphere::row_sums(&scene, &tracer, &all, 2_000_000, 5);
     let apart: Vec<_> = reference
         .iter()
         .copied()
         .filter(|r| !coverage::touches(&scene, r.0))
         .collect();
     println!(
-        "Cornell box, patch size 180 ({} rows, {} touching no other plane), row sums against 40,000 cosine rays per row",
+        "Cornell box, patch size 180 ({} rows, {} touching no other plane), row sums against 2,000,000 cosine rays per row",
         all.len(),
         apart.len()
     );
