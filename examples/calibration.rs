@@ -34,11 +34,11 @@
 //! R = 32), over SEEDS seeds (300) and SEEDS_4096 at 4096 (50; the hemicube a fifth of
 //! each), as the Markdown table of docs/error-bars.md.
 //!
-//! `cargo run --release --example calibration -- cornell [SEEDS] [SEEDS_4096]`: coverage and
+//! `cargo run --release --example calibration -- cornell [SEEDS] [SEEDS_4096] [ESTIMATORS]`: coverage and
 //! σ-ratio of every estimator's row sums on the Cornell box at patch size 180 (129 rows)
 //! against 2,000,000 cosine rays per row, at 32, 256 and 4096 samples (hemicube: points per
 //! patch, R = 32) over SEEDS seeds (16; SEEDS_4096, 4, at 4096), as a Markdown table; `area` also on the rows that
-//! touch no patch of another plane only.
+//! touch no patch of another plane only. ESTIMATORS (all) picks some, e.g. `auto,hemicube`.
 //!
 //! `cargo run --release --example calibration -- entries SCENE.obj SAMPLES [ROWS] [RAYS]`:
 //! entries and row sums of ROWS rows (60, spread over the scene) against the cosine-ray
@@ -83,6 +83,7 @@ fn main() {
         "cornell" => cornell(
             arg(1, "16").parse().expect("SEEDS"),
             arg(2, "4").parse().expect("SEEDS_4096"),
+            &arg(3, "area,solid-angle,projected,auto,hemicube"),
         ),
         "entries" => entries(
             &arg(1, "scene.obj"),
@@ -91,7 +92,7 @@ fn main() {
             arg(4, "200000").parse().expect("RAYS"),
         ),
         _ => eprintln!(
-            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] [SCENE.obj ...] | shared [SEEDS] [area|projected] | table [SEEDS] [SEEDS_4096] | cornell [SEEDS] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
+            "usage: calibration rows [SEEDS] | b [SEEDS] | warnings [SEEDS] [SCENE.obj ...] | shared [SEEDS] [area|projected] | table [SEEDS] [SEEDS_4096] | cornell [SEEDS] [SEEDS_4096] [ESTIMATORS] | entries SCENE.obj SAMPLES [ROWS] [RAYS]"
         ),
     }
 }
@@ -537,7 +538,7 @@ fn table(seeds: u64, seeds_4096: u64) {
     }
 }
 
-fn cornell(seeds: u64, seeds_4096: u64) {
+fn cornell(seeds: u64, seeds_4096: u64, only: &str) {
     use coverage::Under;
     let scene = load("scenes/cornell-box.obj", Some(180.0));
     let tracer = Tracer::new(&scene).expect("embree");
@@ -564,7 +565,14 @@ fn cornell(seeds: u64, seeds_4096: u64) {
         (Under::Method(Method::Auto), false),
         (Under::Hemicube(32), false),
     ];
+    let named = |u: &Under| match u {
+        Under::Method(m) => m.to_string(),
+        Under::Hemicube(_) => "hemicube".to_string(),
+    };
     for (u, only_apart) in under {
+        if !only.split(',').any(|o| o == named(&u)) {
+            continue;
+        }
         for samples in [32u32, 256, 4096] {
             let k = if samples == 4096 { seeds_4096 } else { seeds };
             let rows = if only_apart { &apart } else { &reference };
