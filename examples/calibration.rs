@@ -323,10 +323,7 @@ fn warnings(seeds: u64, scenes: &[String]) {
 
 /// B (red) and the row sums from a matrix of `values(i, j)` over every pair that passes the
 /// cull.
-fn solve_red(
-    scene: &Scene,
-    values: &(dyn Fn(usize, usize) -> f64 + Sync),
-) -> (Vec<f64>, Vec<f64>) {
+fn solve_red(scene: &Scene, values: &(dyn Fn(usize, usize) -> f64 + Sync)) -> (Vec<f64>, Vec<f64>) {
     use radiosity::formfactor::{cull, Entry, FormFactorMatrix, PairCull};
     use radiosity::solve::{GaussSeidel, SolveParams, Solver, System};
     use rayon::prelude::*;
@@ -335,9 +332,7 @@ fn solve_red(
         .into_par_iter()
         .map(|i| {
             (0..n)
-                .filter(|&j| {
-                    j != i && cull(&scene.patches[i], &scene.patches[j]) == PairCull::Keep
-                })
+                .filter(|&j| j != i && cull(&scene.patches[i], &scene.patches[j]) == PairCull::Keep)
                 .filter_map(|j| {
                     let v = values(i, j).max(0.0) as f32;
                     (v > 0.0).then_some(Entry {
@@ -394,7 +389,9 @@ fn shared(seeds: u64, method: &str) {
             a.push(solve_red(&scene, &|i, j| pass.estimate(i, j).value));
             // With no point cache each makes its points per pair (same values as with it).
             let columns: Vec<AreaSampling> = (0..n)
-                .map(|j| AreaSampling::with_cache_limit(&scene, &tracer, samples, column_seed(j), 0))
+                .map(|j| {
+                    AreaSampling::with_cache_limit(&scene, &tracer, samples, column_seed(j), 0)
+                })
                 .collect();
             b.push(solve_red(&scene, &|i, j| columns[j].estimate(i, j).value));
         }
