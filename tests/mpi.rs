@@ -126,17 +126,31 @@ fn accuracy_lines(said: &str) -> Vec<String> {
         .collect()
 }
 
+/// A bake of the small pass writing the image (with its bounce and error-bar layers) to
+/// `exr` and the per-patch radiosity and error bars beside it.
 fn bake(solver: &str, exr: &Path) -> Vec<String> {
     let mut a: Vec<String> = vec!["bake".into(), SCENE.into()];
     a.extend(PASS.iter().map(|s| s.to_string()));
     a.extend(
         [
-            "--solver", solver, "--layers", "bounces", "--width", "48", "--height", "48", "--spp",
-            "2", "--quiet", "--out",
+            "--solver",
+            solver,
+            "--layers",
+            "bounces,stderr",
+            "--width",
+            "48",
+            "--height",
+            "48",
+            "--spp",
+            "2",
+            "--quiet",
+            "--out",
         ]
         .map(String::from),
     );
     a.push(exr.display().to_string());
+    a.push("--patches-out".into());
+    a.push(exr.with_extension("patches.json").display().to_string());
     a
 }
 
@@ -148,6 +162,8 @@ fn k_ranks_bake_the_single_process_image_with_jacobi_and_cg() {
         let run = single(&bake(solver, &one));
         assert!(run.status.success(), "{}", text(&run));
         let expected = exr_content(&one);
+        let patches = std::fs::read(one.with_extension("patches.json")).ok();
+        assert!(patches.as_ref().is_some_and(|p| p.len() > 1000));
         for k in 1..=3 {
             let out = dir.path().join(format!("k{k}-{solver}.exr"));
             let run = mpirun(&[(k, bake(solver, &out))]);
@@ -163,6 +179,10 @@ fn k_ranks_bake_the_single_process_image_with_jacobi_and_cg() {
                 exr_content(&out) == expected,
                 "{solver}, K = {k}: images differ"
             );
+            assert!(
+                std::fs::read(out.with_extension("patches.json")).ok() == patches,
+                "{solver}, K = {k}: per-patch radiosity or error bars differ"
+            );
         }
     }
 }
@@ -175,10 +195,6 @@ fn a_bake_that_cannot_run_split_is_refused_by_every_rank() {
         (
             vec!["--solver", "gauss-seidel"],
             "--solver gauss-seidel updates one patch at a time",
-        ),
-        (
-            vec!["--layers", "stderr"],
-            "the stderr layer and --patches-out",
         ),
         (
             vec!["--method", "hierarchical"],

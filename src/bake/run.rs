@@ -12,7 +12,7 @@ use crate::raytrace::Tracer;
 use crate::render::{self, Camera, Frame};
 use crate::scene::{self, LoadOptions, Scene};
 use crate::solve::{
-    bounce_terms, row_sum_violations, solve_rgb, truncated, uncertainty, ChannelSolve,
+    bounce_terms, row_sum_violations, solve_rgb, truncated, uncertainty_on, ChannelSolve,
     IterationRecord, RgbSolution, RowOperator, RowSumViolation, SolveParams, System,
 };
 
@@ -147,18 +147,37 @@ pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeE
     let violations = row_sum_violations(&pass.matrix, 4.0);
     let mut lit = light(config, &prepared.scene, &pass.matrix, observer)?;
     if want_stderr {
-        // Timed: it is what the correlation-aware bar costs over the solve.
-        let start = Instant::now();
-        let system = RgbSystem::new(&prepared.scene, &pass.matrix);
-        let stderr = system.map_channels_with(&lit.solution, uncertainty);
-        lit.seconds.stderr = start.elapsed().as_secs_f64();
-        if config.layers.stderr {
-            lit.layers.push(("stderr".into(), stderr.clone()));
-        }
-        lit.stderr = Some(stderr);
-        lit.stderr_from_replicates = pass.matrix.has_deviations();
+        add_error_bar(
+            config,
+            &prepared.scene,
+            &pass.matrix,
+            &pass.matrix,
+            &mut lit,
+        );
     }
     Ok(finish(config, prepared, pass.stats, violations, lit))
+}
+
+/// Adds the error bar of `B` to `lit` (and its `stderr` layer if configured): the form
+/// factors' replicates in `matrix` (this process's rows of the operator `k`) propagated
+/// through the solved system. A collective when `k`'s rows are split.
+pub fn add_error_bar<K: RowOperator + ?Sized>(
+    config: &BakeConfig,
+    scene: &Scene,
+    k: &K,
+    matrix: &FormFactorMatrix,
+    lit: &mut Lit,
+) {
+    // Timed: it is what the correlation-aware bar costs over the solve.
+    let start = Instant::now();
+    let system = RgbSystem::new(scene, k);
+    let stderr = system.map_channels_with(&lit.solution, |sys, b| uncertainty_on(sys, matrix, b));
+    lit.seconds.stderr = start.elapsed().as_secs_f64();
+    if config.layers.stderr {
+        lit.layers.push(("stderr".into(), stderr.clone()));
+    }
+    lit.stderr = Some(stderr);
+    lit.stderr_from_replicates = matrix.has_deviations();
 }
 
 /// The light of a solved scene: the solution, the radiosity written, the image layers.

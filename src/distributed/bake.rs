@@ -6,15 +6,17 @@
 //! whole scene), computes its shard of rows, and solves with Jacobi or CG, gathering the
 //! iterate per product, so every rank ends with the whole radiosity, bit-identical to one
 //! process. Rank 0 alone renders the image and returns the [`Baked`] to write; the others
-//! return `None`. The error bar of `B` is not computed here: it propagates every entry's
-//! replicates by Gauss–Seidel, which needs the whole matrix in one process.
+//! return `None`. The error bar of `B` propagates each rank's rows' replicates and gathers
+//! the rest per iteration, as the solve does.
 
 use std::ops::Range;
 
 use super::operator::{MpiSplit, ShardOperator, Traffic};
 use super::pass::run_rank_pass;
 use super::{agree, DistributedError, World};
-use crate::bake::{finish, light, prepare, wants_stderr, BakeConfig, Baked, Observer};
+use crate::bake::{
+    add_error_bar, finish, light, prepare, wants_stderr, BakeConfig, Baked, Observer,
+};
 use crate::formfactor::PassOptions;
 use crate::matrix::diagnostics::Reciprocity;
 use crate::matrix::FormFactorMatrix;
@@ -41,8 +43,6 @@ pub struct RankBake {
 pub enum NotDistributable {
     #[error("--solver {0} updates one patch at a time: under mpirun use --solver jacobi or cg")]
     Solver(crate::solve::SolverKind),
-    #[error("the stderr layer and --patches-out propagate every entry's replicates with the whole matrix in one process: run them without mpirun")]
-    ErrorBar,
     #[error(
         "--reciprocity average needs both rows of every pair on one rank: run it without mpirun"
     )]
@@ -52,14 +52,10 @@ pub enum NotDistributable {
 /// Refuses what the distributed bake does not do.
 ///
 /// # Errors
-/// A solver that sweeps patch by patch, an output that needs `B`'s error bar, reciprocity
-/// averaging.
+/// A solver that sweeps patch by patch, reciprocity averaging.
 pub fn check_distributable(config: &BakeConfig) -> Result<(), NotDistributable> {
     if !config.solve.solver.runs_split() {
         return Err(NotDistributable::Solver(config.solve.solver));
-    }
-    if wants_stderr(config) {
-        return Err(NotDistributable::ErrorBar);
     }
     if config.reciprocity == Reciprocity::Average {
         return Err(NotDistributable::Reciprocity);
@@ -80,6 +76,7 @@ pub fn bake(
     agree(world, check_distributable(config))?;
     let prepared = agree(world, prepare(config, observer))?;
     let scene = &prepared.scene;
+    let want_stderr = wants_stderr(config) && config.method != crate::formfactor::Method::Hemicube;
     let black: Vec<bool> = scene
         .patches
         .iter()
@@ -94,6 +91,7 @@ pub fn bake(
         &config.estimator,
         PassOptions {
             skip: Some(&black),
+            keep_deviations: want_stderr,
             ..PassOptions::default()
         },
         &|| observer.row_done(),
@@ -102,7 +100,10 @@ pub fn bake(
     let split = MpiSplit::new(world, pass.shards.clone());
     let violations = gather_violations(&split, &pass.matrix);
     let operator = ShardOperator::new(&pass.matrix, &split);
-    let lit = agree(world, light(config, scene, &operator, observer))?;
+    let mut lit = agree(world, light(config, scene, &operator, observer))?;
+    if wants_stderr(config) {
+        add_error_bar(config, scene, &operator, &pass.matrix, &mut lit);
+    }
     let Traffic {
         gathers,
         gathered_bytes,

@@ -44,7 +44,7 @@ pub use rgb::{solve_rgb, ChannelSolve, RgbSolution};
 pub use rowsum::{row_sum_violations, RowSumViolation};
 pub use southwell::Southwell;
 pub use split::{RowSplit, Whole};
-pub use uncertainty::uncertainty;
+pub use uncertainty::{uncertainty, uncertainty_on};
 
 use crate::matrix::FormFactorMatrix;
 use serde::{Deserialize, Serialize};

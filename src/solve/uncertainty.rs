@@ -5,7 +5,7 @@
 //! correlated and no sum of per-entry variances gives `δb`'s spread. When the matrix keeps its
 //! entries' replicate deviations ([`FormFactorMatrix::deviations`]), replicate `r`'s
 //! perturbation `δF_r` (its means minus the matrix) is propagated exactly:
-//! `δb_r = (I − RF)⁻¹ R δF_r b`, all 16 at once by Gauss–Seidel sweeps, and the error bar of
+//! `δb_r = (I − RF)⁻¹ R δF_r b`, all 16 at once by Jacobi iterations, and the error bar of
 //! `b` is their spread ([`replicate_stderr`]), which holds whatever the correlation. The part
 //! of an entry's bar its replicates do not show (a pair with all rays blocked, a quadrature
 //! error) is added as independent: `ρ_i √(Σ_j u_ij b_j²)` carried through the non-negative
@@ -15,15 +15,28 @@
 //!
 //! [`FormFactorMatrix::deviations`]: crate::matrix::FormFactorMatrix::deviations
 
-use super::{GaussSeidel, SolveParams, Solver, Start, System};
-use crate::matrix::{replicate_stderr, REPLICATES};
+use super::{Jacobi, RowOperator, RowSplit, SolveParams, Solver, Start, System, Whole};
+use crate::matrix::{replicate_stderr, FormFactorMatrix, REPLICATES};
 
 /// Per-patch standard error of `b` propagated from the errors of the matrix `sys.k`.
 pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
-    let n = sys.n();
+    uncertainty_on(sys, sys.k, b)
+}
+
+/// [`uncertainty`] where `sys.k` is an operator whose rows may be split over the processes
+/// of a job and `matrix` holds this process's rows of it (with their replicates): each
+/// process propagates its rows and gathers the rest, so every process gets the whole error
+/// bar, bit-identical to one process. A collective when split.
+pub fn uncertainty_on<K: RowOperator + ?Sized>(
+    sys: &System<K>,
+    matrix: &FormFactorMatrix,
+    b: &[f64],
+) -> Vec<f64> {
+    let whole = Whole::new(sys.n());
+    let split: &dyn RowSplit = sys.k.split().unwrap_or(&whole);
     let unshown = |i: usize| -> f64 {
-        let (cols, _, errs) = sys.k.row(i);
-        let var: f64 = match sys.k.deviations(i) {
+        let (cols, _, errs) = matrix.row(i);
+        let var: f64 = match matrix.deviations(i) {
             Some((_, u)) => cols
                 .iter()
                 .zip(u)
@@ -38,9 +51,11 @@ pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
         };
         sys.rho[i] * var.sqrt()
     };
-    let direct: Vec<f64> = (0..n).map(unshown).collect();
+    let mine: Vec<f64> = split.owned().map(unshown).collect();
+    let mut direct = vec![0.0; sys.n()];
+    split.all_gather(&mine, &mut direct);
     let independent = carried(sys, &direct);
-    match replicated(sys, b) {
+    match replicated(sys, matrix, split, b) {
         Some(spread) => spread
             .iter()
             .zip(&independent)
@@ -51,7 +66,7 @@ pub fn uncertainty(sys: &System, b: &[f64]) -> Vec<f64> {
 }
 
 /// `(I − RF)⁻¹ s` for a non-negative `s` (the independent part's bound).
-fn carried(sys: &System, direct: &[f64]) -> Vec<f64> {
+fn carried<K: RowOperator + ?Sized>(sys: &System<K>, direct: &[f64]) -> Vec<f64> {
     let scale = direct.iter().fold(0.0f64, |a, &v| a.max(v));
     if scale == 0.0 {
         return direct.to_vec();
@@ -61,60 +76,86 @@ fn carried(sys: &System, direct: &[f64]) -> Vec<f64> {
     let params = SolveParams {
         abs_tol: 0.0,
         rel_tol: 1e-6,
-        max_iters: 100_000,
+        max_iters: MAX_ITERATIONS,
         start: Start::Emission,
     };
-    GaussSeidel
+    Jacobi
         .solve(&carried, &params, &mut |_| {})
         .map_or(direct.to_vec(), |info| info.b)
 }
 
-/// Most Gauss–Seidel sweeps of the replicates' propagation.
-const MAX_SWEEPS: usize = 100_000;
+/// Most Jacobi iterations of a propagation.
+const MAX_ITERATIONS: usize = 100_000;
 
 /// The spread of `δb_r = (I − RF)⁻¹ R δF_r b` over the replicates, or `None` if the matrix
-/// keeps no deviations (or the sweeps do not settle, which a solvable system never does).
-fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
+/// keeps no deviations (or the iteration does not settle, which a solvable system never
+/// does). All 16 replicates at once by Jacobi, `x ← R δF b + R F x`, which runs on rows split
+/// over processes (each iteration gathers the 16 values of every row).
+fn replicated<K: RowOperator + ?Sized>(
+    sys: &System<K>,
+    matrix: &FormFactorMatrix,
+    split: &dyn RowSplit,
+    b: &[f64],
+) -> Option<Vec<f64>> {
     let n = sys.n();
-    if !sys.k.has_deviations() {
+    let own = split.owned();
+    // Every process must take the same branch: the flags of all of them.
+    let keeps = matrix.has_deviations() || own.clone().all(|i| matrix.row(i).0.is_empty());
+    let mut flags = vec![0.0; split.shards().len()];
+    split.all_gather(&[if keeps { 1.0 } else { 0.0 }], &mut flags);
+    let any_rows = matrix.has_deviations() as u8 as f64;
+    let mut any = vec![0.0; split.shards().len()];
+    split.all_gather(&[any_rows], &mut any);
+    if flags.contains(&0.0) || !any.contains(&1.0) {
         return None;
     }
-    // The right-hand sides R δF_r b, one row of 16 per patch.
-    let rhs: Vec<[f64; REPLICATES]> = (0..n)
-        .map(|i| {
+    // The right-hand sides R δF_r b, 16 per patch, this process's rows.
+    let rhs_own: Vec<f64> = own
+        .clone()
+        .flat_map(|i| {
             let mut r = [0.0f64; REPLICATES];
-            let (cols, _, _) = sys.k.row(i);
-            let (devs, _) = sys.k.deviations(i)?;
-            for (&j, d) in cols.iter().zip(devs) {
-                let bj = b[j as usize];
-                for (r, d) in r.iter_mut().zip(d) {
-                    *r += *d as f64 * bj;
+            let (cols, _, _) = matrix.row(i);
+            if let Some((devs, _)) = matrix.deviations(i) {
+                for (&j, d) in cols.iter().zip(devs) {
+                    let bj = b[j as usize];
+                    for (r, d) in r.iter_mut().zip(d) {
+                        *r += *d as f64 * bj;
+                    }
                 }
             }
-            Some(r.map(|v| v * sys.rho[i]))
+            r.map(|v| v * sys.rho[i])
         })
-        .collect::<Option<_>>()?;
-    let scale = rhs.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+        .collect();
+    let mut rhs = vec![0.0; n * REPLICATES];
+    split.all_gather(&rhs_own, &mut rhs);
+    let scale = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     let mut x = rhs.clone();
     if scale > 0.0 {
         let tol = 1e-6 * scale;
+        let mut next = vec![0.0; n * REPLICATES];
         let mut settled = false;
-        for _ in 0..MAX_SWEEPS {
-            let mut step = 0.0f64;
-            for i in 0..n {
-                let (cols, vals, _) = sys.k.row(i);
-                let mut acc = [0.0f64; REPLICATES];
-                for (&j, &f) in cols.iter().zip(vals) {
-                    for (a, xj) in acc.iter_mut().zip(&x[j as usize]) {
-                        *a += f as f64 * xj;
+        for _ in 0..MAX_ITERATIONS {
+            let mine: Vec<f64> = own
+                .clone()
+                .flat_map(|i| {
+                    let (cols, vals, _) = matrix.row(i);
+                    let mut acc = [0.0f64; REPLICATES];
+                    for (&j, &f) in cols.iter().zip(vals) {
+                        let xj = &x[j as usize * REPLICATES..][..REPLICATES];
+                        for (a, xj) in acc.iter_mut().zip(xj) {
+                            *a += f as f64 * xj;
+                        }
                     }
-                }
-                for ((xi, a), r) in x[i].iter_mut().zip(acc).zip(rhs[i]) {
-                    let new = r + sys.rho[i] * a;
-                    step = step.max((new - *xi).abs());
-                    *xi = new;
-                }
-            }
+                    let r = &rhs[i * REPLICATES..][..REPLICATES];
+                    std::array::from_fn::<f64, REPLICATES, _>(|k| r[k] + sys.rho[i] * acc[k])
+                })
+                .collect();
+            split.all_gather(&mine, &mut next);
+            let step = next
+                .iter()
+                .zip(&x)
+                .fold(0.0f64, |a, (n, o)| a.max((n - o).abs()));
+            std::mem::swap(&mut x, &mut next);
             if !step.is_finite() {
                 return None;
             }
@@ -128,7 +169,7 @@ fn replicated(sys: &System, b: &[f64]) -> Option<Vec<f64>> {
         }
     }
     Some(
-        x.iter()
+        x.chunks_exact(REPLICATES)
             .map(|xi| replicate_stderr(xi.iter().copied()))
             .collect(),
     )
