@@ -97,6 +97,22 @@ fn main() {
     }
 }
 
+/// Areas, reflectances and emitted radiosity of the red channel.
+fn red_channel(scene: &Scene) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let area = scene.patches.iter().map(|p| p.area).collect();
+    let rho = scene
+        .patches
+        .iter()
+        .map(|p| p.reflectance[0] as f64)
+        .collect();
+    let e = scene
+        .patches
+        .iter()
+        .map(|p| std::f64::consts::PI * p.emission[0] as f64)
+        .collect();
+    (area, rho, e)
+}
+
 fn load(path: &str, patch_size: Option<f32>) -> Scene {
     scene::load(std::path::Path::new(path), &LoadOptions { patch_size }).expect("scene loads")
 }
@@ -345,17 +361,7 @@ fn solve_red(scene: &Scene, values: &(dyn Fn(usize, usize) -> f64 + Sync)) -> (V
         })
         .collect();
     let m = FormFactorMatrix::from_rows(rows);
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    let rho: Vec<f64> = scene
-        .patches
-        .iter()
-        .map(|p| p.reflectance[0] as f64)
-        .collect();
-    let e: Vec<f64> = scene
-        .patches
-        .iter()
-        .map(|p| std::f64::consts::PI * p.emission[0] as f64)
-        .collect();
+    let (area, rho, e) = red_channel(scene);
     let sys = System::new(&m, &area, &rho, &e);
     let b = GaussSeidel
         .solve(&sys, &SolveParams::default(), &mut |_| {})
@@ -444,17 +450,7 @@ fn radiosity_spread(seeds: u64) {
     let scene = load("scenes/cornell-box.obj", Some(90.0));
     let tracer = Tracer::new(&scene).expect("embree");
     let n = scene.patches.len();
-    let area: Vec<f64> = scene.patches.iter().map(|p| p.area).collect();
-    let rho: Vec<f64> = scene
-        .patches
-        .iter()
-        .map(|p| p.reflectance[0] as f64)
-        .collect();
-    let e: Vec<f64> = scene
-        .patches
-        .iter()
-        .map(|p| std::f64::consts::PI * p.emission[0] as f64)
-        .collect();
+    let (area, rho, e) = red_channel(&scene);
     let (mut bs, mut new, mut old) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 0..seeds {
         let est = build_estimator(

@@ -44,7 +44,7 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
     radiosity::distributed::agree(world, written)?;
     if let Some(baked) = &done.baked {
         print_summary(&config, baked);
-        print_ranks(&done, world.size());
+        print_ranks(&done);
     }
     Ok(())
 }
@@ -61,20 +61,8 @@ fn method(args: &BakeArgs) -> Result<Method> {
 }
 
 /// How the work and the solve's traffic were spread over the ranks.
-fn print_ranks(done: &RankBake, size: usize) {
-    say!(
-        "matrix       distributed over {size} rank{}; largest rank {} bytes",
-        if size == 1 { "" } else { "s" },
-        done.max_rank_bytes
-    );
-    for (r, (rows, secs)) in done.shards.iter().zip(&done.rank_seconds).enumerate() {
-        say!(
-            "rank {r:<7} rows {}..{} ({}), {secs:.3} s",
-            rows.start,
-            rows.end,
-            rows.len()
-        );
-    }
+fn print_ranks(done: &RankBake) {
+    super::formfactors_mpi::print_ranks("", &done.shards, &done.rank_seconds, done.max_rank_bytes);
     say!(
         "solve comm   rank 0: {} all-gathers, {} bytes received ({} per all-gather), {} bytes sent in the transpose",
         done.gathers,

@@ -89,7 +89,7 @@ fn run_rank(args: &FormFactorArgs, world: &World) -> Result<()> {
     let reciprocity = diagnostics::reciprocity(&split, &pass.matrix, &scene.areas());
     let closure = diagnostics::closure(&split, &pass.matrix);
     if rank == 0 {
-        print_summary(&scene, &pass, samples, world.size());
+        print_summary(&scene, &pass, samples);
         accuracy::print_accuracy_of(
             &pass.stats,
             reciprocity.map(|v| v.sigmas),
@@ -184,7 +184,7 @@ fn set_up(
 
 /// The summary lines of the single-process run that the reduced statistics give, and the
 /// ranks' shards and times.
-fn print_summary(scene: &Scene, pass: &RankPass, samples: u32, size: usize) {
+fn print_summary(scene: &Scene, pass: &RankPass, samples: u32) {
     let (s, m) = (&pass.stats, &pass.summary);
     say!("scene        {}", scene.name);
     say!(
@@ -214,13 +214,23 @@ fn print_summary(scene: &Scene, pass: &RankPass, samples: u32, size: usize) {
         m.min_row_sum,
         m.max_row_sum
     );
-    say!(
-        "matrix       {} entries, distributed over {size} rank{}; largest rank {} bytes",
-        m.nnz,
-        if size == 1 { "" } else { "s" },
-        m.max_rank_bytes
+    print_ranks(
+        &format!("{} entries, ", m.nnz),
+        &pass.shards,
+        &pass.rank_seconds,
+        m.max_rank_bytes,
     );
-    for (r, (rows, secs)) in pass.shards.iter().zip(&pass.rank_seconds).enumerate() {
+}
+
+/// The matrix's spread over the ranks (`entries` opens the line) and each rank's rows and
+/// time.
+pub fn print_ranks(entries: &str, shards: &[std::ops::Range<usize>], seconds: &[f64], bytes: u64) {
+    let size = shards.len();
+    say!(
+        "matrix       {entries}distributed over {size} rank{}; largest rank {bytes} bytes",
+        if size == 1 { "" } else { "s" },
+    );
+    for (r, (rows, secs)) in shards.iter().zip(seconds).enumerate() {
         say!(
             "rank {r:<7} rows {}..{} ({}), {secs:.3} s",
             rows.start,
