@@ -138,17 +138,18 @@ fn samples_line(samples: u32, asked: u32) -> String {
     format!("{samples} point pairs per patch pair{note}")
 }
 
-fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, samples_line: &str) {
-    let n = m.n();
-    let (lo, hi) = (0..n)
-        .map(|i| m.row_sum(i))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
+/// The summary's first lines, from the pass's counts (also as reduced over MPI ranks, where
+/// `time_note` says whose time it is).
+pub(super) fn print_counts(
+    scene: &Scene,
+    s: &FormFactorStats,
+    samples_line: &str,
+    time_note: &str,
+) {
     say!("scene        {}", scene.name);
     say!(
         "patches      {} ({} warning{})",
-        n,
+        scene.patches.len(),
         scene.warnings.len(),
         if scene.warnings.len() == 1 { "" } else { "s" }
     );
@@ -162,7 +163,17 @@ fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, sampl
         s.rays,
         s.rays_per_second() / 1e6
     );
-    say!("time         {:.3} s", s.seconds);
+    say!("time         {:.3} s{time_note}", s.seconds);
+}
+
+fn print_summary(scene: &Scene, m: &FormFactorMatrix, s: &FormFactorStats, samples_line: &str) {
+    let n = m.n();
+    let (lo, hi) = (0..n)
+        .map(|i| m.row_sum(i))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    print_counts(scene, s, samples_line, "");
     say!(
         "stderr       largest {:.3e}, mean {:.3e}",
         m.max_stderr(),

@@ -186,24 +186,12 @@ fn set_up(
 /// ranks' shards and times.
 fn print_summary(scene: &Scene, pass: &RankPass, samples: u32) {
     let (s, m) = (&pass.stats, &pass.summary);
-    say!("scene        {}", scene.name);
-    say!(
-        "patches      {} ({} warning{})",
-        scene.patches.len(),
-        scene.warnings.len(),
-        if scene.warnings.len() == 1 { "" } else { "s" }
+    super::formfactors::print_counts(
+        scene,
+        s,
+        &format!("{samples} point pairs per patch pair"),
+        " (slowest rank)",
     );
-    say!("samples      {samples} point pairs per patch pair");
-    say!(
-        "pairs        {} considered, {} culled (behind each other's plane), {} nonzero, {} unresolved (every ray blocked: 0 with a bound)",
-        s.pairs, s.culled, s.nonzero, s.unresolved
-    );
-    say!(
-        "rays         {} cast, {:.3} Mrays/s",
-        s.rays,
-        s.rays_per_second() / 1e6
-    );
-    say!("time         {:.3} s (slowest rank)", s.seconds);
     say!(
         "stderr       largest {:.3e}, mean {:.3e}",
         m.max_stderr,

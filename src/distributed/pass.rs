@@ -9,8 +9,8 @@ use mpi::traits::CommunicatorCollectives;
 use super::shard::{partition, row_costs, skip_outside};
 use super::{agree, DistributedError, World};
 use crate::formfactor::{
-    build_estimator, build_estimator_without_tracer, compute_rows_keeping, EstimatorSettings,
-    FormFactorMatrix, FormFactorStats, Method, PassOptions,
+    build_estimator_for, compute_rows_keeping, EstimatorSettings, FormFactorMatrix,
+    FormFactorStats, Method, PassOptions,
 };
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -84,13 +84,7 @@ pub fn run_rank_pass(
     }
     let shards = partition(&costs, world.size());
     let owned = shards[world.rank()].clone();
-    let estimator = agree(
-        world,
-        match tracer {
-            Some(t) => build_estimator(method, scene, t, settings),
-            None => build_estimator_without_tracer(method, scene, settings),
-        },
-    )?;
+    let estimator = agree(world, build_estimator_for(method, scene, tracer, settings))?;
     let mut skip = skip_outside(n, &owned);
     for (i, s) in skip.iter_mut().enumerate() {
         *s |= left_out(i);

@@ -157,6 +157,22 @@ pub fn build_estimator_without_tracer<'a>(
     })
 }
 
+/// [`build_estimator`] with `tracer`, or [`build_estimator_without_tracer`] without one.
+///
+/// # Errors
+/// As those two.
+pub fn build_estimator_for<'a>(
+    method: Method,
+    scene: &'a Scene,
+    tracer: Option<&'a Tracer>,
+    s: &EstimatorSettings,
+) -> Result<Box<dyn Estimator + 'a>, EstimatorError> {
+    match tracer {
+        Some(t) => build_estimator(method, scene, t, s),
+        None => build_estimator_without_tracer(method, scene, s),
+    }
+}
+
 /// Point pairs (or points) per patch pair `method` actually uses for `samples` asked
 /// (rounded up to whole replicates; 0 for `analytic`, which samples nothing).
 pub fn samples_per_pair(method: Method, samples: u32) -> u32 {

@@ -18,8 +18,8 @@ mod run;
 
 pub use adaptive::{SampleBudget, TargetError};
 pub use build::{
-    build_estimator, build_estimator_without_tracer, check_settings, needs_tracer,
-    samples_per_pair, EstimatorError, EstimatorSettings,
+    build_estimator, build_estimator_for, build_estimator_without_tracer, check_settings,
+    needs_tracer, samples_per_pair, EstimatorError, EstimatorSettings,
 };
 pub use counters::Counters;
 pub use estimators::hemicube::{self, compute_hemicube, HemicubeOptions};

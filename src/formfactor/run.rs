@@ -2,8 +2,8 @@
 //! computed, reciprocity measured and, if asked, averaged.
 
 use super::{
-    build_estimator, build_estimator_without_tracer, compute_rows_keeping, samples_per_pair,
-    EstimatorError, EstimatorSettings, FormFactorStats, Method,
+    build_estimator_for, compute_rows_keeping, samples_per_pair, EstimatorError, EstimatorSettings,
+    FormFactorStats, Method,
 };
 use crate::matrix::diagnostics::{average_reciprocal, reciprocity_violation, Reciprocity};
 use crate::matrix::FormFactorMatrix;
@@ -48,10 +48,7 @@ pub fn run_pass(
 ) -> Result<Pass, EstimatorError> {
     let averaging = options.reciprocity == Reciprocity::Average;
     let skip = options.skip.filter(|_| !averaging);
-    let estimator = match tracer {
-        Some(t) => build_estimator(method, scene, t, settings)?,
-        None => build_estimator_without_tracer(method, scene, settings)?,
-    };
+    let estimator = build_estimator_for(method, scene, tracer, settings)?;
     // Averaging needs both entries' replicates to keep the row sums' replicates.
     let keep = options.keep_deviations || averaging;
     let (mut matrix, stats) = compute_rows_keeping(scene, estimator.as_ref(), skip, keep, row_done);

@@ -99,14 +99,16 @@ fn replicated<K: RowOperator + ?Sized>(
 ) -> Option<Vec<f64>> {
     let n = sys.n();
     let own = split.owned();
-    // Every process must take the same branch: the flags of all of them.
-    let keeps = matrix.has_deviations() || own.clone().all(|i| matrix.row(i).0.is_empty());
-    let mut flags = vec![0.0; split.shards().len()];
-    split.all_gather(&[if keeps { 1.0 } else { 0.0 }], &mut flags);
-    let any_rows = matrix.has_deviations() as u8 as f64;
-    let mut any = vec![0.0; split.shards().len()];
-    split.all_gather(&[any_rows], &mut any);
-    if flags.contains(&0.0) || !any.contains(&1.0) {
+    // Every process must take the same branch: whether each keeps deviations (or has no
+    // entries to keep them for), and whether any does.
+    let has = matrix.has_deviations();
+    let keeps = has || own.clone().all(|i| matrix.row(i).0.is_empty());
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    let mut flags = vec![0.0; 2 * split.shards().len()];
+    split.all_gather(&[flag(keeps), flag(has)], &mut flags);
+    let all_keep = flags.chunks_exact(2).all(|f| f[0] == 1.0);
+    let any_has = flags.chunks_exact(2).any(|f| f[1] == 1.0);
+    if !(all_keep && any_has) {
         return None;
     }
     // The right-hand sides R δF_r b, 16 per patch, this process's rows.
