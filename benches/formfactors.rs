@@ -2,6 +2,10 @@
 //!
 //! `cargo bench --bench formfactors`. Throughput is reported per element (rays, pairs).
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

@@ -5,6 +5,10 @@
 //! field (the writer's cost does not depend on the values). Each iteration writes the GLB
 //! with smooth-shading vertex sharing, atomically; the file size is printed once.
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use radiosity::output::{write_gltf, GltfInput};
 use radiosity::scene::{self, LoadOptions};

@@ -4,6 +4,10 @@
 //! iteration computes 32 rows, one hemicube at each patch's centroid, on one thread, so
 //! the throughput is patches per second per core.
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

@@ -5,6 +5,10 @@
 //! `cargo bench --bench kernels -- --warm-up-time 1 --measurement-time 3`. Figures and the
 //! machine they came from: `docs/performance.md`.
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

@@ -7,6 +7,10 @@
 //! row (the writers' cost depends only on N and the number of nonzeros, not on the values).
 //! Prints seconds, file sizes and the process's peak resident memory after each step.
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 use std::fmt::Write as _;
 use std::time::Instant;
 

@@ -45,6 +45,10 @@
 //! reference with RAYS rays per row (200,000): ±3-bar coverage, RMS z-score, σ-ratio, and
 //! the pairs with every ray blocked against their bound.
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 #[path = "../tests/support/coverage.rs"]
 #[allow(dead_code)]
 mod coverage;

@@ -9,6 +9,11 @@
 //! A change that is meant to change output (a new stopping rule, a better estimator) records
 //! new hashes with `RADIOSITY_BLESS=1 cargo test golden`, and its commit message says what
 //! changed and by how much. About 10 s on 2 cores.
+//!
+//! The same cases also run as another CPU would run them: with Embree limited to its SSE4.2
+//! kernels, and with glibc's FMA/AVX variants of its maths functions masked. Both must give
+//! the recorded hashes, so output that starts to depend on the CPU fails on any machine, not
+//! only on the next one (docs/numerics.md, "Reproducibility").
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -187,8 +192,29 @@ fn stable_json(text: &str) -> String {
     v.to_string()
 }
 
+/// The environments the cases run in besides the machine's own: each makes this machine take
+/// a code path another x86-64 CPU would take.
+const OTHER_CPUS: &[(&str, &[(&str, &str)])] = &[
+    (
+        "Embree's SSE4.2 kernels",
+        &[("RADIOSITY_EMBREE_CONFIG", "max_isa=sse4.2")],
+    ),
+    (
+        "glibc without its FMA/AVX variants",
+        &[(
+            "GLIBC_TUNABLES",
+            "glibc.cpu.hwcaps=-FMA,-AVX2,-AVX512F,-AVX,-AVX_Usable,-AVX2_Usable,-FMA_Usable",
+        )],
+    ),
+];
+
 /// Runs every case and returns `name/output → hash`.
 fn run_cases() -> BTreeMap<String, String> {
+    run_cases_with(&[])
+}
+
+/// Runs every case with `env` added to the command's environment.
+fn run_cases_with(env: &[(&str, &str)]) -> BTreeMap<String, String> {
     let dir = tempfile::tempdir().expect("temp dir");
     let mut out = BTreeMap::new();
     for case in CASES {
@@ -207,7 +233,7 @@ fn run_cases() -> BTreeMap<String, String> {
         }
         args.push("--quiet".into());
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        let run = run_cli(&refs, &[]);
+        let run = run_cli(&refs, env);
         assert!(
             run.status.success(),
             "{}: {}",
@@ -228,29 +254,63 @@ fn run_cases() -> BTreeMap<String, String> {
     out
 }
 
-#[test]
-fn shipped_scenes_give_the_recorded_output_bit_for_bit() {
-    let got = run_cases();
-    let text: String = got.iter().map(|(k, v)| format!("{k} {v}\n")).collect();
-    if std::env::var_os("RADIOSITY_BLESS").is_some() {
-        std::fs::write(hashes_file(), &text).expect("write hashes");
-        return;
-    }
+fn recorded() -> BTreeMap<String, String> {
     let recorded = std::fs::read_to_string(hashes_file()).expect("tests/golden/hashes.txt");
-    let want: BTreeMap<String, String> = recorded
+    recorded
         .lines()
         .filter_map(|l| l.split_once(' '))
         .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
-    let differ: Vec<&String> = want
+        .collect()
+}
+
+fn as_text(hashes: &BTreeMap<String, String>) -> String {
+    hashes.iter().map(|(k, v)| format!("{k} {v}\n")).collect()
+}
+
+/// The keys whose hashes differ between `want` and `got` (or are in only one).
+fn differing<'a>(
+    want: &'a BTreeMap<String, String>,
+    got: &'a BTreeMap<String, String>,
+) -> Vec<&'a String> {
+    let keys: std::collections::BTreeSet<&String> = want
         .keys()
         .chain(got.keys())
         .filter(|k| want.get(*k) != got.get(*k))
         .collect();
+    keys.into_iter().collect()
+}
+
+#[test]
+fn shipped_scenes_give_the_recorded_output_bit_for_bit() {
+    let got = run_cases();
+    let text = as_text(&got);
+    if std::env::var_os("RADIOSITY_BLESS").is_some() {
+        std::fs::write(hashes_file(), &text).expect("write hashes");
+        return;
+    }
+    let want = recorded();
+    let differ = differing(&want, &got);
     assert!(
         differ.is_empty(),
         "outputs differ from tests/golden/hashes.txt: {differ:?}\nnow:\n{text}"
     );
+}
+
+#[test]
+fn shipped_scenes_give_the_recorded_output_on_other_cpus_code_paths() {
+    if std::env::var_os("RADIOSITY_BLESS").is_some() {
+        return;
+    }
+    let want = recorded();
+    for (what, env) in OTHER_CPUS {
+        let got = run_cases_with(env);
+        let differ = differing(&want, &got);
+        assert!(
+            differ.is_empty(),
+            "with {what}, outputs differ from tests/golden/hashes.txt: {differ:?}\nnow:\n{}",
+            as_text(&got)
+        );
+    }
 }
 
 #[test]

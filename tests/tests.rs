@@ -1,5 +1,9 @@
 //! The integration suite: one test binary, a module per topic (links once).
 
+// Tests, benches and examples may use std's transcendental functions: they compute
+// independent answers, not the engine's output (clippy.toml bans them in the library).
+#![allow(clippy::disallowed_methods)]
+
 mod support;
 
 mod accuracy;

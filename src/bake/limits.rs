@@ -54,14 +54,14 @@ pub fn parse_bytes(s: &str) -> Result<u64, String> {
 
 /// `x` rounded up to 3 significant digits, printed as briefly as it reads (`0.138`).
 fn round_up(x: f64) -> f32 {
-    let unit = 10f64.powi(x.log10().floor() as i32 - 2);
+    let unit = 10f64.powi(libm::log10(x).floor() as i32 - 2);
     ((x / unit).ceil() * unit) as f32
 }
 
 /// A byte count for people: `11.6 GiB`.
 fn human_bytes(b: f64) -> String {
     let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
-    let k = ((b.max(1.0).log2() / 10.0).floor() as usize).min(units.len() - 1);
+    let k = ((libm::log2(b.max(1.0)) / 10.0).floor() as usize).min(units.len() - 1);
     format!("{:.1} {}", b / 1024f64.powi(k as i32), units[k])
 }
 

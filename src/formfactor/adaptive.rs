@@ -145,7 +145,7 @@ pub(crate) fn replicated(
         done = per;
         let means = sums.map(|s| s / per as f64);
         let (value, se) = mean_and_stderr(&means);
-        let stderr = (se * T_FACTOR).hypot(floor);
+        let stderr = libm::hypot(se * T_FACTOR, floor);
         let Some(target) = budget.target else {
             cells.stderr(stderr);
             return Estimate {

@@ -31,8 +31,12 @@ fn log_distance_integral(p: DVec3, q0: DVec3, d: DVec3, len: f64) -> f64 {
     let h = w.cross(d).length();
     let g = |u: f64| -> f64 {
         let r2 = u * u + h * h;
-        let log_part = if r2 > 0.0 { 0.5 * u * r2.ln() } else { 0.0 };
-        let atan_part = if h > 0.0 { h * (u / h).atan() } else { 0.0 };
+        let log_part = if r2 > 0.0 {
+            0.5 * u * libm::log(r2)
+        } else {
+            0.0
+        };
+        let atan_part = if h > 0.0 { h * libm::atan(u / h) } else { 0.0 };
         log_part - u + atan_part
     };
     g(len - u0) - g(-u0)
@@ -134,7 +138,7 @@ mod tests {
         let (p, q0, d) = (DVec3::new(0.3, 0.2, 0.1), DVec3::ZERO, DVec3::X);
         let n = 200_000;
         let brute: f64 = (0..n)
-            .map(|k| (p - d * ((k as f64 + 0.5) / n as f64)).length().ln() / n as f64)
+            .map(|k| libm::log((p - d * ((k as f64 + 0.5) / n as f64)).length()) / n as f64)
             .sum();
         assert!((log_distance_integral(p, q0, d, 1.0) - brute).abs() < 1e-9);
     }

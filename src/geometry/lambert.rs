@@ -20,7 +20,7 @@ pub fn contour(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
         let c = a.cross(b);
         let len = c.length();
         if len > 0.0 {
-            sum += len.atan2(a.dot(b)) * n.dot(c) / len;
+            sum += libm::atan2(len, a.dot(b)) * n.dot(c) / len;
         }
     }
     (sum / (2.0 * PI)).abs()
@@ -74,8 +74,8 @@ mod tests {
         let f = point_to_polygon(DVec3::ZERO, DVec3::Z, &square(1.0, false));
         let (a, b) = (1.0f64, 1.0f64);
         let exact = 1.0 / (2.0 * PI)
-            * (a / (1.0 + a * a).sqrt() * (b / (1.0 + a * a).sqrt()).atan()
-                + b / (1.0 + b * b).sqrt() * (a / (1.0 + b * b).sqrt()).atan());
+            * (a / (1.0 + a * a).sqrt() * libm::atan(b / (1.0 + a * a).sqrt())
+                + b / (1.0 + b * b).sqrt() * libm::atan(a / (1.0 + b * b).sqrt()));
         assert!((f - exact).abs() < 1e-14, "{f} vs {exact}");
     }
 

@@ -30,7 +30,10 @@ pub fn unoccluded_form_factor(pi: &Patch, pj: &Patch, opts: &QuadratureOptions) 
             integrate_over_polygon(&ci, opts, &|x| point_to_patch(x, ni, &cj, nj));
         (integral / pi.area, err / pi.area)
     };
-    (value, quadrature.hypot(geometry_error(pi, pj, value)))
+    (
+        value,
+        libm::hypot(quadrature, geometry_error(pi, pj, value)),
+    )
 }
 
 /// How far `value` can be from the form factor of the patches the file describes, because

@@ -300,7 +300,7 @@ pub fn condition(
             let (value, sigma) = old.map_or((0.0, 0.0), |o| (o.value, o.stderr));
             e.stderr = sigma;
             let sigma = if sigma.is_finite() { sigma } else { 0.0 };
-            let z = (e.value - value).abs() / sigma.hypot(FLOOR);
+            let z = (e.value - value).abs() / libm::hypot(sigma, FLOOR);
             if z > worst.entry_sigmas {
                 worst.column = e.j as usize;
                 worst.before = value;
@@ -429,7 +429,7 @@ mod tests {
             }
         }
         let worst = audit.worst_entry().expect("rows");
-        assert!((worst.entry_sigmas - (0.6 - third) / 0.1f64.hypot(FLOOR)).abs() < 1e-6);
+        assert!((worst.entry_sigmas - (0.6 - third) / libm::hypot(0.1, FLOOR)).abs() < 1e-6);
     }
 
     /// The same estimates with error bars ten times smaller: moving 0.6 to 1/3 is 27 error

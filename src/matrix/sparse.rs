@@ -151,7 +151,7 @@ impl FormFactorMatrix {
             }
             m.row_sums.push(sum);
             m.row_sum_stderrs
-                .push(replicate_stderr(devs).hypot(unshown.sqrt()));
+                .push(libm::hypot(replicate_stderr(devs), unshown.sqrt()));
             m.row_devs.push(devs);
             m.row_unshown.push(unshown);
             m.row_start.push(m.cols.len());

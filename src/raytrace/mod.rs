@@ -11,6 +11,7 @@
 
 mod batch;
 pub(crate) mod bvh;
+mod first_hit;
 pub(crate) mod shaft;
 // The one module allowed `unsafe`: the Embree bindings and their safe wrapper.
 #[allow(unsafe_code)]
@@ -24,6 +25,7 @@ pub use embree::{
 };
 
 use crate::scene::Scene;
+use first_hit::Surfaces;
 
 /// The scene's patches as one Embree scene, with a map from triangle to patch.
 pub struct Tracer {
@@ -34,6 +36,11 @@ pub struct Tracer {
     rel_eps: f32,
     /// Absolute floor of the offset: a small fraction of the scene's size.
     abs_eps: f32,
+    /// The patches in f64, built on the first [`Tracer::first_hit`] (form factor passes never
+    /// ask for it).
+    surfaces: std::sync::OnceLock<Surfaces>,
+    /// The scene's size, for [`Surfaces::tolerance`].
+    scale: f64,
 }
 
 /// A camera ray's first hit.
@@ -65,6 +72,8 @@ impl Tracer {
             triangle_patch,
             rel_eps: 256.0 * f32::EPSILON,
             abs_eps: 1e-6 * scale,
+            surfaces: std::sync::OnceLock::new(),
+            scale: f64::from(scale),
         })
     }
 
@@ -115,14 +124,29 @@ impl Tracer {
     }
 
     /// The first patch hit by the ray `origin + t·dir`, `t > 0` (front or back face).
-    #[inline]
-    pub fn first_hit(&self, origin: Vec3, dir: Vec3) -> Option<SurfaceHit> {
-        self.rays
-            .intersect(origin, dir, 0.0, f32::INFINITY)
-            .map(|h| SurfaceHit {
-                patch: self.patch_of_triangle(h.triangle),
-                t: h.t,
-                point: origin + dir * h.t,
-            })
+    /// `scene` must be the scene the tracer was built from.
+    ///
+    /// The answer does not depend on which of Embree's kernels the CPU runs: Embree's hit is
+    /// a candidate, and the patch, `t` and point are resolved in f64 among every patch the ray
+    /// meets within rounding of it, the lowest id winning ([`first_hit`](self::first_hit)).
+    pub fn first_hit(&self, scene: &Scene, origin: Vec3, dir: Vec3) -> Option<SurfaceHit> {
+        let hit = self.rays.intersect(origin, dir, 0.0, f32::INFINITY)?;
+        let candidate = self.patch_of_triangle(hit.triangle);
+        let surfaces = self.surfaces.get_or_init(|| Surfaces::new(scene));
+        let mut stack = Vec::new();
+        Some(
+            match surfaces.resolve(candidate, origin, dir, self.scale, &mut stack) {
+                Some(r) => SurfaceHit {
+                    patch: r.patch,
+                    t: r.t as f32,
+                    point: r.point.as_vec3(),
+                },
+                None => SurfaceHit {
+                    patch: candidate,
+                    t: hit.t,
+                    point: origin + dir * hit.t,
+                },
+            },
+        )
     }
 }

@@ -124,7 +124,7 @@ impl Camera {
     pub(crate) fn basis(&self) -> Basis {
         let forward = (self.target - self.eye).normalize_or_zero();
         let right = forward.cross(self.up).normalize_or_zero();
-        let half_h = (0.5 * self.fov_y_deg.to_radians()).tan();
+        let half_h = libm::tanf(0.5 * self.fov_y_deg.to_radians());
         Basis {
             eye: self.eye,
             forward,
@@ -194,8 +194,8 @@ pub fn frame_bounds(lo: Vec3, hi: Vec3, width: u32, height: u32) -> Camera {
     let centre = 0.5 * (lo + hi);
     let radius = (0.5 * (hi - lo).length()).max(1e-3 * centre.abs().max_element().max(1.0));
     let half_v = (0.5 * fov).to_radians();
-    let half_h = (half_v.tan() * width as f32 / height as f32).atan();
-    let distance = radius / half_v.min(half_h).sin();
+    let half_h = libm::atanf(libm::tanf(half_v) * width as f32 / height as f32);
+    let distance = radius / libm::sinf(half_v.min(half_h));
     let eye = centre - Vec3::Z * distance;
     Camera::new(eye, centre, Vec3::Y, fov, width, height).unwrap_or(Camera {
         eye: Vec3::new(0.0, 0.0, -3.0),

@@ -157,7 +157,7 @@ impl Context<'_> {
         if !dir.is_finite() {
             return; // only for a Camera built by hand, bypassing Camera::new
         }
-        let Some(hit) = self.tracer.first_hit(origin, dir) else {
+        let Some(hit) = self.tracer.first_hit(self.scene, origin, dir) else {
             return;
         };
         let Some(patch) = self.scene.patches.get(hit.patch as usize) else {
@@ -175,7 +175,7 @@ impl Context<'_> {
             return u32::MAX;
         }
         self.tracer
-            .first_hit(origin, dir)
+            .first_hit(self.scene, origin, dir)
             .map_or(u32::MAX, |h| h.patch)
     }
 }

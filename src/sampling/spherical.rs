@@ -19,7 +19,7 @@ pub fn solid_angle(p: DVec3, v: &[DVec3; 3]) -> f64 {
     }
     let triple = a.dot(b.cross(c)).abs();
     let denom = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
-    let half = triple.atan2(denom);
+    let half = libm::atan2(triple, denom);
     2.0 * if half < 0.0 { half + PI } else { half }
 }
 
@@ -37,9 +37,9 @@ pub fn spherical_triangle_pdf(p: DVec3, v: &[DVec3; 3]) -> f64 {
 /// Angle between unit vectors, accurate near 0 and π.
 fn angle_between(a: DVec3, b: DVec3) -> f64 {
     if a.dot(b) < 0.0 {
-        PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
+        PI - 2.0 * libm::asin(((a + b).length() / 2.0).min(1.0))
     } else {
-        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
+        2.0 * libm::asin(((b - a).length() / 2.0).min(1.0))
     }
 }
 
@@ -67,8 +67,8 @@ pub fn sample_spherical_triangle(p: DVec3, v: &[DVec3; 3], u: [f64; 2]) -> Optio
     let alpha = angle_between(n_ab, -n_ca);
     // Sub-triangle area A' = u0·Ω: A' + π = the angle sum of (a, b, c').
     let ap = u[0] * omega;
-    let (sin_ap, cos_ap) = ((PI + ap).sin(), (PI + ap).cos());
-    let (sin_alpha, cos_alpha) = alpha.sin_cos();
+    let (sin_ap, cos_ap) = libm::sincos(PI + ap);
+    let (sin_alpha, cos_alpha) = libm::sincos(alpha);
     let sin_phi = sin_ap * cos_alpha - cos_ap * sin_alpha;
     let cos_phi = cos_ap * cos_alpha + sin_ap * sin_alpha;
     let k1 = cos_phi + cos_alpha;

@@ -59,7 +59,7 @@ pub fn uncertainty_on<K: RowOperator + ?Sized>(
         Some(spread) => spread
             .iter()
             .zip(&independent)
-            .map(|(s, u)| s.hypot(*u))
+            .map(|(s, u)| libm::hypot(*s, *u))
             .collect(),
         None => independent,
     }

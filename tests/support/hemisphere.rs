@@ -81,7 +81,7 @@ pub fn hits(scene: &Scene, tracer: &Tracer, i: usize, rays: u64, seed: u64) -> (
         let x = point_on(&p.vertices, &mut rng);
         let o = x + p.normal * tracer.offset(x);
         let d = cosine_direction(p.normal, &mut rng);
-        if let Some(h) = tracer.first_hit(o, d) {
+        if let Some(h) = tracer.first_hit(scene, o, d) {
             any += 1;
             let j = h.patch as usize;
             if j != i && d.dot(scene.patches[j].normal) < 0.0 {

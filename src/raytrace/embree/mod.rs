@@ -16,7 +16,7 @@
 
 mod ffi;
 
-use std::ffi::{c_char, c_void, CStr};
+use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr;
 use std::sync::Mutex;
 
@@ -46,6 +46,27 @@ pub enum EmbreeError {
     /// Scene data Embree must not be handed (it would read out of bounds or build garbage).
     #[error("invalid scene for Embree: {0}")]
     InvalidScene(String),
+    /// The extra device configuration in [`DEVICE_CONFIG_VAR`] holds a NUL byte.
+    #[error("{DEVICE_CONFIG_VAR} holds a NUL byte")]
+    BadConfig,
+}
+
+/// Environment variable whose value is appended to the Embree device configuration, e.g.
+/// `max_isa=sse4.2` to run Embree's SSE kernels on an AVX-512 machine. Used to check that
+/// output does not depend on which of Embree's kernels the CPU selects (docs/numerics.md).
+pub const DEVICE_CONFIG_VAR: &str = "RADIOSITY_EMBREE_CONFIG";
+
+/// `verbose=0`, then the contents of [`DEVICE_CONFIG_VAR`] if it is set and not empty.
+fn device_config() -> Result<CString, EmbreeError> {
+    let mut config = String::from("verbose=0");
+    if let Some(extra) = std::env::var_os(DEVICE_CONFIG_VAR) {
+        let extra = extra.to_string_lossy();
+        if !extra.trim().is_empty() {
+            config.push(',');
+            config.push_str(extra.trim());
+        }
+    }
+    CString::new(config).map_err(|_| EmbreeError::BadConfig)
 }
 
 /// The Embree versions the bindings in [`ffi`] match: [4.3.0, 5.0.0), as
@@ -328,7 +349,7 @@ impl RayScene {
     /// hits report `k` as [`Hit::triangle`].
     pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Result<RayScene, EmbreeError> {
         validate_scene(vertices, triangles)?;
-        let config = c"verbose=0";
+        let config = device_config()?;
         // SAFETY: `config` is NUL-terminated and outlives the call.
         let device = unsafe { sys::rtcNewDevice(config.as_ptr()) };
         if device.is_null() {

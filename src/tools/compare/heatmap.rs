@@ -110,7 +110,7 @@ impl ColourScale {
         let t = match self.kind {
             ScaleKind::Linear => (v - self.lo) / (self.hi - self.lo),
             ScaleKind::Log if v <= 0.0 => 0.0,
-            ScaleKind::Log => (v / self.lo).ln() / (self.hi / self.lo).ln(),
+            ScaleKind::Log => libm::log(v / self.lo) / libm::log(self.hi / self.lo),
         };
         Some(t.clamp(0.0, 1.0))
     }
@@ -119,7 +119,7 @@ impl ColourScale {
     pub fn value_at(&self, t: f64) -> f64 {
         match self.kind {
             ScaleKind::Linear => self.lo + t * (self.hi - self.lo),
-            ScaleKind::Log => self.lo * (self.hi / self.lo).powf(t),
+            ScaleKind::Log => self.lo * libm::pow(self.hi / self.lo, t),
         }
     }
 
@@ -140,8 +140,8 @@ impl ColourScale {
             ScaleKind::Linear => t.extend((1..4).map(|k| self.value_at(f64::from(k) / 4.0))),
             ScaleKind::Log => {
                 let (a, b) = (
-                    self.lo.log10().ceil() as i32,
-                    self.hi.log10().floor() as i32,
+                    libm::log10(self.lo).ceil() as i32,
+                    libm::log10(self.hi).floor() as i32,
                 );
                 t.extend(
                     (a..=b)
@@ -365,7 +365,10 @@ mod tests {
         };
         // Log over [0.001, 1]: 0.01 is a third of the way, 0.1 two thirds, 0.0316 half.
         let log = ColourScale::new(ScaleKind::Log, 1e-3, 1.0).expect("scale");
-        check(log, [1.0 / 3.0, 2.0 / 3.0, (31.6f64 / 1.0).log10() / 3.0]);
+        check(
+            log,
+            [1.0 / 3.0, 2.0 / 3.0, libm::log10(31.6f64 / 1.0) / 3.0],
+        );
         // Linear over [0, 0.2]: 0.01 at 0.05, 0.1 at 0.5, 0.0316 at 0.158.
         let lin = ColourScale::new(ScaleKind::Linear, 0.0, 0.2).expect("scale");
         check(lin, [0.05, 0.5, 0.0316 / 0.2]);

@@ -274,8 +274,8 @@ fn draw_panels<DB: DrawingBackend>(
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult<DB> {
     root.fill(&WHITE)?;
-    let tx = |v: f64| if chart.log_x { v.log10() } else { v };
-    let ty = |v: f64| if chart.log_y { v.log10() } else { v };
+    let tx = |v: f64| if chart.log_x { libm::log10(v) } else { v };
+    let ty = |v: f64| if chart.log_y { libm::log10(v) } else { v };
     let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
     let curves: Vec<(&Series, Vec<(f64, f64)>)> = chart
         .series
@@ -319,7 +319,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> Dra
     let label = |log: bool| {
         move |v: &f64| {
             if log {
-                format!("{:.1e}", 10f64.powf(*v))
+                format!("{:.1e}", libm::pow(10.0, *v))
             } else {
                 format!("{v:.0}")
             }

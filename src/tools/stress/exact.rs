@@ -8,11 +8,11 @@ pub fn parallel_rectangles(a: f64, b: f64, c: f64) -> f64 {
     let (x, y) = (a / c, b / c);
     let (x1, y1) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
     2.0 / (PI * x * y)
-        * ((x1 * x1 * y1 * y1 / (1.0 + x * x + y * y)).sqrt().ln()
-            + x * y1 * (x / y1).atan()
-            + y * x1 * (y / x1).atan()
-            - x * x.atan()
-            - y * y.atan())
+        * (libm::log((x1 * x1 * y1 * y1 / (1.0 + x * x + y * y)).sqrt())
+            + x * y1 * libm::atan(x / y1)
+            + y * x1 * libm::atan(y / x1)
+            - x * libm::atan(x)
+            - y * libm::atan(y))
 }
 
 /// From a `w × l` rectangle to an `h × l` rectangle at a right angle sharing the edge of
@@ -21,9 +21,10 @@ pub fn perpendicular_rectangles(w: f64, h: f64, l: f64) -> f64 {
     let (w, h) = (w / l, h / l);
     let (w2, h2) = (w * w, h * h);
     let s = (w2 + h2).sqrt();
-    let log_term = ((1.0 + w2) * (1.0 + h2) / (1.0 + w2 + h2)).ln()
-        + w2 * (w2 * (1.0 + w2 + h2) / ((1.0 + w2) * (w2 + h2))).ln()
-        + h2 * (h2 * (1.0 + h2 + w2) / ((1.0 + h2) * (h2 + w2))).ln();
+    let log_term = libm::log((1.0 + w2) * (1.0 + h2) / (1.0 + w2 + h2))
+        + w2 * libm::log(w2 * (1.0 + w2 + h2) / ((1.0 + w2) * (w2 + h2)))
+        + h2 * libm::log(h2 * (1.0 + h2 + w2) / ((1.0 + h2) * (h2 + w2)));
     1.0 / (PI * w)
-        * (w * (1.0 / w).atan() + h * (1.0 / h).atan() - s * (1.0 / s).atan() + 0.25 * log_term)
+        * (w * libm::atan(1.0 / w) + h * libm::atan(1.0 / h) - s * libm::atan(1.0 / s)
+            + 0.25 * log_term)
 }

@@ -100,7 +100,7 @@ impl Frame {
 
     /// The frame turned by `angle` radians about its normal.
     pub fn rotated(&self, angle: f64) -> Frame {
-        let (s, c) = angle.sin_cos();
+        let (s, c) = libm::sincos(angle);
         Frame {
             tangent: self.tangent * c + self.bitangent * s,
             bitangent: self.bitangent * c - self.tangent * s,

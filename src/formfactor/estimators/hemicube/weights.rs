@@ -38,7 +38,7 @@ impl Weighting {
 /// the rectangle `[0,x]×[0,y]` of the top face.
 fn top_corner(x: f64, y: f64) -> f64 {
     let (ax, ay) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
-    (x / ax * (y / ax).atan() + y / ay * (x / ay).atan()) / (2.0 * PI)
+    (x / ax * libm::atan(y / ax) + y / ay * libm::atan(x / ay)) / (2.0 * PI)
 }
 
 /// An antiderivative `H(y, z)` of the side kernel `z/(π(1+y²+z²)²)` in `y` and `z`: the
@@ -46,7 +46,7 @@ fn top_corner(x: f64, y: f64) -> f64 {
 /// `−atan(y/√(1+z²)) / (2π √(1+z²))`, up to terms in one variable that cancel.
 fn side_corner(y: f64, z: f64) -> f64 {
     let a = (1.0 + z * z).sqrt();
-    -(y / a).atan() / (2.0 * PI * a)
+    -libm::atan(y / a) / (2.0 * PI * a)
 }
 
 /// Integral of `f`'s mixed derivative over `[x0,x1]×[y0,y1]` from its corner values.
@@ -110,7 +110,7 @@ mod tests {
     fn top_face_takes_the_known_share() {
         // 4 · top_corner(1, 1) = (2√2/π) atan(1/√2) ≈ 0.5541, the sides take the rest.
         let top: f64 = top_face(2).iter().sum();
-        let expected = 2.0 * 2f64.sqrt() / PI * (0.5f64.sqrt()).atan();
+        let expected = 2.0 * 2f64.sqrt() / PI * libm::atan(0.5f64.sqrt());
         assert!((top - expected).abs() < 1e-15, "{top} vs {expected}");
     }
 }
