@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod hierarchical;
 pub mod matrix;
 pub mod output;
+pub mod pathtrace;
 pub mod raytrace;
 pub mod render;
 pub mod sampling;

@@ -36,6 +36,8 @@ pub enum Command {
     Version,
     /// Error against run time of every method and solver: runs.csv, report.md and plots.
     Report(ReportArgs),
+    /// An unbiased path-traced reference with a standard error per pixel (HDR OpenEXR).
+    Pathtrace(Box<super::pathtrace::PathtraceArgs>),
 }
 
 /// Scene input shared by the commands that read a scene.

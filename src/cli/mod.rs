@@ -25,6 +25,7 @@ mod formfactors_mpi;
 mod generate;
 mod hemicube;
 mod out;
+mod pathtrace;
 mod progress;
 mod report;
 mod stress;
@@ -64,6 +65,7 @@ fn run_command() -> Result<()> {
         Command::Compare(a) => compare::run(&a),
         Command::Stress(a) => stress::run(&a),
         Command::Report(a) => report::run(&a),
+        Command::Pathtrace(a) => pathtrace::run(&a),
         Command::Version => {
             say!("radiosity {}", env!("CARGO_PKG_VERSION"));
             say!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

@@ -1,0 +1,88 @@
+//! `radiosity pathtrace`: the flags made into a [`PathTraceConfig`], the library's path
+//! tracer run, and its summary printed.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use radiosity::pathtrace::{self, describe_depth, PathTraceConfig, TraceOptions};
+
+use super::args::CameraArgs;
+
+#[derive(Args)]
+pub struct PathtraceArgs {
+    /// Wavefront OBJ scene (materials from the MTL files it names), or View3D `.vs3`; loaded
+    /// with whole faces.
+    pub scene: PathBuf,
+    /// Output OpenEXR file: radiance and a `stderr` layer (standard error of each pixel).
+    #[arg(long, value_name = "FILE.exr")]
+    pub out: PathBuf,
+    /// Samples per pixel, each an independent path (at least 2).
+    #[arg(long, value_name = "N", default_value_t = pathtrace::DEFAULT_SPP,
+          value_parser = clap::value_parser!(u32).range(2..=i64::from(pathtrace::MAX_SPP)))]
+    pub spp: u32,
+    /// Seed of every random stream.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Most bounces of a path (0: emitters only, 1: direct light) [default: unbounded, paths
+    /// end by Russian roulette].
+    #[arg(long, value_name = "K")]
+    pub max_depth: Option<u32>,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Also write a tone-mapped sRGB PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub preview: Option<PathBuf>,
+}
+
+pub fn run(args: &PathtraceArgs) -> Result<()> {
+    let config = PathTraceConfig {
+        scene: args.scene.clone(),
+        camera: super::bake::camera_choice(&args.camera),
+        trace: TraceOptions {
+            spp: args.spp,
+            seed: args.seed,
+            max_depth: args.max_depth,
+        },
+        out: args.out.clone(),
+        preview: args.preview.clone(),
+    };
+    let run = pathtrace::run(&config)?;
+    for w in &run.scene.warnings {
+        eprintln!("warning: {}: {w}", run.scene.name);
+    }
+    pathtrace::write_outputs(&config, &run)?;
+    let t = &run.traced;
+    let n = &t.noise;
+    say!(
+        "pathtrace: {} faces, {}x{} pixels, {} samples per pixel, max depth {}",
+        run.scene.patches.len(),
+        run.camera.width,
+        run.camera.height,
+        config.trace.spp,
+        describe_depth(config.trace.max_depth)
+    );
+    say!(
+        "  {:.2} s, {} paths, {} rays ({:.2} Mrays/s)",
+        t.seconds,
+        t.paths,
+        t.rays,
+        t.rays as f64 / t.seconds.max(1e-9) / 1e6
+    );
+    say!(
+        "  relative standard error: {:.2} % per pixel (mean over {} lit pixels); {}x{} blocks: median {:.3} %, worst {:.3} % ({} blocks)",
+        100.0 * n.mean_pixel,
+        n.pixels,
+        n.block,
+        n.block,
+        100.0 * n.median_block,
+        100.0 * n.worst_block,
+        n.blocks
+    );
+    say!("  wrote {}", config.out.display());
+    if let Some(p) = &config.preview {
+        say!("  wrote {}", p.display());
+    }
+    Ok(())
+}
