@@ -38,6 +38,8 @@ pub enum Command {
     Report(ReportArgs),
     /// An unbiased path-traced reference with a standard error per pixel (HDR OpenEXR).
     Pathtrace(Box<super::pathtrace::PathtraceArgs>),
+    /// A bake's EXR against a path-traced reference, judged by the reference's error bars.
+    Verify(super::verify::VerifyArgs),
 }
 
 /// Scene input shared by the commands that read a scene.

@@ -29,6 +29,7 @@ mod pathtrace;
 mod progress;
 mod report;
 mod stress;
+mod verify;
 mod view3d;
 
 use anyhow::{Context, Result};
@@ -66,6 +67,7 @@ fn run_command() -> Result<()> {
         Command::Stress(a) => stress::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Pathtrace(a) => pathtrace::run(&a),
+        Command::Verify(a) => verify::run(&a),
         Command::Version => {
             say!("radiosity {}", env!("CARGO_PKG_VERSION"));
             say!("embree: {}", env!("RADIOSITY_EMBREE_SOURCE"));

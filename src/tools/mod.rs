@@ -8,3 +8,4 @@ pub mod compare;
 pub mod generate;
 pub mod report;
 pub mod stress;
+pub mod verify;
