@@ -16,6 +16,7 @@ mod hemicube;
 mod hierarchical;
 mod hostile;
 mod outputs;
+mod pathtrace;
 mod perf;
 mod render;
 mod report;
