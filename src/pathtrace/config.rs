@@ -7,9 +7,11 @@ use crate::output::OutputError;
 use crate::raytrace::EmbreeError;
 use crate::scene::SceneError;
 
-/// Samples per pixel unless told: enough for 0.5 % relative standard error per 32 × 32 block
-/// of the shipped Cornell box at 256 × 256 (docs/pathtrace.md).
-pub const DEFAULT_SPP: u32 = 256;
+/// Samples per pixel unless told: enough for at most 0.5 % relative standard error in every
+/// 32 × 32 block of the shipped Cornell box at 256 × 256, the two blocks cut by the light's
+/// edge included (at 2048 they were at 0.51 %, every other block under 0.27 %;
+/// docs/pathtrace.md).
+pub const DEFAULT_SPP: u32 = 2304;
 
 /// Most samples per pixel.
 pub const MAX_SPP: u32 = 1 << 24;
