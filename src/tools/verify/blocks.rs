@@ -174,39 +174,38 @@ pub fn compare(
         }
         s.3 += 1;
     }
-    let reference_img = reference;
     let mut block = Tally::default();
     let mut blocks = Vec::with_capacity(bw * bh);
     for (i, (sr, sb, var, count)) in sums.into_iter().enumerate() {
         let (bx, by) = ((i % bw) as u32, (i / bw) as u32);
         let (x0, y0) = (bx * opts.block, by * opts.block);
         let m = count.max(1) as f64;
-        let reference = sr.map(|v| v / m);
-        let bake = sb.map(|v| v / m);
+        let ref_mean = sr.map(|v| v / m);
+        let bake_mean = sb.map(|v| v / m);
         let sigma = var.map(|v| v.sqrt() / m);
         let z: [f64; 3] = std::array::from_fn(|c| {
             if count == 0 {
                 f64::NAN
             } else {
-                z_score(bake[c] - reference[c], sigma[c])
+                z_score(bake_mean[c] - ref_mean[c], sigma[c])
             }
         });
         z.iter().for_each(|&v| block.add(v, opts.k));
-        let yr = luminance(reference);
+        let yr = luminance(ref_mean);
         blocks.push(Block {
             bx,
             by,
             x0,
             y0,
-            width: opts.block.min(reference_img.width - x0),
-            height: opts.block.min(reference_img.height - y0),
+            width: opts.block.min(reference.width - x0),
+            height: opts.block.min(reference.height - y0),
             pixels: count,
-            reference,
-            bake,
+            reference: ref_mean,
+            bake: bake_mean,
             sigma,
             z,
             relative_error: if yr > 0.0 {
-                (luminance(bake) / yr - 1.0).abs()
+                (luminance(bake_mean) / yr - 1.0).abs()
             } else {
                 f64::NAN
             },
