@@ -105,6 +105,26 @@ fn pathtrace_furnace_sees_le_over_one_minus_rho_everywhere() {
     let camera = Camera::new(c, Vec3::new(0.7, 0.6, 1.0), Vec3::Y, 100.0, 16, 16).expect("camera");
     let t = trace(&s, &camera, 1024, 3);
     check_z(&t.frame, &|_| 2.0);
+    // Capped at K bounces the series stops: L = L_e (1 + ρ + … + ρ^K). Light sampling and
+    // cosine sampling stop at the same vertex, so their weights still add up to 1.
+    for (depth, exact) in [(1, 1.5), (2, 1.75)] {
+        let opts = TraceOptions {
+            spp: 1024,
+            seed: 3,
+            max_depth: Some(depth),
+        };
+        let t = pathtrace::render(&s.0, &s.1, &camera, &opts).expect("traced");
+        check_z(&t.frame, &|_| exact);
+    }
+    // With no bounce only the emission is seen: exactly L_e, with no spread.
+    let opts = TraceOptions {
+        spp: 4,
+        seed: 3,
+        max_depth: Some(0),
+    };
+    let t = pathtrace::render(&s.0, &s.1, &camera, &opts).expect("traced");
+    let (v, e) = layers(&t.frame);
+    assert!(v.iter().all(|p| *p == [1.0; 3]) && e.iter().all(|p| *p == [0.0; 3]));
 }
 
 /// The floor point seen through image position `(x, y)` by a camera looking down at `y = 0`.
