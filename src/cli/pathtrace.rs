@@ -34,6 +34,9 @@ pub struct PathtraceArgs {
     /// Also write a tone-mapped sRGB PNG.
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 pub fn run(args: &PathtraceArgs) -> Result<()> {
@@ -48,9 +51,26 @@ pub fn run(args: &PathtraceArgs) -> Result<()> {
         out: args.out.clone(),
         preview: args.preview.clone(),
     };
-    let run = pathtrace::run(&config)?;
-    for w in &run.scene.warnings {
-        eprintln!("warning: {}: {w}", run.scene.name);
+    let bar = std::sync::Mutex::new(None);
+    let run = pathtrace::run_observed(
+        &config,
+        &|scene, camera| {
+            for w in &scene.warnings {
+                eprintln!("warning: {}: {w}", scene.name);
+            }
+            if let Ok(mut b) = bar.lock() {
+                let rows = u64::from(camera.height);
+                *b = Some(super::progress::bar("pathtrace", rows, args.quiet));
+            }
+        },
+        &|| {
+            if let Ok(Some(b)) = bar.lock().as_deref() {
+                b.inc(1);
+            }
+        },
+    )?;
+    if let Ok(Some(b)) = bar.lock().map(|mut b| b.take()) {
+        b.finish_and_clear();
     }
     pathtrace::write_outputs(&config, &run)?;
     let t = &run.traced;

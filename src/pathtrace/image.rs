@@ -26,17 +26,22 @@ struct Row {
 }
 
 /// Renders `width × height` pixels of `spp ≥ 2` samples each: layer 0 (`rgb`) the means,
-/// layer 1 ([`STDERR_LAYER`]) their standard errors. Returns the frame and the rays cast.
+/// layer 1 ([`STDERR_LAYER`]) their standard errors. Returns the frame and the rays cast;
+/// `row_done` is called once per finished row (from any thread).
 pub(crate) fn render_rows(
     integrator: &Integrator,
     basis: &Basis,
     (width, height): (u32, u32),
-    spp: u32,
-    seed: u64,
+    (spp, seed): (u32, u64),
+    row_done: &(dyn Fn() + Sync),
 ) -> (Frame, u64) {
     let rows: Vec<Row> = (0..height)
         .into_par_iter()
-        .map(|y| row(integrator, basis, width, y, spp, seed))
+        .map(|y| {
+            let r = row(integrator, basis, width, y, spp, seed);
+            row_done();
+            r
+        })
         .collect();
     let n = width as usize * height as usize;
     let (mut mean, mut stderr, mut rays) = (Vec::with_capacity(n), Vec::with_capacity(n), 0);

@@ -33,4 +33,7 @@ mod stream;
 pub use config::{PathTraceConfig, PathTraceError, TraceOptions, DEFAULT_SPP, MAX_SPP};
 pub use image::STDERR_LAYER;
 pub use noise::{noise, Noise};
-pub use run::{describe_depth, render, run, write_outputs, PathTraced, Run, SUMMARY_BLOCK};
+pub use run::{
+    describe_depth, render, render_observed, run, run_observed, write_outputs, PathTraced, Run,
+    SUMMARY_BLOCK,
+};

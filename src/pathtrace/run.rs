@@ -41,6 +41,20 @@ pub fn render(
     camera: &Camera,
     opts: &TraceOptions,
 ) -> Result<PathTraced, PathTraceError> {
+    render_observed(scene, tracer, camera, opts, &|| {})
+}
+
+/// [`render`], calling `row_done` once per finished image row (for a progress bar).
+///
+/// # Errors
+/// Options out of range ([`TraceOptions::check`]).
+pub fn render_observed(
+    scene: &Scene,
+    tracer: &Tracer,
+    camera: &Camera,
+    opts: &TraceOptions,
+    row_done: &(dyn Fn() + Sync),
+) -> Result<PathTraced, PathTraceError> {
     opts.check()?;
     let start = Instant::now();
     let emitters = Emitters::new(scene);
@@ -51,7 +65,8 @@ pub fn render(
         max_segments: opts.max_depth.map_or(u32::MAX, |d| d.saturating_add(1)),
     };
     let size = (camera.width, camera.height);
-    let (frame, rays) = render_rows(&integrator, &camera.basis(), size, opts.spp, opts.seed);
+    let stream = (opts.spp, opts.seed);
+    let (frame, rays) = render_rows(&integrator, &camera.basis(), size, stream, row_done);
     let noise = noise(&frame, SUMMARY_BLOCK);
     Ok(PathTraced {
         paths: frame.pixel_count() as u64 * u64::from(opts.spp),
@@ -77,6 +92,19 @@ pub struct Run {
 /// # Errors
 /// A bad setting or output path, a scene that does not load or has no emitter, a bad camera.
 pub fn run(config: &PathTraceConfig) -> Result<Run, PathTraceError> {
+    run_observed(config, &|_, _| {}, &|| {})
+}
+
+/// [`run`], calling `ready` with the scene (its warnings are worth showing now) and the
+/// camera before the image is traced, and `row_done` once per finished row.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_observed(
+    config: &PathTraceConfig,
+    ready: &dyn Fn(&Scene, &Camera),
+    row_done: &(dyn Fn() + Sync),
+) -> Result<Run, PathTraceError> {
     config.validate()?;
     let scene = scene::load(&config.scene, &LoadOptions::default())?;
     if !scene.has_emitters() {
@@ -84,7 +112,8 @@ pub fn run(config: &PathTraceConfig) -> Result<Run, PathTraceError> {
     }
     let tracer = Tracer::new(&scene)?;
     let camera = choose_camera(&config.camera, &config.scene, &scene)?;
-    let traced = render(&scene, &tracer, &camera, &config.trace)?;
+    ready(&scene, &camera);
+    let traced = render_observed(&scene, &tracer, &camera, &config.trace, row_done)?;
     let attributes = attributes(config, &scene, &camera, &traced);
     Ok(Run {
         scene,
