@@ -69,7 +69,7 @@ impl Integrator<'_> {
         let mut segments = 1u32;
         loop {
             *rays += 1;
-            let Some(hit) = self.tracer.first_hit(o, d) else {
+            let Some(hit) = self.tracer.first_hit(self.scene, o, d) else {
                 break;
             };
             let Some(patch) = self.scene.patches.get(hit.patch as usize) else {
