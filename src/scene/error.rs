@@ -19,11 +19,38 @@ pub enum SceneError {
         line: usize,
         message: String,
     },
-    #[error("{path}: OBJ/MTL parse error: {message}")]
+    #[error("{path}: parse error: {message}")]
     Parse { path: PathBuf, message: String },
-    #[error("{path}: material '{material}': {message}")]
+    #[error("{path}:{line}: cannot read material library {library}: {source}")]
+    Library {
+        path: PathBuf,
+        line: usize,
+        library: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(
+        "{path}: is {format}, which is not a scene format this program reads; supported: {supported}"
+    )]
+    UnsupportedFormat {
+        path: PathBuf,
+        format: String,
+        supported: &'static str,
+    },
+    #[error(
+        "{path}: in the {channel} channel every surface reflects everything (Kd = 1) and the faces close up, so no light is absorbed or escapes and the radiosity equation has no solution; lower Kd below 1 on one of: {}",
+        surfaces.join(", ")
+    )]
+    Lossless {
+        path: PathBuf,
+        channel: &'static str,
+        surfaces: Vec<String>,
+    },
+    #[error("{path}:{line}: material '{material}': {message}")]
     Material {
         path: PathBuf,
+        /// The material's `newmtl` line.
+        line: usize,
         material: String,
         message: String,
     },
@@ -65,6 +92,38 @@ pub enum Warning {
     NonConvex { object: String, face: usize },
     /// Nothing in the scene emits: every radiosity will be zero.
     NoEmitters,
+    /// A `usemtl` names a material no library defines; its faces got grey ρ = 0.5.
+    UnknownMaterial {
+        material: String,
+        /// The OBJ line of the first `usemtl` naming it.
+        line: usize,
+        object: String,
+        faces: usize,
+        /// The libraries that were read.
+        libraries: Vec<String>,
+    },
+    /// A material library (an `mtllib` at `line`) defines no material.
+    EmptyLibrary { library: String, line: usize },
+    /// A face with the same corners in the same cycle as an earlier one was dropped (a
+    /// receiver would count both copies).
+    DuplicateFace {
+        object: String,
+        line: usize,
+        first_object: String,
+        first_line: usize,
+    },
+    /// A self-intersecting quadrilateral (bow-tie) was split at its crossing into two triangles.
+    SelfIntersecting { object: String, face: usize },
+    /// Coplanar faces cover the same area: `pairs` pairs, `area` in total.
+    Overlapping {
+        /// True if the faces face the same way (a receiver counts both), false if back to back
+        /// (the two sides of a thin surface, which is correct).
+        same_side: bool,
+        pairs: usize,
+        area: f64,
+        /// One of the pairs: (object, OBJ line) of each face.
+        example: [(String, usize); 2],
+    },
 }
 
 impl fmt::Display for Warning {
@@ -87,6 +146,53 @@ impl fmt::Display for Warning {
                 write!(f, "object '{object}' face {face}: not convex, split into triangles")
             }
             Warning::NoEmitters => write!(f, "no material emits (Ke): the scene will be black"),
+            Warning::UnknownMaterial {
+                material,
+                line,
+                object,
+                faces,
+                libraries,
+            } => {
+                let libs = if libraries.is_empty() {
+                    "no mtllib was read".to_string()
+                } else {
+                    format!("libraries read: {}", libraries.join(", "))
+                };
+                write!(
+                    f,
+                    "line {line}: usemtl '{material}' is defined in no material library ({libs}): object '{object}', {faces} face(s) grey ρ = 0.5, no emission"
+                )
+            }
+            Warning::EmptyLibrary { library, line } => write!(
+                f,
+                "line {line}: material library {library} defines no material (no newmtl line)"
+            ),
+            Warning::DuplicateFace {
+                object,
+                line,
+                first_object,
+                first_line,
+            } => write!(
+                f,
+                "object '{object}' line {line}: the same face as line {first_line} (object '{first_object}'), dropped"
+            ),
+            Warning::SelfIntersecting { object, face } => write!(
+                f,
+                "object '{object}' face {face}: self-intersecting (bow-tie), split at the crossing into two triangles"
+            ),
+            Warning::Overlapping {
+                same_side,
+                pairs,
+                area,
+                example,
+            } => {
+                let [(o1, l1), (o2, l2)] = example;
+                if *same_side {
+                    write!(f, "{pairs} pair(s) of coplanar faces facing the same way overlap, {area:e} units² in all (e.g. object '{o1}' line {l1} and object '{o2}' line {l2}): light reaching them is counted twice; remove one of each pair")
+                } else {
+                    write!(f, "{pairs} pair(s) of coplanar faces lie back to back, {area:e} units² in all (e.g. object '{o1}' line {l1} and object '{o2}' line {l2}): kept, as the two sides of a thin surface")
+                }
+            }
         }
     }
 }

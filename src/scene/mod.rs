@@ -1,12 +1,17 @@
 //! Scenes: OBJ + MTL (or View3D `.vs3`) input turned into patches, the unit of the radiosity system.
 //!
-//! [`load`] reads a Wavefront OBJ with `tobj`, checks every material and vertex, splits faces
-//! into [`Patch`]es (whole faces by default, smaller with `patch_size`) and collects the
-//! warnings a user should see. Everything downstream (ray tracing, form factors, solve,
+//! [`load`] recognises the file's format ([`format`]: OBJ or View3D `.vs3`; others are refused
+//! by name), reads it with every error naming its file and line, checks every material and
+//! vertex, splits faces into [`Patch`]es (whole faces by default, smaller with `patch_size`)
+//! and collects the warnings a user should see. A scene far from the origin is moved to its
+//! centre before its corners become `f32` ([`Scene::origin`]). Everything downstream (ray tracing, form factors, solve,
 //! rendering) reads the [`Scene`] only.
 
 mod error;
+pub mod format;
 mod obj;
+mod obj_text;
+mod overlap;
 mod patch;
 mod subdivide;
 pub mod vs3;
@@ -18,10 +23,13 @@ pub use subdivide::{patch_count, subdivide};
 
 use std::path::Path;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
-/// Loads a scene by its extension: View3D's `.vs3` ([`vs3`]), otherwise Wavefront OBJ.
+/// Loads a scene: View3D's `.vs3` ([`vs3`]) or Wavefront OBJ; a file recognisably in another
+/// format (STL, PLY, glTF, …, by extension or content) is refused naming it
+/// ([`SceneError::UnsupportedFormat`]).
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+    format::check(path)?;
     if vs3::is_vs3(path) {
         vs3::load(path, options)
     } else {
@@ -39,6 +47,11 @@ pub struct Scene {
     pub patches: Vec<Patch>,
     /// Things the loader fixed or skipped, for the run summary.
     pub warnings: Vec<Warning>,
+    /// Where the scene's coordinates have their zero in the input's coordinates: patch corners
+    /// are `input − origin`. Zero unless the input lies far from its own origin (farther than it
+    /// is across), where it is the input's bounding-box centre, subtracted in `f64` before the
+    /// corners were rounded to `f32`. Outputs that give positions add it back.
+    pub origin: DVec3,
 }
 
 impl Scene {
@@ -52,7 +65,18 @@ impl Scene {
             objects,
             patches,
             warnings: Vec::new(),
+            origin: DVec3::ZERO,
         }
+    }
+
+    /// A point in scene coordinates given in the input's (`p − origin`).
+    pub fn to_scene(&self, p: DVec3) -> Vec3 {
+        (p - self.origin).as_vec3()
+    }
+
+    /// A point in the input's coordinates given in the scene's (`p + origin`).
+    pub fn to_input(&self, p: Vec3) -> DVec3 {
+        p.as_dvec3() + self.origin
     }
 
     /// Axis-aligned bounds `(min, max)` of all patch corners.

@@ -1,18 +1,21 @@
 //! Reads Wavefront OBJ + MTL into a [`Scene`]: validation, materials, faces to patches.
 //!
-//! `tobj` does the parsing. Before it runs, a line scan of the OBJ and each MTL checks what
-//! `tobj` would report without a location (vertex coordinates, face indices, colour lines), so
-//! every error names the file and line. Materials map `Kd` to reflectance ρ (each channel in
-//! [0, 1)) and `Ke` to emitted radiance.
+//! [`super::obj_text`] reads the text (every error with its file and line). Here materials map
+//! `Kd` to reflectance ρ (each channel in [0, 1]) and `Ke` to emitted radiance; faces become
+//! planar convex polygons (bow-ties split at their crossing, non-convex faces triangulated),
+//! exact duplicates are dropped and coplanar overlaps reported ([`super::overlap`]); a scene far
+//! from the origin is moved to its bounding-box centre in `f64` before its corners are
+//! rounded to `f32` ([`Scene::origin`]); a closed scene that absorbs nothing in a channel (no
+//! solution) is refused.
 
-use std::cell::RefCell;
+use std::collections::HashMap;
 use std::fs;
-use std::io::BufReader;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use super::error::{SceneError, Warning};
+use super::obj_text::{self, Group, MtlEntry, ObjText};
 use super::patch::{polygon_frame, Patch};
 use super::subdivide::{patch_count, subdivide};
 use super::Scene;
@@ -29,16 +32,12 @@ pub struct LoadOptions {
 /// `--patch-size`.
 const MAX_PATCHES: u64 = 4_000_000;
 
-/// Most corners a face may have: ear clipping a concave face is quadratic to cubic in its
-/// corners, and the contour integrals of a pair cost the product of their corner counts.
-const MAX_FACE_CORNERS: usize = 4096;
-
 /// Smallest and largest bounding-box diagonal a scene may have. Corners are `f32` and the
 /// samplers form squared distances and areas in `f32`: beyond about 10⁻¹³ and 10¹⁸ these
 /// underflow or overflow and form factors come out 0 (measured on `parallel-squares` scaled
 /// by powers of ten); the bounds leave three to four orders of magnitude to spare.
-const MIN_EXTENT: f64 = 1e-9;
-const MAX_EXTENT: f64 = 1e15;
+pub(super) const MIN_EXTENT: f64 = 1e-9;
+pub(super) const MAX_EXTENT: f64 = 1e15;
 
 /// Grey reflectance for faces without a material or materials without `Kd`.
 const DEFAULT_REFLECTANCE: [f32; 3] = [0.5; 3];
@@ -61,274 +60,143 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
         }
     }
     let text = read_text(path)?;
-    scan_obj(path, &text)?;
+    let obj = obj_text::parse_obj(path, &text)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mtl_error = RefCell::new(None);
-    let loaded = tobj::load_obj_buf(
-        &mut BufReader::new(text.as_bytes()),
-        &tobj::LoadOptions {
-            triangulate: false,
-            single_index: false,
-            ignore_points: true,
-            ignore_lines: true,
-        },
-        |mtl| load_mtl(&dir.join(mtl), &mtl_error),
-    );
-    if let Some(e) = mtl_error.into_inner() {
-        return Err(e);
-    }
-    let (models, materials) = loaded.map_err(|e| SceneError::Parse {
-        path: path.into(),
-        message: e.to_string(),
-    })?;
-    let materials = materials.map_err(|e| SceneError::Parse {
-        path: path.into(),
-        message: format!("materials: {e}"),
-    })?;
     let mut warnings = Vec::new();
-    let surfaces = validate_materials(path, &materials, &mut warnings)?;
-    build_scene(path, &models, &surfaces, options, warnings)
+    let mut entries = Vec::new();
+    let mut library_names = Vec::new();
+    for (rest, line) in &obj.libraries {
+        for file in obj_text::library_files(&dir, rest) {
+            let text = fs::read(&file).map_err(|source| SceneError::Library {
+                path: path.into(),
+                line: *line,
+                library: file.clone(),
+                source,
+            })?;
+            let text = utf8(&file, text)?;
+            let found = obj_text::parse_mtl(&file, &text)?;
+            if found.is_empty() {
+                warnings.push(Warning::EmptyLibrary {
+                    library: file.display().to_string(),
+                    line: *line,
+                });
+            }
+            for m in found {
+                entries.push((file.clone(), m));
+            }
+            library_names.push(file.display().to_string());
+        }
+    }
+    let surfaces = validate_materials(&entries, &mut warnings)?;
+    build_scene(path, &obj, &surfaces, &library_names, options, warnings)
 }
 
 /// Reads a scene file as UTF-8; invalid bytes are an error naming the line they are on.
-fn read_text(path: &Path) -> Result<String, SceneError> {
+pub(super) fn read_text(path: &Path) -> Result<String, SceneError> {
     let bytes = fs::read(path).map_err(|source| SceneError::Io {
         path: path.into(),
         source,
     })?;
+    utf8(path, bytes)
+}
+
+fn utf8(path: &Path, bytes: Vec<u8>) -> Result<String, SceneError> {
     String::from_utf8(bytes).map_err(|e| {
         let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = 1 + valid.iter().filter(|&&b| b == b'\n').count();
-        syntax(
-            path,
+        SceneError::Syntax {
+            path: path.into(),
             line,
-            "invalid UTF-8 (OBJ and MTL files are text)".into(),
-        )
+            message: "invalid UTF-8 (OBJ and MTL files are text)".into(),
+        }
     })
 }
 
-/// Loads the MTL file(s) of one `mtllib` line for `tobj`, after a line scan; errors are kept
-/// in `slot` with the path. `tobj` hands over the rest of the line as one name; when no file
-/// has that name, it is read as the whitespace-separated list of libraries the OBJ format
-/// allows (`mtllib a.mtl b.mtl`), loaded as one.
-fn load_mtl(path: &Path, slot: &RefCell<Option<SceneError>>) -> tobj::MTLLoadResult {
-    let fail = |e: SceneError| {
-        slot.borrow_mut().get_or_insert(e);
-        Err(tobj::LoadError::OpenFileFailed)
-    };
-    let dir = path.parent().unwrap_or(Path::new(""));
-    let name = path.strip_prefix(dir).unwrap_or(path).to_string_lossy();
-    let files: Vec<std::path::PathBuf> = if path.is_file() || !name.contains(char::is_whitespace) {
-        vec![path.to_path_buf()]
-    } else {
-        name.split_whitespace().map(|n| dir.join(n)).collect()
-    };
-    let mut all = String::new();
-    for file in &files {
-        let text = match read_text(file) {
-            Ok(t) => t,
-            Err(e) => return fail(e),
-        };
-        if let Err(e) = scan_mtl(file, &text) {
-            return fail(e);
-        }
-        all.push_str(&text);
-        all.push('\n');
-    }
-    tobj::load_mtl_buf(&mut BufReader::new(all.as_bytes()))
-}
-
-fn syntax(path: &Path, line: usize, message: String) -> SceneError {
-    SceneError::Syntax {
-        path: path.into(),
-        line,
-        message,
-    }
-}
-
-/// Checks vertex lines (three finite numbers) and face lines (in-range indices, ≥ 3 corners).
-fn scan_obj(path: &Path, text: &str) -> Result<(), SceneError> {
-    let mut vertices = 0i64;
-    for (k, raw) in text.lines().enumerate() {
-        let line = k + 1;
-        let mut words = raw.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                scan_vertex(path, line, words.collect())?;
-                vertices += 1;
-            }
-            Some(key @ ("usemtl" | "mtllib")) if words.next().is_none() => {
-                return Err(syntax(path, line, format!("{key} needs a name")));
-            }
-            Some("f") => {
-                let corners: Vec<&str> = words.collect();
-                if corners.len() > MAX_FACE_CORNERS {
-                    return Err(syntax(
-                        path,
-                        line,
-                        format!(
-                            "face has {} corners (at most {MAX_FACE_CORNERS}): split it into smaller faces",
-                            corners.len()
-                        ),
-                    ));
-                }
-                if corners.len() < 3 {
-                    return Err(syntax(
-                        path,
-                        line,
-                        "face needs at least three corners".into(),
-                    ));
-                }
-                for c in corners {
-                    let index = c.split('/').next().unwrap_or("");
-                    let ok = index
-                        .parse::<i64>()
-                        .ok()
-                        .filter(|&i| i != 0 && i <= vertices && i >= -vertices);
-                    if ok.is_none() {
-                        return Err(syntax(
-                            path,
-                            line,
-                            format!(
-                                "face corner '{c}' does not name one of the {vertices} vertices defined so far"
-                            ),
-                        ));
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    Ok(())
-}
-
-/// Checks a `v` line: `x y z`, `x y z w` (homogeneous: the point is `(x, y, z)/w`) or
-/// `x y z r g b`, every number finite, and so is the point after the division by `w`.
-fn scan_vertex(path: &Path, line: usize, numbers: Vec<&str>) -> Result<(), SceneError> {
-    if !matches!(numbers.len(), 3 | 4 | 6) {
-        return Err(syntax(
-            path,
-            line,
-            format!(
-                "vertex has {} numbers: expected x y z, x y z w or x y z r g b",
-                numbers.len()
-            ),
-        ));
-    }
-    let mut values = Vec::with_capacity(numbers.len());
-    for c in &numbers {
-        match c.parse::<f32>() {
-            Ok(x) if x.is_finite() => values.push(x),
-            Ok(_) => {
-                return Err(syntax(
-                    path,
-                    line,
-                    format!("vertex coordinate '{c}' is not finite"),
-                ))
-            }
-            Err(_) => {
-                return Err(syntax(
-                    path,
-                    line,
-                    format!("vertex coordinate '{c}' is not a number"),
-                ))
-            }
-        }
-    }
-    if let [x, y, z, w] = values[..] {
-        if w == 0.0 || [x, y, z].iter().any(|c| !(c / w).is_finite()) {
-            return Err(syntax(
-                path,
-                line,
-                format!(
-                    "vertex weight w = {} makes the point (x, y, z)/w infinite",
-                    numbers[3]
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Checks that colour lines of an MTL file hold three numbers and materials have names.
-fn scan_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
-    for (k, raw) in text.lines().enumerate() {
-        let mut words = raw.split_whitespace();
-        let key = words.next();
-        if key == Some("newmtl") && words.clone().next().is_none() {
-            return Err(syntax(path, k + 1, "newmtl needs a material name".into()));
-        }
-        if let Some(key @ ("Kd" | "Ke" | "Ka" | "Ks")) = key {
-            let values: Vec<&str> = words.collect();
-            let bad = values.len() < 3 || values[..3].iter().any(|v| v.parse::<f32>().is_err());
-            if bad {
-                return Err(syntax(
-                    path,
-                    k + 1,
-                    format!("{key} needs three numbers, got '{}'", values.join(" ")),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Maps `Kd` to ρ and `Ke` to emitted radiance, rejecting values no physical surface has.
+/// Maps `Kd` to ρ and `Ke` to emitted radiance, rejecting values no physical surface has. A
+/// later definition of a name replaces an earlier one.
 fn validate_materials(
-    path: &Path,
-    materials: &[tobj::Material],
+    entries: &[(PathBuf, MtlEntry)],
     warnings: &mut Vec<Warning>,
-) -> Result<Vec<Surface>, SceneError> {
-    let fail = |m: &tobj::Material, message: String| SceneError::Material {
-        path: path.into(),
-        material: m.name.clone(),
-        message,
-    };
-    materials
-        .iter()
-        .map(|m| {
-            let reflectance = match m.diffuse {
-                Some(kd) => {
-                    if let Some(c) = kd.iter().find(|c| !(**c >= 0.0 && **c < 1.0)) {
-                        return Err(fail(
-                            m,
-                            format!("Kd component {c} is outside [0, 1): a surface cannot reflect more than it receives"),
-                        ));
-                    }
-                    kd
+) -> Result<HashMap<String, Surface>, SceneError> {
+    let mut out = HashMap::new();
+    for (path, m) in entries {
+        let fail = |message: String| SceneError::Material {
+            path: path.clone(),
+            line: m.line,
+            material: m.name.clone(),
+            message,
+        };
+        let reflectance = match m.diffuse {
+            Some(kd) => {
+                if let Some(c) = kd.iter().find(|c| !(**c >= 0.0 && **c <= 1.0)) {
+                    return Err(fail(format!(
+                        "Kd component {c} is outside [0, 1]: a surface cannot reflect more than it receives"
+                    )));
                 }
-                None => {
-                    warnings.push(Warning::NoDiffuse {
-                        material: m.name.clone(),
-                    });
-                    DEFAULT_REFLECTANCE
-                }
-            };
-            let emission = m.emissive.unwrap_or([0.0; 3]);
-            if let Some(c) = emission.iter().find(|c| !(c.is_finite() && **c >= 0.0)) {
-                return Err(fail(
-                    m,
-                    format!("Ke component {c} must be finite and non-negative"),
-                ));
+                kd
             }
-            Ok(Surface {
+            None => {
+                warnings.push(Warning::NoDiffuse {
+                    material: m.name.clone(),
+                });
+                DEFAULT_REFLECTANCE
+            }
+        };
+        let emission = m.emission.unwrap_or([0.0; 3]);
+        if let Some(c) = emission.iter().find(|c| !(c.is_finite() && **c >= 0.0)) {
+            return Err(fail(format!(
+                "Ke component {c} must be finite and non-negative"
+            )));
+        }
+        out.insert(
+            m.name.clone(),
+            Surface {
                 reflectance,
                 emission,
-            })
-        })
-        .collect()
+            },
+        );
+    }
+    Ok(out)
 }
 
-/// One face's corners, after duplicate consecutive corners are dropped.
-fn face_corners(mesh: &tobj::Mesh, start: usize, arity: usize) -> Vec<Vec3> {
-    let mut out: Vec<Vec3> = Vec::with_capacity(arity);
-    for &idx in &mesh.indices[start..start + arity] {
-        let k = 3 * idx as usize;
-        let v = Vec3::new(
-            mesh.positions[k],
-            mesh.positions[k + 1],
-            mesh.positions[k + 2],
-        );
+/// Where the scene's local origin is, in the input's coordinates: the bounding-box centre of
+/// the vertices faces use when it is farther from the origin than the scene is across (there
+/// `f32` corners would lose digits the scene needs), else zero, so that a scene around the
+/// origin keeps exactly the corners an `f32` reader gives (and its output, bit for bit).
+fn choose_origin(obj: &ObjText) -> DVec3 {
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for g in &obj.groups {
+        for f in &g.faces {
+            for &c in &f.corners {
+                let v = obj.vertices[c].double;
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return DVec3::ZERO;
+    }
+    let centre = 0.5 * (lo + hi);
+    let extent = (hi - lo).length();
+    if centre.abs().max_element() > extent {
+        centre
+    } else {
+        DVec3::ZERO
+    }
+}
+
+/// One face's corners in scene coordinates, after duplicate consecutive corners are dropped.
+fn face_corners(obj: &ObjText, corners: &[usize], origin: DVec3) -> Vec<Vec3> {
+    let mut out: Vec<Vec3> = Vec::with_capacity(corners.len());
+    for &idx in corners {
+        let vertex = &obj.vertices[idx];
+        let v = if origin == DVec3::ZERO {
+            vertex.single
+        } else {
+            (vertex.double - origin).as_vec3()
+        };
         if out.last() != Some(&v) {
             out.push(v);
         }
@@ -339,50 +207,97 @@ fn face_corners(mesh: &tobj::Mesh, start: usize, arity: usize) -> Vec<Vec3> {
     out
 }
 
+/// The corners as a key equal for any rotation of the same cycle (duplicates), and the key
+/// of the reversed cycle.
+fn cycle_key(v: &[Vec3]) -> Vec<[u32; 3]> {
+    let bits: Vec<[u32; 3]> = v
+        .iter()
+        .map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
+        .collect();
+    let start = (0..bits.len()).min_by_key(|&k| bits[k]).unwrap_or(0);
+    let mut key = bits[start..].to_vec();
+    key.extend_from_slice(&bits[..start]);
+    key
+}
+
+/// Object names as `tobj` gave them, and the material of each group.
+fn group_name(group: &Group, index: usize) -> String {
+    if group.name.is_empty() {
+        format!("object{index}")
+    } else {
+        group.name.clone()
+    }
+}
+
 fn build_scene(
     path: &Path,
-    models: &[tobj::Model],
-    surfaces: &[Surface],
+    obj: &ObjText,
+    surfaces: &HashMap<String, Surface>,
+    libraries: &[String],
     options: &LoadOptions,
     mut warnings: Vec<Warning>,
 ) -> Result<Scene, SceneError> {
-    let mut objects = Vec::with_capacity(models.len());
-    let mut polygons: Vec<(u32, u32, Vec<Vec3>, &Surface)> = Vec::new();
+    let origin = choose_origin(obj);
+    let mut objects = Vec::with_capacity(obj.groups.len());
+    let mut polygons: Vec<(u32, u32, Vec<Vec3>, &Surface, usize)> = Vec::new();
     let grey = Surface {
         reflectance: DEFAULT_REFLECTANCE,
         emission: [0.0; 3],
     };
-    for (object, model) in models.iter().enumerate() {
-        let name = if model.name.is_empty() {
-            format!("object{object}")
-        } else {
-            model.name.clone()
+    let mut unknown: Vec<(String, usize, String, usize)> = Vec::new();
+    let mut seen: HashMap<Vec<[u32; 3]>, (String, usize)> = HashMap::new();
+    for (object, group) in obj.groups.iter().enumerate() {
+        let name = group_name(group, object);
+        let surface = match &group.material {
+            Some((m, line)) => match surfaces.get(m) {
+                Some(s) => s,
+                None => {
+                    match unknown.iter_mut().find(|u| &u.0 == m) {
+                        Some(u) => u.3 += group.faces.len(),
+                        None => unknown.push((m.clone(), *line, name.clone(), group.faces.len())),
+                    }
+                    &grey
+                }
+            },
+            None => {
+                if !group.faces.is_empty() {
+                    warnings.push(Warning::NoMaterial {
+                        object: name.clone(),
+                        faces: group.faces.len(),
+                    });
+                }
+                &grey
+            }
         };
-        let mesh = &model.mesh;
-        let surface = match mesh.material_id.and_then(|m| surfaces.get(m)) {
-            Some(s) => s,
-            None => &grey,
-        };
-        let arities: Vec<usize> = if mesh.face_arities.is_empty() {
-            vec![3; mesh.indices.len() / 3]
-        } else {
-            mesh.face_arities.iter().map(|&a| a as usize).collect()
-        };
-        if mesh.material_id.is_none() && !arities.is_empty() {
-            warnings.push(Warning::NoMaterial {
-                object: name.clone(),
-                faces: arities.len(),
-            });
-        }
-        let mut start = 0;
-        for (face, &arity) in arities.iter().enumerate() {
-            let corners = face_corners(mesh, start, arity);
-            start += arity;
+        for (face, f) in group.faces.iter().enumerate() {
+            let corners = face_corners(obj, &f.corners, origin);
+            if corners.len() >= 3 {
+                let key = cycle_key(&corners);
+                if let Some((first_object, first_line)) = seen.get(&key) {
+                    warnings.push(Warning::DuplicateFace {
+                        object: name.clone(),
+                        line: f.line,
+                        first_object: first_object.clone(),
+                        first_line: *first_line,
+                    });
+                    continue;
+                }
+                seen.insert(key, (name.clone(), f.line));
+            }
             for poly in split_face(corners, &name, face, &mut warnings) {
-                polygons.push((object as u32, face as u32, poly, surface));
+                polygons.push((object as u32, face as u32, poly, surface, f.line));
             }
         }
         objects.push(name);
+    }
+    for (material, line, object, faces) in unknown {
+        warnings.push(Warning::UnknownMaterial {
+            material,
+            line,
+            object,
+            faces,
+            libraries: libraries.to_vec(),
+        });
     }
     if polygons.is_empty() {
         return Err(SceneError::Empty { path: path.into() });
@@ -401,8 +316,14 @@ fn build_scene(
             });
         }
     }
+    let pieces: Vec<(&[Vec3], u32, usize)> = polygons
+        .iter()
+        .map(|p| (p.2.as_slice(), p.0, p.4))
+        .collect();
+    warnings.extend(super::overlap::report(&pieces, &objects));
+    check_lossless(path, &polygons, &objects)?;
     let mut patches = Vec::new();
-    for (object, face, poly, s) in polygons {
+    for (object, face, poly, s, _) in polygons {
         let pieces = match options.patch_size {
             Some(size) => subdivide(&poly, size),
             None => vec![poly],
@@ -419,6 +340,7 @@ fn build_scene(
         objects,
         patches,
         warnings,
+        origin,
     };
     let extent = f64::from(scene.scale());
     if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
@@ -435,6 +357,51 @@ fn build_scene(
     Ok(scene)
 }
 
+/// Refuses a scene with no solution: in some channel every surface reflects all it receives
+/// (ρ = 1) and the faces close up (every edge is met by another face running the other way),
+/// so no light is absorbed and none escapes, and `(I − R F) b = e` is singular. A scene that
+/// is open, or has one absorbing surface, has a solution (the solvers' residual shows how
+/// slowly a nearly lossless one converges). The closure test is on the faces as given: a closed
+/// room whose walls meet at T-junctions passes as open and is left to the solvers.
+fn check_lossless(
+    path: &Path,
+    polygons: &[(u32, u32, Vec<Vec3>, &Surface, usize)],
+    objects: &[String],
+) -> Result<(), SceneError> {
+    let channels: Vec<usize> = (0..3)
+        .filter(|&c| polygons.iter().all(|p| p.3.reflectance[c] >= 1.0))
+        .collect();
+    let Some(&channel) = channels.first() else {
+        return Ok(());
+    };
+    let bits = |v: Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+    let mut edges: HashMap<([u32; 3], [u32; 3]), i64> = HashMap::new();
+    for p in polygons {
+        let v = &p.2;
+        for k in 0..v.len() {
+            let (a, b) = (bits(v[k]), bits(v[(k + 1) % v.len()]));
+            if a < b {
+                *edges.entry((a, b)).or_default() += 1;
+            } else {
+                *edges.entry((b, a)).or_default() -= 1;
+            }
+        }
+    }
+    if edges.values().any(|&n| n != 0) {
+        return Ok(());
+    }
+    let mut names: Vec<String> = polygons
+        .iter()
+        .map(|p| objects.get(p.0 as usize).cloned().unwrap_or_default())
+        .collect();
+    names.dedup();
+    Err(SceneError::Lossless {
+        path: path.into(),
+        channel: ["red", "green", "blue"][channel],
+        surfaces: names,
+    })
+}
+
 /// Relative tolerance for planarity and zero area, against the face's size.
 const FLAT_TOLERANCE: f64 = 1e-4;
 
@@ -449,6 +416,13 @@ fn split_face(
         object: object.to_string(),
         face,
     };
+    if let Some(lobes) = bow_tie(&corners) {
+        warnings.push(Warning::SelfIntersecting {
+            object: object.to_string(),
+            face,
+        });
+        return lobes;
+    }
     let Some((area, normal, centroid)) = polygon_frame(&corners) else {
         warnings.push(zero());
         return Vec::new();
@@ -542,4 +516,57 @@ fn ear_clip(v: &[Vec3], normal: Vec3) -> Vec<Vec<Vec3>> {
     }
     out.push(idx.iter().map(|&k| v[k]).collect());
     out
+}
+
+/// A planar quadrilateral whose opposite edges cross (a bow-tie) as the two triangles either
+/// side of the crossing, both facing the way the lobe at its first corner does (the lobes of
+/// a bow-tie wind opposite ways; Newell's formula, which sums them, gives it zero area).
+fn bow_tie(v: &[Vec3]) -> Option<Vec<Vec<Vec3>>> {
+    let [a, b, c, d] = v else {
+        return None;
+    };
+    let p: Vec<glam::DVec3> = [a, b, c, d].iter().map(|x| x.as_dvec3()).collect();
+    // The plane's normal: the largest of the corner triangles' normals.
+    let normal = (0..4)
+        .map(|k| (p[(k + 1) % 4] - p[k]).cross(p[(k + 2) % 4] - p[k]))
+        .max_by(|x, y| x.length_squared().total_cmp(&y.length_squared()))?;
+    let n = normal.try_normalize()?;
+    let size = diameter(v);
+    if p.iter()
+        .any(|x| (*x - p[0]).dot(n).abs() > FLAT_TOLERANCE * size)
+    {
+        return None;
+    }
+    // Where segment (p0, p1) properly crosses (q0, q1) in the plane, if it does.
+    let cross = |p0: glam::DVec3, p1: glam::DVec3, q0: glam::DVec3, q1: glam::DVec3| {
+        let side = |o: glam::DVec3, e: glam::DVec3, x: glam::DVec3| (e - o).cross(x - o).dot(n);
+        let (s0, s1) = (side(p0, p1, q0), side(p0, p1, q1));
+        let (t0, t1) = (side(q0, q1, p0), side(q0, q1, p1));
+        let eps = 1e-9 * size * size;
+        let proper =
+            s0 * s1 < 0.0 && t0 * t1 < 0.0 && [s0, s1, t0, t1].iter().all(|x| x.abs() > eps);
+        proper.then(|| p0 + (p1 - p0) * (t0 / (t0 - t1)))
+    };
+    let lobes = if let Some(x) = cross(p[0], p[1], p[2], p[3]) {
+        // p0 → x → p3 and x → p1 → p2.
+        [vec![p[0], x, p[3]], vec![x, p[1], p[2]]]
+    } else if let Some(x) = cross(p[1], p[2], p[3], p[0]) {
+        // p0 → p1 → x and x → p2 → p3.
+        [vec![p[0], p[1], x], vec![x, p[2], p[3]]]
+    } else {
+        return None;
+    };
+    let facing = |t: &[glam::DVec3]| (t[1] - t[0]).cross(t[2] - t[0]).dot(n);
+    let front = facing(&lobes[0]).signum();
+    let out = lobes
+        .into_iter()
+        .map(|mut t| {
+            if facing(&t).signum() != front {
+                t.swap(1, 2);
+            }
+            t.into_iter().map(|x| x.as_vec3()).collect::<Vec<Vec3>>()
+        })
+        .filter(|t| polygon_frame(t).is_some())
+        .collect();
+    Some(out)
 }

@@ -531,5 +531,6 @@ fn build_scene(
         objects: surfaces.iter().map(|s| s.name.clone()).collect(),
         patches,
         warnings,
+        origin: DVec3::ZERO,
     })
 }
