@@ -586,7 +586,7 @@ fn solver_kinds_parse_and_print() {
 fn bad_inputs_are_errors_not_results() {
     let scene = random_scene(10, 1);
     let mut rho = scene.rho.clone();
-    rho[4] = 1.0;
+    rho[4] = 1.5;
     let sys = System::new(&scene.f, &scene.area, &rho, &scene.e);
     for kind in SolverKind::ALL {
         let got = kind

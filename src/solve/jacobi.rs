@@ -18,7 +18,9 @@ use super::{
 /// iterate before deciding whether to stop, and the returned `b` is `b^k` with
 /// `k = iterations` (0 if the start already meets the threshold). Needs only
 /// [`Operator::apply`]: one product with `K` per iteration. Converges for `ρ < 1` and rows of
-/// `K` summing to at most 1, with the error shrinking by about `max ρ` per iteration.
+/// `K` summing to at most 1, with the error shrinking by about `max ρ` per iteration; with
+/// `ρ = 1` on some patches, as long as light still leaves every chain of them (absorbed or
+/// escaping), more slowly: by the spectral radius of `RK`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Jacobi;
 

@@ -2,7 +2,7 @@
 //!
 //! Conventions: `K` is the transport operator ([`Operator`]); for the assembled matrix it is
 //! `F`, where `F_ij` is the fraction of the power leaving patch `i` that arrives at `j` (rows
-//! sum to at most 1, `A_i F_ij = A_j F_ji`). `R = diag(ρ)` with `0 ≤ ρ < 1`, and every vector
+//! sum to at most 1, `A_i F_ij = A_j F_ji`). `R = diag(ρ)` with `0 ≤ ρ ≤ 1`, and every vector
 //! is `f64`. Jacobi started from `b⁰ = e` is the power series `Σ_k (RK)^k e`, whose term `k` is
 //! the light after `k` bounces ([`jacobi::bounce_terms`]).
 //!
@@ -276,7 +276,7 @@ pub enum SolveError {
     /// A tolerance of [`SolveParams`] is negative, infinite or NaN.
     #[error("invalid {what} {value}: tolerances must be finite and non-negative")]
     InvalidTolerance { what: &'static str, value: f64 },
-    /// An input value is out of range: `ρ ∉ [0, 1)`, a non-finite `e`, or a non-positive area
+    /// An input value is out of range: `ρ ∉ [0, 1]`, a non-finite `e`, or a non-positive area
     /// for a solver that weights by area.
     #[error("invalid {what} {value} at patch {index}")]
     InvalidInput {
@@ -344,7 +344,7 @@ pub(crate) fn jacobi_value<K: ?Sized>(sys: &System<'_, K>, i: usize, kb_i: f64) 
     }
 }
 
-/// Checks the tolerances, `ρ ∈ [0, 1)` and finite `e` (and, with `need_area`, finite positive
+/// Checks the tolerances, `ρ ∈ [0, 1]` and finite `e` (and, with `need_area`, finite positive
 /// areas); returns the stopping threshold.
 #[track_caller]
 pub(crate) fn validate<K: Operator + ?Sized>(
@@ -357,7 +357,10 @@ pub(crate) fn validate<K: Operator + ?Sized>(
     let bad = |what, index, value| Err(SolveError::InvalidInput { what, index, value });
     for i in 0..sys.n() {
         let rho = sys.rho[i];
-        if !(0.0..1.0).contains(&rho) {
+        // ρ = 1 is a surface that absorbs nothing: the system still has a solution while some
+        // light is absorbed elsewhere or escapes (the scene loader refuses a closed scene
+        // lossless in a channel), and the stopping rule reports a solve that does not converge.
+        if !(0.0..=1.0).contains(&rho) {
             return bad("reflectance", i, rho);
         }
         if !sys.e[i].is_finite() {
