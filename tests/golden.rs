@@ -159,6 +159,13 @@ const CASES: &[Case] = &[
             "32",
             "--height",
             "32",
+            // The view a bake without a camera took before the default camera looked for the
+            // lit front faces (from outside, on the −z side: the backs of the box's faces),
+            // pinned so that this guard of the pipeline keeps its recorded hash.
+            "--eye",
+            "0.5,0.5,-2.032089",
+            "--target",
+            "0.5,0.5,0.5",
         ],
         outputs: &[Output::Exr, Output::PatchesJson],
     },

@@ -11,6 +11,8 @@ mod bake;
 mod calibration;
 mod cli;
 mod compare;
+mod default_camera;
+mod far_coordinates;
 mod formfactors;
 mod fuzz_input;
 mod generate;

@@ -1,13 +1,17 @@
-//! Which camera a bake renders with: the one given, the scene's camera file, or a view
-//! framing the scene.
+//! Which camera a bake renders with: the one given, the scene's camera file, or the candidate
+//! view that sees most of the scene's lit front faces ([`crate::render::view`]).
+//!
+//! `--eye`/`--target` and camera files are in the input's coordinates: they are moved into
+//! the scene's (by [`Scene::origin`]) and the camera keeps the origin for its outputs.
 
 use std::path::Path;
 
 use glam::Vec3;
 
 use super::config::BakeError;
+use crate::raytrace::Tracer;
 use crate::render::camera::MAX_SIZE;
-use crate::render::{camera_file_beside, frame_bounds, load_camera_file, Camera};
+use crate::render::{camera_file_beside, choose_view, load_camera_file, survey, Camera, ViewNote};
 use crate::scene::Scene;
 
 /// The camera settings of a bake; `None` fields fall back to the camera file beside the
@@ -51,33 +55,60 @@ impl CameraChoice {
     }
 }
 
-/// The camera of `c.eye`/`c.target`, else the camera file beside `scene_path`, else a view
-/// framing the scene's bounds; `up` and `fov` apply to whichever is used.
+/// The camera of `c.eye`/`c.target`, else the camera file beside `scene_path`, else the
+/// candidate view that sees most of the scene's lit front faces; `up` and `fov` apply to
+/// whichever is used. Every camera carries a [`ViewNote`]: what it sees, and for a chosen
+/// view, which it is and why.
 ///
 /// # Errors
-/// A setting out of range, or a bad camera file.
+/// A setting out of range, a bad camera file, or an Embree scene that cannot be built.
 pub fn choose_camera(
     c: &CameraChoice,
     scene_path: &Path,
     scene: &Scene,
 ) -> Result<Camera, BakeError> {
     c.check()?;
-    if let (Some(eye), Some(target)) = (c.eye, c.target) {
+    let tracer = Tracer::new(scene)?;
+    let local = |p: Vec3| scene.to_scene(p.as_dvec3());
+    let mut cam = if let (Some(eye), Some(target)) = (c.eye, c.target) {
         let up = c.up.unwrap_or(Vec3::Y);
         let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
-        return Ok(Camera::new(eye, target, up, c.fov.unwrap_or(40.0), w, h)?);
-    }
-    let file = camera_file_beside(scene_path);
-    if file.exists() {
-        let cam = load_camera_file(&file, c.width, c.height)?;
-        return override_camera(cam, c).map_err(|source| match source {
-            BakeError::Camera(source) => BakeError::CameraFile { path: file, source },
-            other => other,
-        });
-    }
-    let (lo, hi) = scene.bounds();
-    let cam = frame_bounds(lo, hi, c.width.unwrap_or(512), c.height.unwrap_or(512));
-    override_camera(cam, c)
+        Camera::new(local(eye), local(target), up, c.fov.unwrap_or(40.0), w, h)?
+    } else {
+        let file = camera_file_beside(scene_path);
+        if file.exists() {
+            let mut cam = load_camera_file(&file, c.width, c.height)?;
+            (cam.eye, cam.target) = (local(cam.eye), local(cam.target));
+            override_camera(cam, c).map_err(|source| match source {
+                BakeError::Camera(source) => BakeError::CameraFile { path: file, source },
+                other => other,
+            })?
+        } else {
+            let chosen = choose_view(
+                scene,
+                &tracer,
+                c.width.unwrap_or(512),
+                c.height.unwrap_or(512),
+            );
+            let note = chosen.note;
+            let mut cam = override_camera(chosen, c)?;
+            cam.note = note;
+            cam
+        }
+    };
+    cam.origin = scene.origin;
+    let seen = survey(scene, &tracer, &cam);
+    cam.note = Some(match cam.note {
+        Some(note) => ViewNote {
+            survey: seen,
+            ..note
+        },
+        None => ViewNote {
+            survey: seen,
+            chosen: None,
+        },
+    });
+    Ok(cam)
 }
 
 /// `cam` with `up` and `fov` applied where given.
@@ -92,10 +123,22 @@ fn override_camera(cam: Camera, c: &CameraChoice) -> Result<Camera, BakeError> {
     )?)
 }
 
-/// One line for the EXR header and the glTF extras: eye, target, up, fov and size.
+/// One line for the EXR header and the glTF extras: eye, target, up, fov and size, eye and
+/// target in the input's coordinates.
 pub fn describe_camera(c: &Camera) -> String {
+    if c.origin == glam::DVec3::ZERO {
+        return format!(
+            "eye {} target {} up {} fov {} size {}x{}",
+            c.eye, c.target, c.up, c.fov_y_deg, c.width, c.height
+        );
+    }
     format!(
         "eye {} target {} up {} fov {} size {}x{}",
-        c.eye, c.target, c.up, c.fov_y_deg, c.width, c.height
+        c.input_eye(),
+        c.input_target(),
+        c.up,
+        c.fov_y_deg,
+        c.width,
+        c.height
     )
 }

@@ -47,6 +47,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     };
     let config = config(args, method, SolverKind::GaussSeidel)?;
     let baked = bake::bake(&config, &Progress::new(args.quiet))?;
+    super::view::report_camera(&baked.camera);
     warn_row_sums(&baked);
     bake::write_outputs(&config.outputs, &files(&config, &baked))?;
     print_summary(&config, &baked);

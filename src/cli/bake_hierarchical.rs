@@ -55,6 +55,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let estimate = check_memory_estimate(&scene, &settings).context("hierarchical radiosity")?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let camera = choose_camera(&camera_choice, &args.scene.scene, &scene)?;
+    super::view::report_camera(&camera);
     let load_seconds = load_start.elapsed().as_secs_f64();
     let bar = progress::spinner("hierarchical", args.quiet);
     bar.set_message("refining and solving");

@@ -106,6 +106,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let camera = choose_camera(&camera_choice(&args.camera), &args.scene.scene, &scene)?;
+    super::view::report_camera(&camera);
 
     if args.method == Method::Hemicube {
         bail!("--method names the reference; the hemicube is the method compared against it");

@@ -30,6 +30,7 @@ mod progress;
 mod report;
 mod stress;
 mod verify;
+mod view;
 mod view3d;
 
 use anyhow::{Context, Result};

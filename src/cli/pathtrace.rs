@@ -58,6 +58,7 @@ pub fn run(args: &PathtraceArgs) -> Result<()> {
             for w in &scene.warnings {
                 eprintln!("warning: {}: {w}", scene.name);
             }
+            super::view::report_camera(camera);
             if let Ok(mut b) = bar.lock() {
                 let rows = u64::from(camera.height);
                 *b = Some(super::progress::bar("pathtrace", rows, args.quiet));

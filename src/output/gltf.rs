@@ -266,7 +266,17 @@ fn assemble(
         }
         let name = scene.objects.get(o).cloned().unwrap_or_default();
         meshes.push(json!({ "name": name, "primitives": primitives }));
-        nodes.push(json!({ "name": name, "mesh": meshes.len() - 1 }));
+        if scene.origin == glam::DVec3::ZERO {
+            nodes.push(json!({ "name": name, "mesh": meshes.len() - 1 }));
+        } else {
+            // A scene moved to its centre: the node puts it back in the input's coordinates
+            // (glTF translations are JSON numbers, full f64).
+            nodes.push(json!({
+                "name": name,
+                "mesh": meshes.len() - 1,
+                "translation": scene.origin.to_array(),
+            }));
+        }
     }
     if meshes.is_empty() {
         return Err("the scene has no patches to write".into());
@@ -343,7 +353,11 @@ fn camera_json(c: &Camera, scene_scale: f32) -> (Value, Value) {
     let node = json!({
         "name": "camera",
         "camera": 0,
-        "translation": c.eye.to_array(),
+        "translation": if c.origin == glam::DVec3::ZERO {
+            json!(c.eye.to_array())
+        } else {
+            json!(c.input_eye().to_array())
+        },
         "rotation": rotation.to_array(),
     });
     (camera, node)

@@ -15,7 +15,8 @@ struct PatchRecord<'a> {
     object: &'a str,
     face: u32,
     area: f64,
-    centroid: [f32; 3],
+    /// In the input's coordinates.
+    centroid: Centroid,
     normal: [f32; 3],
     reflectance: [f32; 3],
     emission: [f32; 3],
@@ -141,6 +142,15 @@ impl<W: Write> FormFactorJson<W> {
     }
 }
 
+/// A centroid as the patch has it (`f32`) or, for a scene moved to its centre, moved back in
+/// `f64` (an `f32` far from the origin would lose the digits the move kept).
+#[derive(Serialize)]
+#[serde(untagged)]
+enum Centroid {
+    Single([f32; 3]),
+    Double([f64; 3]),
+}
+
 fn patch_records(scene: &Scene) -> Vec<PatchRecord<'_>> {
     scene
         .patches
@@ -150,7 +160,11 @@ fn patch_records(scene: &Scene) -> Vec<PatchRecord<'_>> {
             object: scene.object_name(p),
             face: p.face,
             area: p.area,
-            centroid: p.centroid.to_array(),
+            centroid: if scene.origin == glam::DVec3::ZERO {
+                Centroid::Single(p.centroid.to_array())
+            } else {
+                Centroid::Double(scene.to_input(p.centroid).to_array())
+            },
             normal: p.normal.to_array(),
             reflectance: p.reflectance,
             emission: p.emission,

@@ -9,8 +9,10 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use serde_json::{Map, Value};
+
+use super::view::ViewNote;
 
 /// Largest accepted image width or height.
 pub const MAX_SIZE: u32 = 16384;
@@ -61,6 +63,13 @@ pub struct Camera {
     pub fov_y_deg: f32,
     pub width: u32,
     pub height: u32,
+    /// Where the scene's coordinates have their zero in the input's ([`crate::scene::Scene::origin`]):
+    /// `eye` and `target` are in scene coordinates, outputs add this back. Zero from
+    /// [`Camera::new`].
+    pub origin: DVec3,
+    /// How the camera was chosen and what it sees, when a command chose or checked it
+    /// ([`super::view`]); `None` from [`Camera::new`].
+    pub note: Option<ViewNote>,
 }
 
 /// The orthonormal frame and image-plane extents derived from a [`Camera`].
@@ -113,7 +122,19 @@ impl Camera {
             fov_y_deg,
             width,
             height,
+            origin: DVec3::ZERO,
+            note: None,
         })
+    }
+
+    /// The eye in the input's coordinates (`eye + origin`, in f64).
+    pub fn input_eye(&self) -> DVec3 {
+        self.eye.as_dvec3() + self.origin
+    }
+
+    /// The target in the input's coordinates (`target + origin`, in f64).
+    pub fn input_target(&self) -> DVec3 {
+        self.target.as_dvec3() + self.origin
     }
 
     /// `width / height`.
@@ -183,6 +204,19 @@ fn check_size(field: &'static str, value: u64) -> Result<u32, CameraError> {
 /// ways. A degenerate or non-finite box is treated as the unit cube at the origin; sizes are
 /// clamped to `1..=MAX_SIZE`.
 pub fn frame_bounds(lo: Vec3, hi: Vec3, width: u32, height: u32) -> Camera {
+    frame_bounds_along(lo, hi, Vec3::Z, Vec3::Y, width, height)
+}
+
+/// [`frame_bounds`] looking along `forward` (a unit axis direction) with `up`: the eye on the
+/// `−forward` side of the box.
+pub fn frame_bounds_along(
+    lo: Vec3,
+    hi: Vec3,
+    forward: Vec3,
+    up: Vec3,
+    width: u32,
+    height: u32,
+) -> Camera {
     let (width, height) = (width.clamp(1, MAX_SIZE), height.clamp(1, MAX_SIZE));
     let fov = 40.0_f32;
     let ok = lo.is_finite() && hi.is_finite() && hi.cmpge(lo).all();
@@ -196,14 +230,16 @@ pub fn frame_bounds(lo: Vec3, hi: Vec3, width: u32, height: u32) -> Camera {
     let half_v = (0.5 * fov).to_radians();
     let half_h = libm::atanf(libm::tanf(half_v) * width as f32 / height as f32);
     let distance = radius / libm::sinf(half_v.min(half_h));
-    let eye = centre - Vec3::Z * distance;
-    Camera::new(eye, centre, Vec3::Y, fov, width, height).unwrap_or(Camera {
+    let eye = centre - forward * distance;
+    Camera::new(eye, centre, up, fov, width, height).unwrap_or(Camera {
         eye: Vec3::new(0.0, 0.0, -3.0),
         target: Vec3::ZERO,
         up: Vec3::Y,
         fov_y_deg: fov,
         width,
         height,
+        origin: DVec3::ZERO,
+        note: None,
     })
 }
 

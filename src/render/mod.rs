@@ -10,11 +10,15 @@
 
 pub mod camera;
 pub(crate) mod shading;
+pub mod view;
 
 use rayon::prelude::*;
 
-pub use camera::{camera_file_beside, frame_bounds, load_camera_file, Camera, CameraError};
+pub use camera::{
+    camera_file_beside, frame_bounds, frame_bounds_along, load_camera_file, Camera, CameraError,
+};
 pub use shading::corner_radiance;
+pub use view::{choose_view, survey, ViewNote, ViewSurvey};
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;

@@ -18,6 +18,9 @@ pub mod vs3;
 
 pub use error::{SceneError, Warning};
 pub use obj::LoadOptions;
+
+/// Smallest and largest bounding-box diagonal a scene may have (scene units).
+pub const EXTENT_RANGE: (f64, f64) = (obj::MIN_EXTENT, obj::MAX_EXTENT);
 pub use patch::{polygon_frame, Patch};
 pub use subdivide::{patch_count, subdivide};
 

@@ -33,11 +33,15 @@ pub struct LoadOptions {
 const MAX_PATCHES: u64 = 4_000_000;
 
 /// Smallest and largest bounding-box diagonal a scene may have. Corners are `f32` and the
-/// samplers form squared distances and areas in `f32`: beyond about 10⁻¹³ and 10¹⁸ these
-/// underflow or overflow and form factors come out 0 (measured on `parallel-squares` scaled
-/// by powers of ten); the bounds leave three to four orders of magnitude to spare.
+/// samplers form squared distances and areas in `f32`: below about 10⁻¹³ these underflow and
+/// form factors come out 0 (measured on `parallel-squares` scaled by powers of ten). At the
+/// large end Embree's single-precision ray–triangle test fails first: a complete blocker stops
+/// blocking between 1.1·10¹³ and 3.5·10¹³ across (measured on `blocked-squares` scaled by
+/// half decades), while unblocked values stay right to 10¹⁵. Both bounds leave two to four
+/// orders of magnitude to spare. A scene's size is what counts, not its distance from the
+/// origin: a far scene is moved to its centre first.
 pub(super) const MIN_EXTENT: f64 = 1e-9;
-pub(super) const MAX_EXTENT: f64 = 1e15;
+pub(super) const MAX_EXTENT: f64 = 1e11;
 
 /// Grey reflectance for faces without a material or materials without `Kd`.
 const DEFAULT_REFLECTANCE: [f32; 3] = [0.5; 3];

@@ -18,7 +18,7 @@ pub struct Patch {
     pub centroid: Vec3,
     /// Unit normal on the front side (right-hand rule on `vertices`).
     pub normal: Vec3,
-    /// Diffuse reflectance ρ per RGB channel, each in [0, 1).
+    /// Diffuse reflectance ρ per RGB channel, each in [0, 1].
     pub reflectance: [f32; 3],
     /// Emitted radiance L_e per RGB channel (W·m⁻²·sr⁻¹); exitance is `π L_e`.
     pub emission: [f32; 3],
