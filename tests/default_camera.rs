@@ -115,6 +115,8 @@ fn bake_without_a_camera_draws_the_lit_box_and_says_which_view() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     assert!(stderr.contains("camera: chose the view"), "{stderr}");
+    // The floor stored twice is dropped: no receiver counts it twice.
+    assert!(!stderr.contains("row of F sums to"), "{stderr}");
     assert!(stderr.contains("--eye"), "{stderr}");
     let g = read_exr_channel(&out, "G").expect("G");
     let max = g.iter().copied().fold(0.0f32, f32::max);
