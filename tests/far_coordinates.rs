@@ -132,3 +132,87 @@ fn a_scene_beyond_the_range_is_refused() {
         assert!(matches!(err, scene::SceneError::Extent { .. }), "{err}");
     }
 }
+
+#[test]
+fn outputs_give_positions_in_the_input_coordinates() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let offset = DVec3::new(512_345.678, 5_412_345.678, 321.5);
+    let path = squares(dir.path(), offset, 1.0, false);
+    let p = path.to_str().expect("utf8");
+    let json = dir.path().join("ff.json");
+    let o = crate::support::run_cli(
+        &[
+            "formfactors",
+            p,
+            "--json",
+            json.to_str().expect("utf8"),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&json).expect("json")).expect("parse");
+    let c: Vec<f64> = v["patches"][0]["centroid"]
+        .as_array()
+        .expect("centroid")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect();
+    let want = offset + DVec3::new(0.5, 0.5, 0.0);
+    assert!(
+        (DVec3::new(c[0], c[1], c[2]) - want).length() < 1e-6,
+        "{c:?}"
+    );
+    // glTF: the meshes in scene coordinates under a node translated by the origin, the camera
+    // at the eye given in input coordinates.
+    let gltf = dir.path().join("s.gltf");
+    let exr = dir.path().join("s.exr");
+    let eye = format!("{},{},{}", offset.x + 0.5, offset.y + 0.5, offset.z + 0.5);
+    let target = format!("{},{},{}", offset.x + 0.5, offset.y + 0.5, offset.z + 1.0);
+    let o = crate::support::run_cli(
+        &[
+            "bake",
+            p,
+            "--out",
+            exr.to_str().expect("utf8"),
+            "--gltf",
+            gltf.to_str().expect("utf8"),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--eye",
+            &eye,
+            "--target",
+            &target,
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&gltf).expect("gltf")).expect("parse");
+    let nodes = doc["nodes"].as_array().expect("nodes");
+    let origin = offset + DVec3::splat(0.5);
+    for n in nodes {
+        let t: Vec<f64> = n["translation"]
+            .as_array()
+            .expect("translation")
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect();
+        let t = DVec3::new(t[0], t[1], t[2]);
+        let want = if n.get("camera").is_some() {
+            // The eye as f32 arguments give it (f32 steps are 1/32 and 1/2 out there).
+            DVec3::new(
+                f64::from((offset.x + 0.5) as f32),
+                f64::from((offset.y + 0.5) as f32),
+                f64::from((offset.z + 0.5) as f32),
+            )
+        } else {
+            origin
+        };
+        assert!((t - want).length() < 1e-6, "{n}: {t} vs {want}");
+    }
+}
