@@ -149,6 +149,7 @@ pub fn face_data(scene: &Scene) -> FaceData {
     FaceData {
         rho: scene.reflectances(),
         e: scene.emitted_radiosity(),
+        normal: scene.patches.iter().map(|p| p.normal.as_dvec3()).collect(),
     }
 }
 
@@ -273,7 +274,8 @@ fn evaluate(st: &State, pairs: &[(u32, NodeId)], stats: &mut Stats) -> Vec<Link>
 fn decide(st: &State, b: &Radiosity, l: &Link) -> Decision {
     let p = &st.elements.items[l.receiver as usize];
     let rho = st.faces.rho[p.face as usize];
-    let (bs, bm) = (b.of(l.source), b.max_of(l.source));
+    let bs = b.seen_from(l.source, p.centroid, &st.clusters);
+    let bm = b.max_of(l.source);
     let err = (0..3)
         .map(|c| transported_error(l.kind, l.f, l.df, rho[c], bs[c], bm[c]))
         .fold(0.0, f64::max);

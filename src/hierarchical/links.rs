@@ -31,6 +31,8 @@ pub struct Radiosity {
     pub clusters: Vec<[f64; 3]>,
     /// Per cluster: the largest leaf radiosity below it, per channel.
     pub cluster_max: Vec<[f64; 3]>,
+    /// Per cluster: what it sends each way ([`super::solve::Directional`]).
+    pub cluster_dir: Vec<super::solve::Directional>,
 }
 
 impl Radiosity {
@@ -40,6 +42,19 @@ impl Radiosity {
         match n.node() {
             Node::Element(i) => self.elements[i],
             Node::Cluster(i) => self.clusters[i],
+        }
+    }
+
+    /// The radiosity node `n` shows an element centred at `at`: its own for an element, for a
+    /// cluster that of its faces facing `at` ([`super::solve::toward`]).
+    pub fn seen_from(&self, n: NodeId, at: glam::Vec3, clusters: &super::Clusters) -> [f64; 3] {
+        match n.node() {
+            Node::Element(i) => self.elements[i],
+            Node::Cluster(i) => {
+                let cl = &clusters.items[i];
+                let w = (at - cl.centroid).as_dvec3().normalize_or_zero();
+                super::solve::toward(&self.cluster_dir[i], cl, w)
+            }
         }
     }
 

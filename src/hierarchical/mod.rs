@@ -273,12 +273,17 @@ impl Solution {
         let mut per_link = vec![[0.0; 3]; self.elements.len()];
         let b = &self.b;
         self.links.gather_with(&mut per_link, |l| {
-            let (bs, bm) = (b.of(l.source), b.max_of(l.source));
+            let at = self.elements.items[l.receiver as usize].centroid;
+            let (bs, bm) = (
+                b.seen_from(l.source, at, &self.clusters),
+                b.max_of(l.source),
+            );
             [0, 1, 2].map(|c| oracle::transported_error(l.kind, l.f, l.df, 1.0, bs[c], bm[c]))
         });
         let dark = FaceData {
             rho: self.faces.rho.clone(),
             e: vec![[0.0; 3]; self.faces.e.len()],
+            normal: self.faces.normal.clone(),
         };
         let op = Operator {
             links: &self.links,

@@ -14,17 +14,48 @@
 //! `‖E − (I − ρK) B‖∞` over elements and channels at most `max(abs_tol, rel_tol · max E)`.
 //! Clusters are not unknowns: their radiosity is pulled from the face roots.
 
+use glam::DVec3;
+
 use super::clusters::Clusters;
 use super::elements::Elements;
 use super::links::{LinkSet, Radiosity};
 use super::node::Node;
 use crate::solve::{self, Jacobi, SolveError, SolveInfo, SolveParams, Start, System};
 
-/// Per input face: reflectance and emitted radiosity `E = π L_e`, per channel.
+/// Per input face: reflectance and emitted radiosity `E = π L_e`, per channel, and the
+/// front normal.
 #[derive(Clone, Debug)]
 pub struct FaceData {
     pub rho: Vec<[f64; 3]>,
     pub e: Vec<[f64; 3]>,
+    pub normal: Vec<DVec3>,
+}
+
+/// What a cluster sends each way: per axis direction (`+x, +y, +z, −x, −y, −z`) and channel,
+/// `Σ_k A_k B_k max(0, ±n_k,a)` over its faces. Divided by the matching projected area it is
+/// the radiosity of the faces that face that way ([`toward`]).
+pub type Directional = [[f64; 3]; 6];
+
+/// The radiosity cluster `cl` shows towards unit direction `w` (from the cluster outwards):
+/// the projected-area-weighted radiosity of its faces that face `w`, `0` if none does. A
+/// cluster's area average would mix in faces turned away from the receiver (a lamp facing
+/// down, the undersides of boxes), so light sent through cluster links would be off by the
+/// ratio of the two.
+pub fn toward(dir: &Directional, cl: &super::clusters::Cluster, w: DVec3) -> [f64; 3] {
+    let proj = cl.projected_area(w);
+    if proj.is_nan() || proj <= 0.0 {
+        return [0.0; 3];
+    }
+    let (pos, neg) = (w.max(DVec3::ZERO), (-w).max(DVec3::ZERO));
+    [0, 1, 2].map(|c| {
+        let sent = pos.x * dir[0][c]
+            + pos.y * dir[1][c]
+            + pos.z * dir[2][c]
+            + neg.x * dir[3][c]
+            + neg.y * dir[4][c]
+            + neg.z * dir[5][c];
+        (sent / proj).max(0.0)
+    })
 }
 
 /// The gather and push-pull on one hierarchy and link set (see the module docs).
@@ -46,11 +77,12 @@ impl Operator<'_> {
         for (f, m) in face_max.iter_mut().enumerate() {
             *m = self.push(f, [0.0; 3], gathered, &mut elements).1;
         }
-        let (clusters, cluster_max) = self.pull_clusters(&elements, Some(&face_max));
+        let (clusters, cluster_max, cluster_dir) = self.pull_clusters(&elements, Some(&face_max));
         Radiosity {
             elements,
             clusters,
             cluster_max,
+            cluster_dir,
         }
     }
 
@@ -116,18 +148,42 @@ impl Operator<'_> {
     }
 
     /// Clusters in index order (children first): area-weighted averages of the face roots'
-    /// radiosity in `elements` and, given each face's brightest leaf, the maxima (else empty).
+    /// radiosity in `elements`, given each face's brightest leaf the maxima (else empty), and
+    /// what each sends each way ([`Directional`]).
+    #[allow(clippy::type_complexity)]
     fn pull_clusters(
         &self,
         elements: &[[f64; 3]],
         face_max: Option<&[[f64; 3]]>,
-    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<Directional>) {
         let count = self.clusters.items.len();
         let mut avg = vec![[0.0; 3]; count];
         let mut top = vec![[0.0; 3]; if face_max.is_some() { count } else { 0 }];
+        let mut dir = vec![[[0.0; 3]; 6]; count];
         for (k, cl) in self.clusters.items.iter().enumerate() {
             let (mut sum, mut max) = ([0.0; 3], [0.0f64; 3]);
+            let mut sent = [[0.0; 3]; 6];
             for ch in cl.children {
+                match ch.node() {
+                    Node::Element(e) => {
+                        let n = self.faces.normal[e] * self.elements.items[e].area;
+                        let axes = [n.x, n.y, n.z, -n.x, -n.y, -n.z];
+                        for (s, a) in sent.iter_mut().zip(axes) {
+                            if a > 0.0 {
+                                for c in 0..3 {
+                                    s[c] += a * elements[e][c];
+                                }
+                            }
+                        }
+                    }
+                    Node::Cluster(j) => {
+                        for (s, d) in sent.iter_mut().zip(&dir[j]) {
+                            for c in 0..3 {
+                                s[c] += d[c];
+                            }
+                        }
+                    }
+                }
                 let (v, m, a) = match ch.node() {
                     Node::Element(e) => (
                         elements[e],
@@ -149,8 +205,9 @@ impl Operator<'_> {
             if let Some(t) = top.get_mut(k) {
                 *t = max;
             }
+            dir[k] = sent;
         }
-        (avg, top)
+        (avg, top, dir)
     }
 
     /// `E` pushed and pulled with nothing gathered: the first iterate.
@@ -163,11 +220,12 @@ impl Operator<'_> {
         let face_max: Vec<[f64; 3]> = (0..self.faces.e.len())
             .map(|f| self.brightest_leaf(f, &elements))
             .collect();
-        let (clusters, cluster_max) = self.pull_clusters(&elements, Some(&face_max));
+        let (clusters, cluster_max, cluster_dir) = self.pull_clusters(&elements, Some(&face_max));
         Radiosity {
             elements,
             clusters,
             cluster_max,
+            cluster_dir,
         }
     }
 
@@ -211,12 +269,16 @@ impl solve::Operator for Operator<'_> {
             "dimension mismatch: {} elements",
             self.elements.len()
         );
-        let (clusters, _) = self.pull_clusters(x, None);
+        let (_, _, dir) = self.pull_clusters(x, None);
         let mut gathered = vec![[0.0; 3]; x.len()];
         self.links.gather_with(&mut gathered, |l| {
             let s = match l.source.node() {
                 Node::Element(i) => x[i],
-                Node::Cluster(i) => clusters[i],
+                Node::Cluster(i) => {
+                    let cl = &self.clusters.items[i];
+                    let to = self.elements.items[l.receiver as usize].centroid - cl.centroid;
+                    toward(&dir[i], cl, to.as_dvec3().normalize_or_zero())
+                }
             };
             let f = l.f as f64;
             [f * s[0], f * s[1], f * s[2]]

@@ -14,7 +14,7 @@ pub(crate) fn cosine_direction(n: Vec3, u: [f32; 2]) -> (Vec3, f32) {
     let (t, b) = n.any_orthonormal_pair();
     let r = u[0].sqrt();
     let phi = std::f32::consts::TAU * u[1];
-    let (s, c) = phi.sin_cos();
+    let (s, c) = libm::sincosf(phi);
     let cos_theta = (1.0 - u[0]).max(0.0).sqrt();
     let d = t * (r * c) + b * (r * s) + n * cos_theta;
     (d.normalize(), cos_theta)
