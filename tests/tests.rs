@@ -11,6 +11,7 @@ mod bake;
 mod calibration;
 mod cli;
 mod compare;
+mod covered;
 mod formfactors;
 mod fuzz_input;
 mod generate;

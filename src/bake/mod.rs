@@ -22,6 +22,6 @@ pub use config::{
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};
 pub use run::{
-    add_error_bar, bake, finish, light, load_scene, max_residual, prepare, wants_stderr, Baked,
-    Lit, Observer, Prepared, StageSeconds,
+    add_error_bar, bake, finish, light, load_scene, max_residual, prepare, uncover, wants_stderr,
+    Baked, Covered, Lit, Observer, Prepared, StageSeconds,
 };

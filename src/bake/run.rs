@@ -41,6 +41,50 @@ pub struct StageSeconds {
     pub render: f64,
 }
 
+/// The patches found partly inside other geometry, whose rows were divided by their open
+/// fraction ([`crate::formfactor::covered`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Covered {
+    /// Patches partly covered (rows rescaled).
+    pub patches: usize,
+    /// Patches wholly covered (left as they are: no one sees them).
+    pub whole: usize,
+    /// Covered area, and the scene's whole area.
+    pub area: f64,
+    pub total_area: f64,
+    pub seconds: f64,
+}
+
+/// Measures each patch's open fraction and divides its row of `matrix` by it, so that `B` is
+/// the radiosity of the part others see (see [`crate::formfactor::covered`]).
+pub fn uncover(
+    config: &BakeConfig,
+    scene: &Scene,
+    tracer: &Tracer,
+    matrix: &mut crate::matrix::FormFactorMatrix,
+) -> Covered {
+    let start = Instant::now();
+    let open = crate::formfactor::covered::covered_fractions(scene, tracer, config.estimator.seed);
+    let sums: Vec<f64> = (0..matrix.n()).map(|i| matrix.row_sum(i)).collect();
+    matrix.scale_rows(&crate::formfactor::covered::row_factors(&open, &sums));
+    let mut c = Covered {
+        total_area: scene.patches.iter().map(|p| p.area).sum(),
+        ..Covered::default()
+    };
+    for (p, &a) in scene.patches.iter().zip(&open) {
+        if a < 1.0 {
+            c.area += p.area * (1.0 - a);
+            if a > 0.0 {
+                c.patches += 1;
+            } else {
+                c.whole += 1;
+            }
+        }
+    }
+    c.seconds = start.elapsed().as_secs_f64();
+    c
+}
+
 /// A finished bake: everything the outputs and the summary need.
 pub struct Baked {
     pub scene: Scene,
@@ -60,6 +104,8 @@ pub struct Baked {
     /// independent: the hemicube has no replicates).
     pub stderr_from_replicates: bool,
     pub seconds: StageSeconds,
+    /// What [`uncover`] found.
+    pub covered: Covered,
 }
 
 impl Baked {
@@ -137,13 +183,14 @@ pub fn wants_stderr(config: &BakeConfig) -> bool {
 pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeError> {
     let prepared = prepare(config, observer)?;
     let want_stderr = wants_stderr(config);
-    let pass = form_factors(
+    let mut pass = form_factors(
         config,
         &prepared.scene,
         &prepared.tracer,
         want_stderr,
         observer,
     )?;
+    let covered = uncover(config, &prepared.scene, &prepared.tracer, &mut pass.matrix);
     let violations = row_sum_violations(&pass.matrix, 4.0);
     let mut lit = light(config, &prepared.scene, &pass.matrix, observer)?;
     if want_stderr {
@@ -155,7 +202,9 @@ pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeE
             &mut lit,
         );
     }
-    Ok(finish(config, prepared, pass.stats, violations, lit))
+    let mut baked = finish(config, prepared, pass.stats, violations, lit);
+    baked.covered = covered;
+    Ok(baked)
 }
 
 /// Adds the error bar of `B` to `lit` (and its `stderr` layer if configured): the form
@@ -263,6 +312,7 @@ pub fn finish(
         b: lit.b,
         stderr: lit.stderr,
         seconds: lit.seconds,
+        covered: Covered::default(),
     };
     baked.attributes = attributes(config, &baked);
     baked

@@ -241,6 +241,22 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
         "             {} unoccluded pairs solved without rays, {} far pairs by area sampling, {} rows skipped (black)",
         ff.unoccluded_without_rays, ff.area_sampled, ff.rows_skipped
     );
+    let cov = &baked.covered;
+    if cov.patches + cov.whole > 0 {
+        say!(
+            "covered      {} patches partly inside other geometry ({:.3} of {:.3} area units covered), rows divided by their open fraction; {} wholly covered: {:.2} s",
+            cov.patches,
+            cov.area,
+            cov.total_area,
+            cov.whole,
+            cov.seconds
+        );
+    } else {
+        say!(
+            "covered      no patch lies inside other geometry: {:.2} s",
+            cov.seconds
+        );
+    }
     print_solve(config, &baked.solution, baked.seconds.solve);
     if baked.stderr.is_some() {
         say!(

@@ -97,6 +97,8 @@ pub fn bake(
         &|| observer.row_done(),
     )?;
     observer.rows_end();
+    let mut pass = pass;
+    let covered = crate::bake::uncover(config, scene, &prepared.tracer, &mut pass.matrix);
     let split = MpiSplit::new(world, pass.shards.clone());
     let violations = gather_violations(&split, &pass.matrix);
     let operator = ShardOperator::new(&pass.matrix, &split);
@@ -119,7 +121,9 @@ pub fn bake(
         exchanged_bytes: exchanged_bytes.load(std::sync::atomic::Ordering::Relaxed),
     };
     if world.rank() == 0 {
-        out.baked = Some(finish(config, prepared, pass.stats, violations, lit));
+        let mut baked = finish(config, prepared, pass.stats, violations, lit);
+        baked.covered = covered;
+        out.baked = Some(baked);
     }
     Ok(out)
 }

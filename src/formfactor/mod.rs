@@ -11,6 +11,7 @@
 pub(crate) mod adaptive;
 mod build;
 mod counters;
+pub mod covered;
 pub mod estimators;
 mod pass;
 pub mod point_sets;

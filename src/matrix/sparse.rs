@@ -159,6 +159,36 @@ impl FormFactorMatrix {
         m
     }
 
+    /// Multiplies row `i` by `factors[i]`: its entries, their error bars and replicate
+    /// deviations, and the row sum with its bar. A factor of exactly 1 leaves the row's bits.
+    ///
+    /// # Panics
+    /// If `factors` does not have one factor per row.
+    #[track_caller]
+    pub fn scale_rows(&mut self, factors: &[f64]) {
+        assert_eq!(factors.len(), self.n, "one factor per row");
+        let keep = !self.entry_devs.is_empty();
+        for (i, &f) in factors.iter().enumerate() {
+            if f == 1.0 {
+                continue;
+            }
+            for k in self.row_start[i]..self.row_start[i + 1] {
+                self.values[k] = (f64::from(self.values[k]) * f) as f32;
+                self.stderrs[k] = (f64::from(self.stderrs[k]) * f) as f32;
+                if keep {
+                    self.entry_devs[k]
+                        .iter_mut()
+                        .for_each(|d| *d = (f64::from(*d) * f) as f32);
+                    self.entry_unshown[k] = (f64::from(self.entry_unshown[k]) * f * f) as f32;
+                }
+            }
+            self.row_sums[i] *= f;
+            self.row_sum_stderrs[i] *= f;
+            self.row_devs[i].iter_mut().for_each(|d| *d *= f);
+            self.row_unshown[i] *= f * f;
+        }
+    }
+
     /// Whether every entry's deviations are stored ([`FormFactorMatrix::deviations`]).
     pub fn has_deviations(&self) -> bool {
         self.entry_devs.len() == self.cols.len() && !self.cols.is_empty()
