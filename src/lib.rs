@@ -21,5 +21,5 @@ pub mod sampling;
 pub mod scene;
 pub mod solve;
 pub mod tools;
-// The tools by their short names: `radiosity::tools::report` is `radiosity::tools::report`.
+// The tools by their short names: `radiosity::report` is `radiosity::tools::report`.
 pub use tools::{compare, generate, report, stress};

@@ -4,7 +4,7 @@
 use glam::Vec3;
 
 use radiosity::formfactor::Method;
-use radiosity::hierarchical::{solve_scene, Operator, Settings};
+use radiosity::hierarchical::{solve_scene, GatherOperator, Settings};
 use radiosity::raytrace::Tracer;
 use radiosity::scene::{self, LoadOptions, Patch, Scene};
 use radiosity::solve::{solve_rgb, true_residual, GaussSeidel, SolveParams, System};
@@ -117,7 +117,7 @@ fn furnace_gives_e_over_one_minus_rho() {
         assert!(sol.stats.cluster_links == 0 || sol.links.len() > 6);
         // The last solve met the rule every solver shares: the true residual of the final
         // radiosity under its own operator, over elements and channels, within the tolerance.
-        let op = Operator {
+        let op = GatherOperator {
             links: &sol.links,
             elements: &sol.elements,
             clusters: &sol.clusters,

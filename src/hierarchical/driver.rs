@@ -18,10 +18,10 @@ use rayon::prelude::*;
 
 use super::clusters::Clusters;
 use super::elements::Elements;
+use super::gather::{solve_gather, FaceData, GatherOperator};
 use super::links::{Link, LinkSet, Radiosity};
 use super::node::{Node, NodeId, MAX_NODES};
 use super::oracle::{transported_error, Geometry};
-use super::solve::{solve, FaceData, Operator};
 use super::{HierarchicalError, Settings, Solution, Stats};
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -106,7 +106,7 @@ fn refine_and_solve(
         stats.refine_seconds += t.elapsed().as_secs_f64();
         stats.passes += 1;
         let t = Instant::now();
-        let info = solve(
+        let info = solve_gather(
             &operator(&st, &links),
             &mut b,
             settings.abs_tol,
@@ -135,8 +135,8 @@ fn refine_and_solve(
     })
 }
 
-fn operator<'s>(st: &'s State, links: &'s LinkSet) -> Operator<'s> {
-    Operator {
+fn operator<'s>(st: &'s State, links: &'s LinkSet) -> GatherOperator<'s> {
+    GatherOperator {
         links,
         elements: &st.elements,
         clusters: &st.clusters,

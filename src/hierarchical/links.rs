@@ -5,7 +5,7 @@
 //! that see it); its source may be an element or a cluster. [`LinkSet`] keeps the links
 //! grouped by receiver; [`LinkSet::gather`] applies them to the sources' radiosity, giving
 //! each receiver its irradiance-like sum `Σ F_pq B_q` (reflectance is applied by the
-//! push-pull, [`super::solve`]). One receiver's sum is one thread's work, in link order, so
+//! push-pull, [`super::gather`]). One receiver's sum is one thread's work, in link order, so
 //! the result does not depend on the thread count.
 
 use rayon::prelude::*;

@@ -12,7 +12,7 @@
 //! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
-//! - [`solve`]: gather / push-pull as an operator, solved by the engine's Jacobi;
+//! - [`gather`]: gather / push-pull as an operator, solved by the engine's Jacobi;
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
@@ -28,12 +28,12 @@ pub mod choice;
 pub(crate) mod clusters;
 pub(crate) mod driver;
 pub(crate) mod elements;
+pub(crate) mod gather;
 pub(crate) mod leaves;
 pub(crate) mod links;
 pub mod memory;
 pub(crate) mod node;
 pub(crate) mod oracle;
-pub(crate) mod solve;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -41,9 +41,9 @@ use crate::scene::Scene;
 pub use choice::{choose_bake_method, describe_choice, BakeChoice, AUTO_HIERARCHICAL_ABOVE};
 pub use clusters::Clusters;
 pub use elements::Elements;
+pub use gather::{FaceData, GatherOperator};
 pub use links::{LinkSet, Radiosity};
 pub use memory::MemoryEstimate;
-pub use solve::{FaceData, Operator};
 
 /// What can go wrong before or during a hierarchical run.
 #[derive(Debug, thiserror::Error)]
@@ -280,7 +280,7 @@ impl Solution {
             rho: self.faces.rho.clone(),
             e: vec![[0.0; 3]; self.faces.e.len()],
         };
-        let op = Operator {
+        let op = GatherOperator {
             links: &self.links,
             elements: &self.elements,
             clusters: &self.clusters,

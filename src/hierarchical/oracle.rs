@@ -1,22 +1,23 @@
 //! The refinement oracle: a link's form factor, and how wrong the light it carries may be.
 //!
 //! A link from source `q` to receiver element `p` carries `ρ_p F_pq B_q`, spread uniformly
-//! over `p`. [`evaluate`] gives `F_pq` and a form factor error `δF`; the driver turns it into
-//! an error in transported radiosity with the source's current radiosity
-//! ([`transported_error`]) and refines the link while that exceeds `ε`.
+//! over `p`. [`Geometry::element_link`] and [`Geometry::cluster_link`] give `F_pq` and a
+//! form factor error `δF`; the driver turns it into an error in transported radiosity with
+//! the source's current radiosity ([`transported_error`]) and refines the link while that
+//! exceeds `ε`.
 //!
 //! **Element to element.** Faces are one-sided: a pair with either wholly behind the other's
 //! plane is culled (`F = 0` exactly). The unoccluded value `F⁰_pq` is the double contour
-//! integral ([`crate::geometry::contour`]). The error has three parts, added:
+//! integral ([`mod@crate::geometry::contour`]). The error has three parts, added:
 //! - receiver: the spread of the exact point value `F_dx→q` over `x` at `p`'s corners and
 //!   centroid (`p` gets one value where the true light varies that much);
 //! - source: `A_q/A_p` times the spread of `F_dy→p` over `q`'s corners and centroid (light
 //!   leaving different parts of `q` is not weighted alike);
-//! - visibility: zero when the shaft between the two pieces is empty ([`crate::formfactor::
-//!   shaft`], the faces they belong to excluded) — then `F = F⁰` exactly. Otherwise `n` rays
-//!   between stratified point pairs give the visible fraction `v`, each ray weighted by the
-//!   point-to-point kernel `cos θ cos θ' / r²` (a ratio estimator: visibility where the
-//!   kernel is large counts more), and `F = v F⁰`. A partly
+//! - visibility: zero when the shaft between the two pieces is empty
+//!   ([`crate::raytrace::shaft`], the faces they belong to excluded) — then `F = F⁰`
+//!   exactly. Otherwise `n` rays between stratified point pairs give the visible fraction
+//!   `v`, each ray weighted by the point-to-point kernel `cos θ cos θ' / r²` (a ratio
+//!   estimator: visibility where the kernel is large counts more), and `F = v F⁰`. A partly
 //!   visible link (`0 < v < 1`) gets `max(v, 1 − v) F⁰`, the most it can be off since
 //!   `0 ≤ F ≤ F⁰`, so it is refined, not averaged, and shadow boundaries get small elements.
 //!   A link whose `n` rays all agree gets `3 F⁰ / n` (the rule of three: a blocked or open

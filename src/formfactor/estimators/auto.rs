@@ -134,7 +134,7 @@ impl Estimator for Auto<'_> {
     fn estimate(&self, i: usize, j: usize) -> Estimate {
         if !self.shafts.is_empty(i, j) {
             if let Some(area) = self.area_for(i, j) {
-                // Student-t calibrated like the other estimators' bars (montecarlo.rs).
+                // Student-t calibrated like the other estimators' bars (`crate::matrix::T_FACTOR`).
                 let e = area.estimate(i, j);
                 self.cells.area();
                 self.cells.stderr(e.stderr);

@@ -5,7 +5,7 @@
 //! reports the estimate, its error bar and the error in error-bar units. A form factor case
 //! passes when `|error| ≤ 3σ + 2·10⁻⁷|exact|`; the second term is the f32 geometry floor
 //! (corners rounded to 2⁻²⁴ relative move F by a few 10⁻⁸, ARCHITECTURE.md §2). A furnace case
-//! passes at 10⁻⁶ relative; see [`furnace`].
+//! passes at 10⁻⁶ relative; see [`mod@furnace`].
 
 pub(crate) mod exact;
 mod furnace;

@@ -7,9 +7,9 @@
 //! averages of the children, to the face roots and through the clusters.
 //!
 //! Reflectance and emission are the same over a face's tree, so on the element radiosities
-//! this map is `B ↦ E + ρ K B`, with `K` the gather and push-pull without them. [`Operator`]
+//! this map is `B ↦ E + ρ K B`, with `K` the gather and push-pull without them. [`GatherOperator`]
 //! implements [`solve::Operator`] as that `K` on the element vector, three channels
-//! interleaved (`x[3e + c]`), and [`solve`] runs the engine's [`Jacobi`] on it (started from
+//! interleaved (`x[3e + c]`), and [`solve_gather`] runs the engine's [`Jacobi`] on it (started from
 //! `E`, it sums the bounces), with the stopping rule every solver shares: the true residual
 //! `‖E − (I − ρK) B‖∞` over elements and channels at most `max(abs_tol, rel_tol · max E)`.
 //! Clusters are not unknowns: their radiosity is pulled from the face roots.
@@ -28,14 +28,14 @@ pub struct FaceData {
 }
 
 /// The gather and push-pull on one hierarchy and link set (see the module docs).
-pub struct Operator<'a> {
+pub struct GatherOperator<'a> {
     pub links: &'a LinkSet,
     pub elements: &'a Elements,
     pub clusters: &'a Clusters,
     pub faces: &'a FaceData,
 }
 
-impl Operator<'_> {
+impl GatherOperator<'_> {
     /// Pushes `gathered` down every face's tree and pulls the radiosity up (see the module
     /// docs); `gathered` has one entry per element.
     pub fn push_pull(&self, gathered: &[[f64; 3]]) -> Radiosity {
@@ -192,7 +192,7 @@ impl Operator<'_> {
     }
 }
 
-impl solve::Operator for Operator<'_> {
+impl solve::Operator for GatherOperator<'_> {
     /// Three unknowns (channels) per element.
     fn n(&self) -> usize {
         3 * self.elements.len()
@@ -238,8 +238,8 @@ impl solve::Operator for Operator<'_> {
 /// # Panics
 /// If `b` does not have one radiosity per element.
 #[track_caller]
-pub fn solve(
-    op: &Operator,
+pub fn solve_gather(
+    op: &GatherOperator,
     b: &mut Radiosity,
     abs_tol: f64,
     rel_tol: f64,
