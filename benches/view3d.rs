@@ -17,14 +17,9 @@ use radiosity::tools::generate::{generate, SceneKind};
 
 const NONZEROS_PER_ROW: usize = 500;
 
-/// Peak resident set size of this process (`VmHWM`), in MiB.
+/// Peak resident set size of this process, in MiB.
 fn peak_mib() -> f64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
-        .map_or(f64::NAN, |kb| kb / 1024.0)
+    radiosity::machine::peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / f64::from(1 << 20))
 }
 
 fn main() {

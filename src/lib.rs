@@ -13,6 +13,7 @@ pub mod distributed;
 pub mod formfactor;
 pub mod geometry;
 pub mod hierarchical;
+pub mod machine;
 pub mod matrix;
 pub mod output;
 pub mod raytrace;

@@ -11,22 +11,19 @@
 
 use std::path::Path;
 
+use crate::machine::human_bytes;
+
 /// Bytes of matrix per ordered pair at most: 12 for the row's entry, 12 in the CSR arrays.
 const BYTES_PER_PAIR: f64 = 24.0;
 
 /// CPU seconds per pair of the `auto` pass, measured (see the module docs).
 const CPU_SECONDS_PER_PAIR: f64 = 2.5e-6;
 
-/// `--max-memory` when not given: half the physical memory, or 8 GiB where it cannot be read.
+/// The memory limit of a bake when none is given, for either method: half the physical
+/// memory (the other half left to the system and the rest of the process), or 8 GiB where
+/// it cannot be read.
 pub fn default_max_memory() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find_map(|l| l.strip_prefix("MemTotal:"))
-                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-        })
-        .map_or(8 << 30, |kib| kib.saturating_mul(1024) / 2)
+    crate::machine::physical_memory_bytes().map_or(8 << 30, |b| b / 2)
 }
 
 /// Parses a byte count such as `8G`, `512M`, `2.5GiB` or `1000000`.
@@ -56,13 +53,6 @@ pub fn parse_bytes(s: &str) -> Result<u64, String> {
 fn round_up(x: f64) -> f32 {
     let unit = 10f64.powi(x.log10().floor() as i32 - 2);
     ((x / unit).ceil() * unit) as f32
-}
-
-/// A byte count for people: `11.6 GiB`.
-fn human_bytes(b: f64) -> String {
-    let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
-    let k = ((b.max(1.0).log2() / 10.0).floor() as usize).min(units.len() - 1);
-    format!("{:.1} {}", b / 1024f64.powi(k as i32), units[k])
 }
 
 /// A duration for people: `3.2 h`.
@@ -132,12 +122,12 @@ pub fn check_pass(
     let limit = if over_count {
         format!("more than --max-patches {}", limits.max_patches)
     } else {
-        format!("more than --max-memory {}", human_bytes(max_memory as f64))
+        format!("more than --max-memory {}", human_bytes(max_memory))
     };
     Err(PassTooLarge(format!(
         "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
         scene.display(),
-        human_bytes(bytes),
+        human_bytes(bytes as u64),
         human_seconds(seconds)
     )))
 }
@@ -145,6 +135,16 @@ pub fn check_pass(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One memory limit by default for either method: half the physical memory (what the
+    /// README says).
+    #[test]
+    fn the_default_memory_limit_is_half_the_physical_memory() {
+        match crate::machine::physical_memory_bytes() {
+            Some(total) => assert_eq!(default_max_memory(), total / 2),
+            None => assert_eq!(default_max_memory(), 8 << 30),
+        }
+    }
 
     #[test]
     fn sizes_parse_with_binary_units() {

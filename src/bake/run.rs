@@ -281,7 +281,7 @@ fn form_factors(
     let black: Vec<bool> = scene
         .patches
         .iter()
-        .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .map(crate::scene::Patch::is_black)
         .collect();
     let options = PassOptions {
         reciprocity: config.reciprocity,

@@ -10,10 +10,11 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 
-use radiosity::hierarchical::memory::human_bytes;
+use radiosity::bake::limits::default_max_memory;
 use radiosity::hierarchical::{
     check_memory_estimate, default_min_element, solve_scene, Settings, Solution,
 };
+use radiosity::machine::{human_bytes, peak_memory_bytes};
 use radiosity::raytrace::Tracer;
 use radiosity::render::{self, RenderOptions};
 use radiosity::scene::Scene;
@@ -48,7 +49,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         abs_tol: args.abs_tol,
         rel_tol: args.tol,
         max_iters: args.max_iters,
-        max_memory: args.scene.max_memory.or_else(physical_memory_bytes),
+        max_memory: Some(args.scene.max_memory.unwrap_or_else(default_max_memory)),
         ..Settings::for_scene(&scene)
     };
     // Refused here, before the ray tracer and the hierarchy take any memory.
@@ -214,20 +215,4 @@ fn print_summary(
         s.solve_seconds,
         render_seconds
     );
-}
-
-/// The machine's physical memory (Linux: `MemTotal`), the default `--max-memory`.
-fn physical_memory_bytes() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemTotal:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    kb.checked_mul(1024)
-}
-
-/// The process's peak resident memory (Linux: `VmHWM`).
-fn peak_memory_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    kb.checked_mul(1024)
 }

@@ -106,7 +106,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let nnz = matrix.nnz().max(1);
     say!(
         "memory       peak {:.1} MiB; matrix {} nonzero, {:.1} bytes per nonzero",
-        peak_memory_mib().unwrap_or(f64::NAN),
+        radiosity::machine::peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / f64::from(1 << 20)),
         matrix.nnz(),
         matrix.memory_bytes() as f64 / nnz as f64
     );
@@ -246,12 +246,4 @@ fn solver_rates(scene: &Scene, f: &FormFactorMatrix) {
         ));
     }
     say!("solvers      {}", parts.join(", "));
-}
-
-/// Peak resident memory of this process (Linux `VmHWM`), in MiB.
-pub fn peak_memory_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
 }

@@ -80,7 +80,7 @@ pub fn bake(
     let black: Vec<bool> = scene
         .patches
         .iter()
-        .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .map(crate::scene::Patch::is_black)
         .collect();
     observer.rows_start(scene.patches.len() as u64);
     let pass = run_rank_pass(

@@ -18,8 +18,8 @@ use super::estimators::area::mean_and_stderr;
 use super::Estimate;
 use crate::sampling::MAX_STREAM_SAMPLES;
 
-/// Independent replicates per pair.
-pub const REPLICATES: u32 = 16;
+/// Independent replicates per pair ([`crate::matrix::REPLICATES`], as samples count them).
+pub(crate) const REPLICATES: u32 = crate::matrix::REPLICATES as u32;
 
 /// Most samples a pair can get: every replicate's stream is at most [`MAX_STREAM_SAMPLES`]
 /// long (`--max-samples` above it is refused, not silently capped).

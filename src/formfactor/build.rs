@@ -180,7 +180,7 @@ pub fn samples_per_pair(method: Method, samples: u32) -> u32 {
         Method::Analytic => 0,
         Method::Area => {
             let samples = samples.max(1);
-            let r = super::estimators::area::REPLICATES.min(samples);
+            let r = super::adaptive::REPLICATES.min(samples);
             r * samples.div_ceil(r).min(crate::sampling::MAX_STREAM_SAMPLES)
         }
         _ => SampleBudget::fixed(samples).samples_per_pair(),

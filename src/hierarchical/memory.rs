@@ -162,18 +162,6 @@ pub fn epsilon_that_fits(scene: &Scene, settings: &Settings, limit: u64) -> Opti
     None
 }
 
-/// `bytes` in KiB, MiB or GiB.
-pub fn human_bytes(bytes: u64) -> String {
-    let b = bytes as f64;
-    if b >= f64::from(1u32 << 30) {
-        format!("{:.2} GiB", b / f64::from(1u32 << 30))
-    } else if b >= f64::from(1u32 << 20) {
-        format!("{:.1} MiB", b / f64::from(1u32 << 20))
-    } else {
-        format!("{:.0} KiB", b / 1024.0)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

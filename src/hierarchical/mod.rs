@@ -83,10 +83,10 @@ impl std::fmt::Display for MemoryRefusal {
             f,
             "at --epsilon {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to --min-element), over --max-memory {}; ",
             self.epsilon,
-            memory::human_bytes(e.bytes),
+            crate::machine::human_bytes(e.bytes),
             e.links,
-            memory::human_bytes(e.bytes_max),
-            memory::human_bytes(self.limit)
+            crate::machine::human_bytes(e.bytes_max),
+            crate::machine::human_bytes(self.limit)
         )?;
         match self.epsilon_fit {
             Some(x) => write!(

@@ -20,6 +20,7 @@
 
 use glam::Vec3;
 
+use crate::formfactor::adaptive::REPLICATES;
 use crate::formfactor::point_sets::{PointSets, Role, CACHE_BYTES};
 use crate::formfactor::{Estimate, Estimator};
 use crate::matrix::T_FACTOR;
@@ -35,10 +36,6 @@ pub struct AreaSampling<'a> {
     replicates: u32,
     per_replicate: u32,
 }
-
-/// Most replicates per pair: enough for a stable spread, few enough to keep each replicate's
-/// low-discrepancy set large.
-pub const REPLICATES: u32 = 16;
 
 impl<'a> AreaSampling<'a> {
     /// An estimator casting about `samples` point pairs per patch pair.
