@@ -6,6 +6,7 @@ use std::path::Path;
 use radiosity::output::{read_exr_channel, read_exr_summary};
 use serde_json::Value;
 
+use crate::golden::exr;
 use crate::support::{run_cli, scene_path};
 
 fn s(p: &Path) -> &str {
@@ -304,6 +305,49 @@ fn an_iteration_limit_is_an_error_that_says_how_far_it_got() {
     assert!(!dir.path().join("box.exr").exists());
 }
 
+/// The library reproduces `radiosity bake`: `BakeConfig::new` carries the command line's
+/// defaults, so the same scene, patch size and seed give the same EXR, bit for bit (size,
+/// attributes and every sample).
+#[test]
+fn a_scene_bakes_through_the_library_without_the_command_line() {
+    use radiosity::bake::{bake, write_outputs, BakeConfig, PatchSize};
+
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut config = BakeConfig::new(scene_path("unit-box"), dir.path().join("lib.exr"));
+    config.patch_size = PatchSize::Fixed(0.25);
+    let baked = bake(&config, &()).expect("bake");
+    write_outputs(&config.outputs, &baked.files(&config)).expect("write");
+
+    let cli = dir.path().join("cli.exr");
+    let box_obj = scene_path("unit-box");
+    let out = run_cli(
+        &[
+            "bake",
+            s(&box_obj),
+            "--out",
+            s(&cli),
+            "--patch-size",
+            "0.25",
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Compared as content: the header's attributes are written in hash-map order.
+    let (lib, cli) = (
+        exr::exr_content(&config.outputs.exr),
+        exr::exr_content(&cli),
+    );
+    assert!(
+        lib == cli,
+        "the library's EXR differs from the command line's"
+    );
+}
+
 /// The bake through the library's pipeline, with no command line: the closed unit box's total
 /// power obeys the conservation law `Σ A_i B_i = Σ A_i E_i / (1 − ρ)` (every row of `F` sums
 /// to 1 and `A_i F_ij = A_j F_ji` in a closed box with one reflectance), and the files it
@@ -311,50 +355,21 @@ fn an_iteration_limit_is_an_error_that_says_how_far_it_got() {
 /// tolerance (1e-8 absolute per entry, 80 entries per row), so 1e-6 relative is far above
 /// the method's error and far below any mistake in the pipeline (one bounce missing is 50 %).
 #[test]
-fn a_scene_bakes_through_the_library_without_the_command_line() {
-    use radiosity::bake::{
-        bake, write_outputs, BakeConfig, BakeFiles, CameraChoice, Layers, Observer, OutputPaths,
-        PassLimits, PatchSize, SolveSettings,
-    };
+fn a_library_bake_conserves_energy_and_writes_its_files() {
+    use radiosity::bake::{bake, write_outputs, BakeConfig, PatchSize};
     use radiosity::formfactor::{EstimatorSettings, Method};
-    use radiosity::render::RenderOptions;
-    use radiosity::solve::{SolverKind, Start};
 
-    struct Quiet;
-    impl Observer for Quiet {}
     let dir = tempfile::tempdir().expect("temp dir");
-    let config = BakeConfig {
-        scene: scene_path("unit-box"),
-        patch_size: PatchSize::Fixed(0.25),
-        limits: PassLimits::default(),
-        method: Method::Analytic,
-        estimator: EstimatorSettings::new(32, 0),
-        reciprocity: Default::default(),
-        solve: SolveSettings {
-            solver: SolverKind::GaussSeidel,
-            tol: 1e-12,
-            abs_tol: 0.0,
-            max_iters: 10_000,
-            start: Start::Emission,
-            bounces: None,
-        },
-        layers: Layers {
-            stderr: true,
-            ..Layers::default()
-        },
-        camera: CameraChoice {
-            width: Some(16),
-            height: Some(16),
-            ..CameraChoice::default()
-        },
-        render: RenderOptions::default(),
-        outputs: OutputPaths {
-            exr: dir.path().join("box.exr"),
-            patches: Some(dir.path().join("box.json")),
-            ..OutputPaths::default()
-        },
-    };
-    let baked = bake(&config, &Quiet).expect("bake");
+    let mut config = BakeConfig::new(scene_path("unit-box"), dir.path().join("box.exr"));
+    config.patch_size = PatchSize::Fixed(0.25);
+    config.method = Method::Analytic;
+    config.estimator = EstimatorSettings::new(32, 0);
+    config.solve.tol = 1e-12;
+    config.layers.stderr = true;
+    (config.camera.width, config.camera.height) = (Some(16), Some(16));
+    config.render = Default::default();
+    config.outputs.patches = Some(dir.path().join("box.json"));
+    let baked = bake(&config, &()).expect("bake");
     let area = baked.scene.areas();
     let total = |v: &[[f64; 3]]| -> f64 { v.iter().zip(&area).map(|(b, a)| a * b[0]).sum() };
     let (power, emitted) = (total(&baked.b), total(&baked.scene.emitted_radiosity()));
@@ -366,21 +381,7 @@ fn a_scene_bakes_through_the_library_without_the_command_line() {
         "Σ A B = {power}, conservation law {expected}"
     );
     assert!(baked.residual() < 1e-10, "residual {}", baked.residual());
-    let files = BakeFiles {
-        frame: &baked.frame,
-        attributes: &baked.attributes,
-        camera: &baked.camera,
-        per_face: (
-            &baked.scene,
-            &baked.b,
-            baked.stderr.as_deref().unwrap_or_default(),
-        ),
-        leaves: None,
-        mesh: (&baked.scene, &baked.b),
-        patch_layer: false,
-        smooth: false,
-    };
-    write_outputs(&config.outputs, &files).expect("write");
+    write_outputs(&config.outputs, &baked.files(&config)).expect("write");
     let summary = read_exr_summary(&config.outputs.exr).expect("EXR");
     assert_eq!((summary.width, summary.height), (16, 16));
     assert!(summary.channels.iter().any(|c| c == "stderr.R"));

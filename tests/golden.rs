@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use crate::support::run_cli;
 
 #[path = "support/exr.rs"]
-mod exr;
+pub(crate) mod exr;
 use exr::exr_content;
 
 /// One command whose outputs are hashed: a name, the arguments (the outputs are appended as

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::config::BakeError;
+use super::config::{BakeError, ImageDimension, SettingError};
 use crate::render::camera::MAX_SIZE;
 use crate::render::{camera_file_beside, frame_bounds, load_camera_file, Camera};
 use crate::scene::Scene;
@@ -28,24 +28,26 @@ impl CameraChoice {
     /// or not an `eye` is given (the framing view would otherwise clamp a size silently).
     ///
     /// # Errors
-    /// The first setting out of range, named by its flag.
-    pub fn check(&self) -> Result<(), BakeError> {
-        let bad = |m: String| Err(BakeError::Setting(m));
-        for (flag, size) in [("--width", self.width), ("--height", self.height)] {
-            if let Some(v) = size.filter(|v| !(1..=MAX_SIZE).contains(v)) {
-                return bad(format!("{flag} must be in 1..={MAX_SIZE}, got {v}"));
+    /// The first setting out of range.
+    pub fn check(&self) -> Result<(), SettingError> {
+        for (dimension, size) in [
+            (ImageDimension::Width, self.width),
+            (ImageDimension::Height, self.height),
+        ] {
+            if let Some(value) = size.filter(|v| !(1..=MAX_SIZE).contains(v)) {
+                return Err(SettingError::ImageSize { dimension, value });
             }
         }
         if let Some(fov) = self.fov {
             if !(fov > 0.0 && fov < 180.0) {
-                return bad(format!("--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}"));
+                return Err(SettingError::FieldOfView(fov));
             }
         }
         if self.up.is_some_and(|up| up.length_squared() == 0.0) {
-            return bad("--up must not be the zero vector".into());
+            return Err(SettingError::ZeroUp);
         }
         if self.eye.is_some() != self.target.is_some() {
-            return bad("--eye and --target go together".into());
+            return Err(SettingError::EyeWithoutTarget);
         }
         Ok(())
     }

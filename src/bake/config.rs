@@ -4,14 +4,35 @@ use std::path::{Path, PathBuf};
 
 use super::camera::CameraChoice;
 use super::limits::{PassLimits, PassTooLarge};
-use crate::formfactor::{EstimatorError, EstimatorSettings, Method};
+use crate::formfactor::{EstimatorError, EstimatorSettings, Method, QuadratureOptions};
 use crate::matrix::diagnostics::Reciprocity;
 use crate::output::{scene_files, OutputError};
-use crate::render::{CameraError, RenderOptions};
+use crate::render::camera::MAX_SIZE;
+use crate::render::{CameraError, RenderOptions, Shading};
 use crate::solve::{SolveError, SolverKind, Start};
 
-/// Most bounce layers `--layers bounces` may add (each is a full image per sample).
+/// Most bounce layers [`Layers::bounces`] may add (each is a full image per sample).
 pub const MAX_BOUNCE_LAYERS: usize = 64;
+
+/// Bounces the bounce layers split off when [`SolveSettings::bounces`] does not say.
+pub const DEFAULT_BOUNCE_LAYERS: usize = 3;
+
+/// A bake's analytic values, by the double contour integral to 1e-8 absolute: far below the
+/// noise of the sampled pairs at a bake's sample count.
+pub const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
+    rel_tol: 1e-4,
+    abs_tol: 1e-8,
+    max_splits: 256,
+    contour: true,
+};
+
+/// Patches no longer than the longest side of the scene's bounding box divided by this,
+/// unless a size is given: about 2,500 patches for the Cornell box, as fine as a bake can go
+/// within a minute.
+pub const DEFAULT_PATCH_FRACTION: f32 = 16.0;
+
+/// Samples per pair of a bake's Monte Carlo estimators: a quick image over tight error bars.
+pub const DEFAULT_SAMPLES: u32 = 32;
 
 /// How faces are split into patches.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,6 +41,26 @@ pub enum PatchSize {
     Fixed(f32),
     /// The longest side of the scene's bounding box divided by this.
     FractionOfBounds(f32),
+}
+
+impl Default for PatchSize {
+    /// [`DEFAULT_PATCH_FRACTION`] of the scene's bounds.
+    fn default() -> Self {
+        PatchSize::FractionOfBounds(DEFAULT_PATCH_FRACTION)
+    }
+}
+
+impl PatchSize {
+    /// The longest side a patch of `whole` (the scene as loaded, faces unsplit) may have.
+    pub fn resolve(self, whole: &crate::scene::Scene) -> f32 {
+        match self {
+            PatchSize::Fixed(l) => l,
+            PatchSize::FractionOfBounds(k) => {
+                let (lo, hi) = whole.bounds();
+                (hi - lo).max_element() / k
+            }
+        }
+    }
 }
 
 /// Solver, stopping rule and start of the radiosity solve.
@@ -35,6 +76,21 @@ pub struct SolveSettings {
     pub start: Start,
     /// Light limited to this many bounces (the first K+1 terms of the power series).
     pub bounces: Option<usize>,
+}
+
+impl Default for SolveSettings {
+    /// Gauss–Seidel from the emission to `1e-7` of the largest emitted radiosity, at most
+    /// 10,000 iterations, every bounce.
+    fn default() -> Self {
+        SolveSettings {
+            solver: SolverKind::GaussSeidel,
+            tol: 1e-7,
+            abs_tol: 0.0,
+            max_iters: 10_000,
+            start: Start::Emission,
+            bounces: None,
+        }
+    }
 }
 
 /// The EXR's extra layers.
@@ -141,11 +197,98 @@ pub struct BakeConfig {
     pub outputs: OutputPaths,
 }
 
+impl BakeConfig {
+    /// The bake of `scene` into the EXR `exr` with every default of `radiosity bake`: the
+    /// `auto` estimator at [`DEFAULT_SAMPLES`] samples per pair and [`BAKE_QUADRATURE`], seed 0,
+    /// patches of [`DEFAULT_PATCH_FRACTION`] of the bounds, [`SolveSettings::default`], the
+    /// default limits and camera, 16 samples per pixel with smooth shading, no other output.
+    pub fn new(scene: impl Into<PathBuf>, exr: impl Into<PathBuf>) -> BakeConfig {
+        BakeConfig {
+            scene: scene.into(),
+            patch_size: PatchSize::default(),
+            limits: PassLimits::default(),
+            method: Method::default(),
+            estimator: EstimatorSettings {
+                quadrature: BAKE_QUADRATURE,
+                ..EstimatorSettings::new(DEFAULT_SAMPLES, 0)
+            },
+            reciprocity: Reciprocity::default(),
+            solve: SolveSettings::default(),
+            layers: Layers::default(),
+            camera: CameraChoice::default(),
+            render: RenderOptions {
+                shading: Shading::Smooth,
+                ..RenderOptions::default()
+            },
+            outputs: OutputPaths {
+                exr: exr.into(),
+                ..OutputPaths::default()
+            },
+        }
+    }
+
+    /// The same bake with `seed` for the estimators, the hemicube's orientation and the
+    /// render.
+    #[must_use]
+    pub fn with_seed(mut self, seed: u64) -> BakeConfig {
+        self.estimator.seed = seed;
+        self.estimator.hemicube.seed = seed;
+        self.render.seed = seed;
+        self
+    }
+}
+
+/// A setting that cannot give a meaningful bake, found before any work. The messages name
+/// the setting; the command line names its flag instead.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum SettingError {
+    #[error("the relative tolerance must be a positive finite fraction (such as 1e-7), got {0}")]
+    Tolerance(f64),
+    #[error("a relative tolerance of {0} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)")]
+    ToleranceNotBelowOne(f64),
+    #[error("the absolute tolerance must be a non-negative finite radiosity (such as 0), got {0}")]
+    AbsoluteTolerance(f64),
+    #[error("the solver's iteration limit must be at least 1")]
+    NoIterations,
+    #[error("bounce layers up to bounce {bounces} would write {} image layers (at most {MAX_BOUNCE_LAYERS} bounces)", bounces + 2)]
+    TooManyBounceLayers { bounces: usize },
+    #[error("the image {dimension} must be in 1..={MAX_SIZE}, got {value}")]
+    ImageSize {
+        dimension: ImageDimension,
+        value: u32,
+    },
+    #[error("the vertical field of view must be between 0 and 180 degrees (exclusive), got {0}")]
+    FieldOfView(f32),
+    #[error("the camera's up direction must not be the zero vector")]
+    ZeroUp,
+    #[error("a camera's eye and target go together")]
+    EyeWithoutTarget,
+}
+
+/// Which side of the image a [`SettingError::ImageSize`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageDimension {
+    Width,
+    Height,
+}
+
+impl std::fmt::Display for ImageDimension {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ImageDimension::Width => "width",
+            ImageDimension::Height => "height",
+        })
+    }
+}
+
 /// Why a bake did not run or did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum BakeError {
+    /// An output that cannot be written or would overwrite an input or another output.
     #[error("{0}")]
     Setting(String),
+    #[error(transparent)]
+    Invalid(#[from] SettingError),
     #[error(transparent)]
     Estimator(#[from] EstimatorError),
     #[error(transparent)]
@@ -180,40 +323,52 @@ impl BakeConfig {
     /// The first setting, camera or output that cannot give a meaningful result.
     pub fn validate(&self) -> Result<(), BakeError> {
         self.outputs.check(&self.scene)?;
+        self.validate_settings()
+    }
+
+    /// [`BakeConfig::validate`] without the outputs: the settings and the camera, which
+    /// touch no file.
+    ///
+    /// # Errors
+    /// The first setting or camera setting that cannot give a meaningful result.
+    pub fn validate_settings(&self) -> Result<(), BakeError> {
         self.check_settings()?;
         self.camera.check()?;
         Ok(())
     }
 
     fn check_settings(&self) -> Result<(), BakeError> {
-        let tol = self.solve.tol;
-        if !(tol.is_finite() && tol > 0.0) {
-            return Err(setting(format!(
-                "--tol must be a positive finite fraction (such as 1e-7), got {tol}"
-            )));
-        }
-        if tol >= 1.0 {
-            return Err(setting(format!(
-                "--tol {tol} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)"
-            )));
-        }
-        let abs = self.solve.abs_tol;
-        if !(abs.is_finite() && abs >= 0.0) {
-            return Err(setting(format!(
-                "--abs-tol must be a non-negative finite radiosity (such as 0), got {abs}"
-            )));
-        }
-        if self.solve.max_iters == 0 {
-            return Err(setting("--max-iters must be at least 1".into()));
-        }
-        let bounces = self.solve.bounces.unwrap_or(3);
+        self.solve.check()?;
+        let bounces = self.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
         if self.layers.bounces && bounces > MAX_BOUNCE_LAYERS {
-            return Err(setting(format!(
-                "--layers bounces with --bounces {bounces} would write {} image layers (at most {MAX_BOUNCE_LAYERS} bounces): lower --bounces, or leave out --layers bounces",
-                bounces + 2
-            )));
+            return Err(SettingError::TooManyBounceLayers { bounces }.into());
         }
         crate::formfactor::check_settings(self.method, &self.estimator)?;
+        Ok(())
+    }
+}
+
+impl SolveSettings {
+    /// A relative tolerance in (0, 1), a finite non-negative absolute one, at least one
+    /// iteration.
+    ///
+    /// # Errors
+    /// The first setting out of range.
+    pub fn check(&self) -> Result<(), SettingError> {
+        let tol = self.tol;
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(SettingError::Tolerance(tol));
+        }
+        if tol >= 1.0 {
+            return Err(SettingError::ToleranceNotBelowOne(tol));
+        }
+        let abs = self.abs_tol;
+        if !(abs.is_finite() && abs >= 0.0) {
+            return Err(SettingError::AbsoluteTolerance(abs));
+        }
+        if self.max_iters == 0 {
+            return Err(SettingError::NoIterations);
+        }
         Ok(())
     }
 }

@@ -1,6 +1,7 @@
 //! The bake as a library pipeline: scene → patches → form factors → solve → render → outputs.
 //!
-//! A [`BakeConfig`] says everything a bake needs; [`BakeConfig::validate`] checks it once,
+//! A [`BakeConfig`] says everything a bake needs, and [`BakeConfig::new`] gives the defaults
+//! of `radiosity bake`; [`BakeConfig::validate`] checks it once,
 //! before any work (settings, camera, outputs against inputs and each other). [`bake`] runs
 //! the stages and returns a [`Baked`]: the image, the radiosity per patch with its error bar,
 //! and what every stage did. [`write_outputs`] writes the EXR and every other output asked
@@ -17,7 +18,9 @@ mod run;
 
 pub use camera::{choose_camera, describe_camera, CameraChoice};
 pub use config::{
-    BakeConfig, BakeError, Layers, OutputPaths, PatchSize, SolveSettings, MAX_BOUNCE_LAYERS,
+    BakeConfig, BakeError, ImageDimension, Layers, OutputPaths, PatchSize, SettingError,
+    SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS, DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES,
+    MAX_BOUNCE_LAYERS,
 };
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};

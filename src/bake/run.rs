@@ -4,8 +4,9 @@
 use std::time::Instant;
 
 use super::camera::{choose_camera, describe_camera};
-use super::config::{BakeConfig, BakeError, PatchSize};
+use super::config::{BakeConfig, BakeError, PatchSize, DEFAULT_BOUNCE_LAYERS};
 use super::limits::check_pass;
+use super::outputs::BakeFiles;
 use crate::formfactor::{run_pass, FormFactorStats, Method, Pass, PassOptions};
 use crate::matrix::FormFactorMatrix;
 use crate::raytrace::Tracer;
@@ -31,6 +32,9 @@ pub trait Observer: Sync {
     /// The solve is over.
     fn solve_end(&self) {}
 }
+
+/// No one listens: `bake(&config, &())` runs silently.
+impl Observer for () {}
 
 /// Seconds per stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -67,6 +71,24 @@ impl Baked {
     pub fn residual(&self) -> f64 {
         max_residual(&self.solution)
     }
+
+    /// The files of this bake of `config`, for [`super::write_outputs`].
+    pub fn files<'a>(&'a self, config: &BakeConfig) -> BakeFiles<'a> {
+        BakeFiles {
+            frame: &self.frame,
+            attributes: &self.attributes,
+            camera: &self.camera,
+            per_face: (
+                &self.scene,
+                &self.b,
+                self.stderr.as_deref().unwrap_or_default(),
+            ),
+            leaves: None,
+            mesh: (&self.scene, &self.b),
+            patch_layer: config.layers.patch,
+            smooth: config.render.shading == render::Shading::Smooth,
+        }
+    }
 }
 
 /// Loads the scene and splits it into patches of the configured size, refusing a pass that
@@ -77,11 +99,7 @@ impl Baked {
 pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
     let patch_size = match config.patch_size {
         PatchSize::Fixed(l) => l,
-        PatchSize::FractionOfBounds(k) => {
-            let whole = scene::load(&config.scene, &LoadOptions::default())?;
-            let (lo, hi) = whole.bounds();
-            (hi - lo).max_element() / k
-        }
+        size => size.resolve(&scene::load(&config.scene, &LoadOptions::default())?),
     };
     let loaded = scene::load(
         &config.scene,
@@ -214,7 +232,7 @@ pub fn light<K: RowOperator + ?Sized>(
     };
     let mut layers: Vec<(String, Vec<[f64; 3]>)> = vec![("rgb".into(), b.clone())];
     if config.layers.bounces {
-        let bounces = config.solve.bounces.unwrap_or(3);
+        let bounces = config.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
         layers.extend(bounce_layers(&system, &solution, bounces));
     }
     Ok(Lit {

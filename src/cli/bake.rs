@@ -7,29 +7,15 @@ use anyhow::Result;
 use indicatif::ProgressBar;
 
 use radiosity::bake::{
-    self, BakeConfig, BakeFiles, Baked, CameraChoice, Layers, Observer, OutputPaths, PassLimits,
-    PatchSize, SolveSettings,
+    self, BakeConfig, BakeError, Baked, CameraChoice, ImageDimension, Layers, Observer,
+    OutputPaths, PatchSize, SettingError, MAX_BOUNCE_LAYERS,
 };
-use radiosity::formfactor::{EstimatorSettings, Method, QuadratureOptions};
-use radiosity::render::RenderOptions;
+use radiosity::formfactor::Method;
 use radiosity::scene::Scene;
 use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, SolverKind};
 
 use super::args::{BakeArgs, BakeMethod, CameraArgs, Layer};
 use super::{hemicube, progress};
-
-/// Analytic values by the double contour integral to 1e-8 absolute: far below the noise of the
-/// sampled pairs at bake's sample count.
-const BAKE_QUADRATURE: QuadratureOptions = QuadratureOptions {
-    rel_tol: 1e-4,
-    abs_tol: 1e-8,
-    max_splits: 256,
-    contour: true,
-};
-
-/// Patches no longer than the longest side of the scene's bounding box divided by this,
-/// unless `--patch-size` says.
-pub(super) const DEFAULT_PATCH_FRACTION: f32 = 16.0;
 
 pub fn run(args: &BakeArgs) -> Result<()> {
     // Started by mpirun in a build with MPI: one rank of the distributed bake.
@@ -46,9 +32,9 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         },
     };
     let config = config(args, method, SolverKind::GaussSeidel)?;
-    let baked = bake::bake(&config, &Progress::new(args.quiet))?;
+    let baked = bake::bake(&config, &Progress::new(args.quiet)).map_err(in_flags)?;
     warn_row_sums(&baked);
-    bake::write_outputs(&config.outputs, &files(&config, &baked))?;
+    bake::write_outputs(&config.outputs, &baked.files(&config))?;
     print_summary(&config, &baked);
     Ok(())
 }
@@ -71,53 +57,80 @@ pub(super) fn warn_row_sums(baked: &Baked) {
     }
 }
 
-/// The bake's configuration from its arguments (checked by the library before any work),
-/// with `solver` where `--solver` is not given.
+/// The bake's configuration: [`BakeConfig::new`] with what the arguments set (checked by the
+/// library before any work), and `solver` where `--solver` is not given.
 pub(super) fn config(args: &BakeArgs, method: Method, solver: SolverKind) -> Result<BakeConfig> {
     let est = &args.estimator;
-    let mut estimator = EstimatorSettings {
-        quadrature: BAKE_QUADRATURE,
-        ..super::accuracy::settings(est.samples, est.seed, &est.accuracy)
-    };
+    let mut config = BakeConfig::new(&args.scene.scene, &args.out).with_seed(est.seed);
+    config.estimator.budget =
+        super::accuracy::settings(est.samples, est.seed, &est.accuracy).budget;
     if method == Method::Hemicube {
-        estimator.hemicube = hemicube::options(&args.hemicube, est.seed)?;
+        config.estimator.hemicube = hemicube::options(&args.hemicube, est.seed)?;
     }
-    Ok(BakeConfig {
-        scene: args.scene.scene.clone(),
-        // One sixteenth of the longest side of the scene's bounding box unless given (about
-        // 2,500 patches for the Cornell box): as fine as bake can go within a minute.
-        patch_size: match args.scene.patch_size {
-            Some(l) => PatchSize::Fixed(l),
-            None => PatchSize::FractionOfBounds(DEFAULT_PATCH_FRACTION),
-        },
-        limits: PassLimits {
-            max_patches: args.scene.max_patches,
-            max_memory: args.scene.max_memory,
-        },
-        method,
-        estimator,
-        reciprocity: est.accuracy.reciprocity,
-        solve: SolveSettings {
-            solver: args.solver.unwrap_or(solver),
-            tol: args.tol,
-            abs_tol: args.abs_tol,
-            max_iters: args.max_iters,
-            start: args.start.0,
-            bounces: args.bounces,
-        },
-        layers: Layers {
-            bounces: args.layers.contains(&Layer::Bounces),
-            patch: args.layers.contains(&Layer::Patch),
-            stderr: args.layers.contains(&Layer::Stderr),
-        },
-        camera: camera_choice(&args.camera),
-        render: RenderOptions {
-            spp: args.spp,
-            shading: args.shading.into(),
-            seed: est.seed,
-        },
-        outputs: output_paths(args),
-    })
+    if let Some(l) = args.scene.patch_size {
+        config.patch_size = PatchSize::Fixed(l);
+    }
+    config.limits.max_patches = args.scene.max_patches;
+    config.limits.max_memory = args.scene.max_memory;
+    config.method = method;
+    config.reciprocity = est.accuracy.reciprocity;
+    let s = &mut config.solve;
+    s.solver = args.solver.unwrap_or(solver);
+    (s.tol, s.abs_tol, s.max_iters) = (args.tol, args.abs_tol, args.max_iters);
+    (s.start, s.bounces) = (args.start.0, args.bounces);
+    config.layers = Layers {
+        bounces: args.layers.contains(&Layer::Bounces),
+        patch: args.layers.contains(&Layer::Patch),
+        stderr: args.layers.contains(&Layer::Stderr),
+    };
+    config.camera = camera_choice(&args.camera);
+    config.render.spp = args.spp;
+    config.render.shading = args.shading.into();
+    config.outputs = output_paths(args);
+    Ok(config)
+}
+
+/// A bake's error in the command line's words: a setting out of range is named by its flag.
+pub(super) fn in_flags(e: BakeError) -> anyhow::Error {
+    match e {
+        BakeError::Invalid(s) => anyhow::anyhow!(setting_in_flags(&s)),
+        other => other.into(),
+    }
+}
+
+/// [`SettingError`] naming the flag that set the value.
+pub(super) fn setting_in_flags(s: &SettingError) -> String {
+    match *s {
+        SettingError::Tolerance(tol) => {
+            format!("--tol must be a positive finite fraction (such as 1e-7), got {tol}")
+        }
+        SettingError::ToleranceNotBelowOne(tol) => format!(
+            "--tol {tol} would stop before the first bounce is converged: it is a fraction of the largest emitted radiosity, use a value below 1 (such as 1e-7)"
+        ),
+        SettingError::AbsoluteTolerance(abs) => format!(
+            "--abs-tol must be a non-negative finite radiosity (such as 0), got {abs}"
+        ),
+        SettingError::NoIterations => "--max-iters must be at least 1".into(),
+        SettingError::TooManyBounceLayers { bounces } => format!(
+            "--layers bounces with --bounces {bounces} would write {} image layers (at most {MAX_BOUNCE_LAYERS} bounces): lower --bounces, or leave out --layers bounces",
+            bounces + 2
+        ),
+        SettingError::ImageSize { dimension, value } => {
+            let flag = match dimension {
+                ImageDimension::Width => "--width",
+                ImageDimension::Height => "--height",
+            };
+            format!(
+                "{flag} must be in 1..={}, got {value}",
+                radiosity::render::camera::MAX_SIZE
+            )
+        }
+        SettingError::FieldOfView(fov) => format!(
+            "--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}"
+        ),
+        SettingError::ZeroUp => "--up must not be the zero vector".into(),
+        SettingError::EyeWithoutTarget => "--eye and --target go together".into(),
+    }
 }
 
 /// `--out`, `--preview`, `--patches-out`, `--gltf`, `--leaves-out`.
@@ -140,24 +153,6 @@ pub(super) fn camera_choice(c: &CameraArgs) -> CameraChoice {
         fov: c.fov,
         width: c.width,
         height: c.height,
-    }
-}
-
-/// The files of a full-matrix bake.
-pub(super) fn files<'a>(config: &BakeConfig, baked: &'a Baked) -> BakeFiles<'a> {
-    BakeFiles {
-        frame: &baked.frame,
-        attributes: &baked.attributes,
-        camera: &baked.camera,
-        per_face: (
-            &baked.scene,
-            &baked.b,
-            baked.stderr.as_deref().unwrap_or_default(),
-        ),
-        leaves: None,
-        mesh: (&baked.scene, &baked.b),
-        patch_layer: config.layers.patch,
-        smooth: config.render.shading == radiosity::render::Shading::Smooth,
     }
 }
 
@@ -292,5 +287,26 @@ fn print_solve(config: &BakeConfig, sol: &RgbSolution, seconds: f64) {
     );
     if let Some(k) = config.solve.bounces {
         say!("bounces      light limited to {k} bounce(s)");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::super::args::{Cli, Command};
+    use super::*;
+
+    /// `radiosity bake` with no flags is [`BakeConfig::new`]: the defaults live in the library
+    /// and the command line repeats none of them differently.
+    #[test]
+    fn a_bake_without_flags_is_the_librarys_default_bake() {
+        let cli =
+            Cli::try_parse_from(["radiosity", "bake", "s.obj", "--out", "s.exr"]).expect("parses");
+        let Command::Bake(args) = cli.command else {
+            panic!("not a bake")
+        };
+        let config = config(&args, Method::default(), SolverKind::GaussSeidel).expect("config");
+        assert_eq!(config, BakeConfig::new("s.obj", "s.exr"));
     }
 }

@@ -4,6 +4,7 @@
 
 use anyhow::Result;
 
+use radiosity::bake::PatchSize;
 use radiosity::formfactor::Method;
 use radiosity::hierarchical::{choose_bake_method, describe_choice, BakeChoice};
 use radiosity::scene::{self, patch_count, LoadOptions};
@@ -19,13 +20,11 @@ pub fn choose(args: &BakeArgs) -> Result<BakeMethod> {
         return Ok(matrix);
     }
     let whole = scene::load(&args.scene.scene, &LoadOptions::default())?;
-    let size = match args.scene.patch_size {
-        Some(l) => l,
-        None => {
-            let (lo, hi) = whole.bounds();
-            (hi - lo).max_element() / super::bake::DEFAULT_PATCH_FRACTION
-        }
-    };
+    let size = args
+        .scene
+        .patch_size
+        .map_or_else(PatchSize::default, PatchSize::Fixed)
+        .resolve(&whole);
     let patches = whole
         .patches
         .iter()

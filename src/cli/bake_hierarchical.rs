@@ -22,7 +22,7 @@ use radiosity::scene::Scene;
 use super::args::{BakeArgs, Layer, PatchSize};
 use radiosity::bake::{choose_camera, describe_camera, write_outputs, BakeFiles};
 
-use super::bake::{camera_choice, output_paths};
+use super::bake::{camera_choice, output_paths, setting_in_flags};
 use super::formfactors::load_scene_unchecked;
 use super::progress;
 
@@ -30,7 +30,9 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let outputs = output_paths(args);
     outputs.check(&args.scene.scene)?;
     let camera_choice = camera_choice(&args.camera);
-    camera_choice.check()?;
+    camera_choice
+        .check()
+        .map_err(|e| anyhow::anyhow!(setting_in_flags(&e)))?;
     if let Some(l) = args.layers.iter().find(|l| **l != Layer::Patch) {
         bail!("--layers {l:?} is not available with --method hierarchical (only patch)");
     }

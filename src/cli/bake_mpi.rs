@@ -11,7 +11,7 @@ use radiosity::formfactor::Method;
 use radiosity::solve::SolverKind;
 
 use super::args::{BakeArgs, BakeMethod};
-use super::bake::{config, files, print_summary, warn_row_sums, Progress};
+use super::bake::{config, print_summary, warn_row_sums, Progress};
 use super::formfactors_mpi::{check_same_scene, collective};
 
 /// Runs `bake` as one rank of the MPI job; every rank prints and returns the same error if
@@ -27,7 +27,12 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
     let camera = radiosity::render::camera_file_beside(&args.scene.scene);
     check_same_scene(world, &args.scene.scene, &inputs, |f| f == camera)?;
     let method = radiosity::distributed::agree(world, method(args))?;
-    let config = radiosity::distributed::agree(world, config(args, method, SolverKind::Jacobi))?;
+    // Settings out of range named by their flags, as a single process names them.
+    let config = config(args, method, SolverKind::Jacobi).and_then(|c| {
+        c.validate_settings().map_err(super::bake::in_flags)?;
+        Ok(c)
+    });
+    let config = radiosity::distributed::agree(world, config)?;
     let observer: Box<dyn bake::Observer> = match rank {
         0 => Box::new(Progress::new(args.quiet)),
         _ => Box::new(Silent),
@@ -36,8 +41,7 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
     let written = match &done.baked {
         Some(baked) => {
             warn_row_sums(baked);
-            bake::write_outputs(&config.outputs, &files(&config, baked))
-                .map_err(anyhow::Error::from)
+            bake::write_outputs(&config.outputs, &baked.files(&config)).map_err(anyhow::Error::from)
         }
         None => Ok(()),
     };
