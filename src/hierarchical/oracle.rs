@@ -36,6 +36,8 @@
 //! unequally bright, its error uses the brightest face below it: `ρ max(F B̄, F↑ B_max − F B̄)`.
 //! Overlapping boxes give `d = 0` and an unbounded `F↑`: such a link is always refined.
 
+use std::cell::RefCell;
+
 use glam::{DVec3, Vec3};
 
 use super::clusters::Cluster;
@@ -69,6 +71,25 @@ pub struct Eval {
     pub df: f32,
     pub kind: LinkKind,
     pub rays: u32,
+}
+
+thread_local! {
+    /// A candidate link's corners in double precision, reused from link to link: the
+    /// refinement evaluates every candidate, and two fresh vectors each were its hot path's
+    /// only allocations.
+    static CORNERS: RefCell<[Vec<DVec3>; 2]> = const { RefCell::new([Vec::new(), Vec::new()]) };
+}
+
+/// The two ends of an element-to-element link: receiver `p` (index `ip`, normal `np`) and
+/// source `q`.
+#[derive(Clone, Copy)]
+struct LinkEnds<'e> {
+    ip: usize,
+    p: &'e Element,
+    np: Vec3,
+    iq: usize,
+    q: &'e Element,
+    nq: Vec3,
 }
 
 /// What the oracle needs from the scene.
@@ -105,21 +126,47 @@ impl<'a> Geometry<'a> {
         if !in_front(p, np, q) || !in_front(q, nq, p) {
             return None;
         }
-        let cp: Vec<DVec3> = p.corners.iter().map(|v| v.as_dvec3()).collect();
-        let cq: Vec<DVec3> = q.corners.iter().map(|v| v.as_dvec3()).collect();
+        CORNERS.with_borrow_mut(|[cp, cq]| {
+            cp.clear();
+            cp.extend(p.corners.iter().map(|v| v.as_dvec3()));
+            cq.clear();
+            cq.extend(q.corners.iter().map(|v| v.as_dvec3()));
+            let ends = LinkEnds {
+                ip,
+                p,
+                np,
+                iq,
+                q,
+                nq,
+            };
+            self.facing_link(&ends, cp, cq)
+        })
+    }
+
+    /// [`Geometry::element_link`] of two elements facing each other, their corners `cp` and
+    /// `cq` in double precision.
+    fn facing_link(&self, e: &LinkEnds, cp: &[DVec3], cq: &[DVec3]) -> Option<Eval> {
+        let LinkEnds {
+            ip,
+            p,
+            np,
+            iq,
+            q,
+            nq,
+        } = *e;
         let (npd, nqd) = (np.as_dvec3(), nq.as_dvec3());
-        let (af, _) = area_times_form_factor(&cp, npd, &cq, nqd, 1e-7 * p.area);
+        let (af, _) = area_times_form_factor(cp, npd, cq, nqd, 1e-7 * p.area);
         let f0 = af / p.area;
         if f0 <= 0.0 {
             return None;
         }
-        let recv = spread(&cp, p.centroid, npd, &cq, nqd);
-        let src = q.area / p.area * spread(&cq, q.centroid, nqd, &cp, npd);
+        let recv = spread(cp, p.centroid, npd, cq, nqd);
+        let src = q.area / p.area * spread(cq, q.centroid, nqd, cp, npd);
         let (f, vis, kind, rays) = match self.tracer {
             Some(t)
                 if !self
                     .shafts
-                    .is_empty_between(&cp, &cq, [p.face as usize, q.face as usize]) =>
+                    .is_empty_between(cp, cq, [p.face as usize, q.face as usize]) =>
             {
                 let (v, n) = self.visible_fraction(t, ip, p, np, iq, q, nq);
                 let bound = if v > 0.0 && v < 1.0 {

@@ -187,7 +187,43 @@ pub fn condition(
     m: &SurfaceMatrix,
     bounds: &SurfaceMatrix,
 ) -> Result<(SurfaceMatrix, Audit), EnclosureError> {
-    let n = m.n();
+    let (n, a) = (m.n(), &m.areas);
+    let mut pairs = symmetric_pairs(m, bounds);
+    let mut audit = Audit::default();
+    let x = project(&mut pairs, a, n, &mut audit);
+    let mut sums = vec![0.0; n];
+    for (p, xp) in pairs.iter().zip(&x) {
+        sums[p.i] += xp;
+        if p.i != p.j {
+            sums[p.j] += xp;
+        }
+    }
+    let infeasible = (0..n).find(|&r| (sums[r] / a[r] - 1.0).abs() > ROW_TOLERANCE);
+    let rows = conditioned_rows(&pairs, &x, a, n);
+    let rows = audit_rows(m, rows, &mut audit);
+    if let Some(row) = infeasible {
+        return Err(EnclosureError::Infeasible {
+            row: row + 1,
+            sum: sums[row] / a[row],
+            audit,
+        });
+    }
+    if !audit.acceptable() {
+        return Err(EnclosureError::Refused(audit));
+    }
+    Ok((
+        SurfaceMatrix {
+            areas: m.areas.clone(),
+            rows,
+        },
+        audit,
+    ))
+}
+
+/// One pair per unordered `(i, j)` of `m`: its estimate `g` of `A_i F_ij` (the two
+/// directions averaged), the variance `v` of that estimate and the upper bound from
+/// `bounds`, clamped to it.
+fn symmetric_pairs(m: &SurfaceMatrix, bounds: &SurfaceMatrix) -> Vec<Pair> {
     let a = &m.areas;
     let mut pairs: Vec<Pair> = Vec::new();
     let mut index: HashMap<(usize, usize), usize> = HashMap::new();
@@ -219,10 +255,16 @@ pub fn condition(
             p.g = p.upper;
         }
     }
+    pairs
+}
+
+/// The weighted projection onto the rows' sums, pairs leaving `[0, upper]` fixed at the
+/// bound and the rest projected again (at most 100 rounds): the conditioned `A_i F_ij` per
+/// pair. Counts the clamped pairs and the multipliers' iterations in `audit`.
+fn project(pairs: &mut [Pair], a: &[f64], n: usize, audit: &mut Audit) -> Vec<f64> {
     let mut x: Vec<f64> = pairs.iter().map(|p| p.g).collect();
-    let mut audit = Audit::default();
     for _round in 0..100 {
-        let mu = solve_multipliers(&pairs, a, n, &mut audit.iterations);
+        let mu = solve_multipliers(pairs, a, n, &mut audit.iterations);
         let mut outside = 0;
         for (p, xp) in pairs.iter_mut().zip(x.iter_mut()) {
             if p.fixed {
@@ -248,16 +290,14 @@ pub fn condition(
             break;
         }
     }
-    let mut sums = vec![0.0; n];
-    for (p, xp) in pairs.iter().zip(&x) {
-        sums[p.i] += xp;
-        if p.i != p.j {
-            sums[p.j] += xp;
-        }
-    }
-    let infeasible = (0..n).find(|&r| (sums[r] / a[r] - 1.0).abs() > ROW_TOLERANCE);
+    x
+}
+
+/// The rows of `F` from the conditioned `A_i F_ij` per pair, both directions, sorted by
+/// column (error bars filled in by [`audit_rows`]).
+fn conditioned_rows(pairs: &[Pair], x: &[f64], a: &[f64], n: usize) -> Vec<Vec<SurfaceEntry>> {
     let mut rows: Vec<Vec<SurfaceEntry>> = vec![Vec::new(); n];
-    for (p, xp) in pairs.iter().zip(&x) {
+    for (p, xp) in pairs.iter().zip(x) {
         rows[p.i].push(SurfaceEntry {
             j: p.j as u32,
             value: xp / a[p.i],
@@ -274,7 +314,16 @@ pub fn condition(
     for row in &mut rows {
         row.sort_by_key(|e| e.j);
     }
-    // Keep the estimates' error bars; fill the audit.
+    rows
+}
+
+/// Gives the conditioned `rows` the estimates' error bars of `m` and records, per row, the
+/// entry that moved farthest in its own error bars.
+fn audit_rows(
+    m: &SurfaceMatrix,
+    mut rows: Vec<Vec<SurfaceEntry>>,
+    audit: &mut Audit,
+) -> Vec<Vec<SurfaceEntry>> {
     for (i, row) in rows.iter_mut().enumerate() {
         let before = &m.rows[i];
         let sum_before: f64 = before.iter().map(|e| e.value).sum();
@@ -310,23 +359,7 @@ pub fn condition(
         }
         audit.rows.push(worst);
     }
-    if let Some(row) = infeasible {
-        return Err(EnclosureError::Infeasible {
-            row: row + 1,
-            sum: sums[row] / a[row],
-            audit,
-        });
-    }
-    if !audit.acceptable() {
-        return Err(EnclosureError::Refused(audit));
-    }
-    Ok((
-        SurfaceMatrix {
-            areas: m.areas.clone(),
-            rows,
-        },
-        audit,
-    ))
+    rows
 }
 
 /// Solves `K μ = A − (row sums of the current pairs)` by conjugate gradients, where

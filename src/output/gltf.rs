@@ -214,56 +214,14 @@ fn assemble(
     objects: &[ObjectMesh],
     materials: &[MaterialKey],
 ) -> Result<Document, String> {
-    let mut buffer: Vec<u8> = Vec::new();
-    let mut views: Vec<Value> = Vec::new();
-    let mut accessors: Vec<Value> = Vec::new();
+    let mut layout = Layout::default();
     let mut meshes: Vec<Value> = Vec::new();
     let mut nodes: Vec<Value> = Vec::new();
     for (o, mesh) in objects.iter().enumerate() {
         if mesh.vertices.is_empty() {
             continue;
         }
-        let n = mesh.vertices.len();
-        let mut attribute = |name: &str, pick: fn(&Vertex) -> [f32; 3]| -> Result<usize, String> {
-            let data: Vec<[f32; 3]> = mesh.vertices.iter().map(pick).collect();
-            let view = push_view(&mut buffer, &mut views, &f32_bytes(&data), ARRAY_BUFFER)?;
-            let mut acc = json!({
-                "bufferView": view, "componentType": FLOAT, "count": n, "type": "VEC3",
-                "name": name,
-            });
-            if name == "POSITION" {
-                let (lo, hi) = min_max(&data);
-                acc["min"] = json!(lo);
-                acc["max"] = json!(hi);
-            }
-            accessors.push(acc);
-            Ok(accessors.len() - 1)
-        };
-        let position = attribute("POSITION", |v| v.position)?;
-        let normal = attribute("NORMAL", |v| v.normal)?;
-        let color = attribute("COLOR_0", |v| v.color)?;
-        let radiance = attribute("_RADIANCE", |v| v.radiance)?;
-        let mut primitives = Vec::new();
-        for (m, triangles) in &mesh.primitives {
-            if triangles.is_empty() {
-                continue;
-            }
-            let bytes: Vec<u8> = triangles.iter().flat_map(|i| i.to_le_bytes()).collect();
-            let view = push_view(&mut buffer, &mut views, &bytes, ELEMENT_ARRAY_BUFFER)?;
-            accessors.push(json!({
-                "bufferView": view, "componentType": UNSIGNED_INT, "count": triangles.len(),
-                "type": "SCALAR",
-            }));
-            primitives.push(json!({
-                "attributes": {
-                    "POSITION": position, "NORMAL": normal, "COLOR_0": color,
-                    "_RADIANCE": radiance,
-                },
-                "indices": accessors.len() - 1,
-                "material": m,
-                "mode": 4,
-            }));
-        }
+        let primitives = layout.primitives(mesh)?;
         let name = scene.objects.get(o).cloned().unwrap_or_default();
         meshes.push(json!({ "name": name, "primitives": primitives }));
         nodes.push(json!({ "name": name, "mesh": meshes.len() - 1 }));
@@ -287,20 +245,16 @@ fn assemble(
         .into_iter()
         .filter(|ext| materials.iter().any(|m| m["extensions"].get(ext).is_some()))
         .collect();
-    let mut extras = Map::new();
-    for (k, v) in input.attributes {
-        extras.insert(k.trim_start_matches("radiosity/").to_string(), json!(v));
-    }
-    extras.insert("exposure".into(), json!(input.exposure));
-    extras.insert(
-        "radiance".into(),
-        json!("_RADIANCE is linear B/pi in W m^-2 sr^-1; COLOR_0 is min(1, exposure * B/pi)"),
-    );
+    let Layout {
+        buffer,
+        views,
+        accessors,
+    } = layout;
     let mut json = json!({
         "asset": {
             "version": "2.0",
             "generator": concat!("radiosity ", env!("CARGO_PKG_VERSION")),
-            "extras": Value::Object(extras),
+            "extras": Value::Object(extras(input)),
         },
         "extensionsUsed": used,
         "scene": 0,
@@ -319,6 +273,95 @@ fn assemble(
         json["cameras"] = json!(cameras);
     }
     Ok(Document { json, buffer })
+}
+
+/// The asset's extras: the bake's attributes without their `radiosity/` prefix, the
+/// exposure, and what the radiance attribute holds.
+fn extras(input: &GltfInput) -> Map<String, Value> {
+    let mut extras = Map::new();
+    for (k, v) in input.attributes {
+        extras.insert(k.trim_start_matches("radiosity/").to_string(), json!(v));
+    }
+    extras.insert("exposure".into(), json!(input.exposure));
+    extras.insert(
+        "radiance".into(),
+        json!("_RADIANCE is linear B/pi in W m^-2 sr^-1; COLOR_0 is min(1, exposure * B/pi)"),
+    );
+    extras
+}
+
+/// The binary buffer, its views and the accessors into them, filled mesh by mesh.
+#[derive(Default)]
+struct Layout {
+    buffer: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Layout {
+    /// The primitives of `mesh`: its four vertex attributes once, then one index accessor
+    /// per material with triangles.
+    fn primitives(&mut self, mesh: &ObjectMesh) -> Result<Vec<Value>, String> {
+        let position = self.attribute(mesh, "POSITION", |v| v.position)?;
+        let normal = self.attribute(mesh, "NORMAL", |v| v.normal)?;
+        let color = self.attribute(mesh, "COLOR_0", |v| v.color)?;
+        let radiance = self.attribute(mesh, "_RADIANCE", |v| v.radiance)?;
+        let mut primitives = Vec::new();
+        for (m, triangles) in &mesh.primitives {
+            if triangles.is_empty() {
+                continue;
+            }
+            let bytes: Vec<u8> = triangles.iter().flat_map(|i| i.to_le_bytes()).collect();
+            let view = push_view(
+                &mut self.buffer,
+                &mut self.views,
+                &bytes,
+                ELEMENT_ARRAY_BUFFER,
+            )?;
+            self.accessors.push(json!({
+                "bufferView": view, "componentType": UNSIGNED_INT, "count": triangles.len(),
+                "type": "SCALAR",
+            }));
+            primitives.push(json!({
+                "attributes": {
+                    "POSITION": position, "NORMAL": normal, "COLOR_0": color,
+                    "_RADIANCE": radiance,
+                },
+                "indices": self.accessors.len() - 1,
+                "material": m,
+                "mode": 4,
+            }));
+        }
+        Ok(primitives)
+    }
+
+    /// One `VEC3` float accessor of `pick` over the mesh's vertices (with bounds for
+    /// `POSITION`); its index.
+    fn attribute(
+        &mut self,
+        mesh: &ObjectMesh,
+        name: &str,
+        pick: fn(&Vertex) -> [f32; 3],
+    ) -> Result<usize, String> {
+        let data: Vec<[f32; 3]> = mesh.vertices.iter().map(pick).collect();
+        let view = push_view(
+            &mut self.buffer,
+            &mut self.views,
+            &f32_bytes(&data),
+            ARRAY_BUFFER,
+        )?;
+        let mut acc = json!({
+            "bufferView": view, "componentType": FLOAT, "count": mesh.vertices.len(),
+            "type": "VEC3", "name": name,
+        });
+        if name == "POSITION" {
+            let (lo, hi) = min_max(&data);
+            acc["min"] = json!(lo);
+            acc["max"] = json!(hi);
+        }
+        self.accessors.push(acc);
+        Ok(self.accessors.len() - 1)
+    }
 }
 
 /// A glTF perspective camera and its node for the engine's look-at camera. glTF cameras look

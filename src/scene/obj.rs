@@ -339,6 +339,11 @@ fn face_corners(mesh: &tobj::Mesh, start: usize, arity: usize) -> Vec<Vec3> {
     out
 }
 
+/// A face's planar convex polygon: its object, its face index and its surface.
+type Polygon<'s> = (u32, u32, Vec<Vec3>, &'s Surface);
+
+/// The scene of the loaded `models`: their faces as polygons, checked against the patch limit,
+/// split into patches, then the scene's extent and emitters checked.
 fn build_scene(
     path: &Path,
     models: &[tobj::Model],
@@ -346,74 +351,18 @@ fn build_scene(
     options: &LoadOptions,
     mut warnings: Vec<Warning>,
 ) -> Result<Scene, SceneError> {
-    let mut objects = Vec::with_capacity(models.len());
-    let mut polygons: Vec<(u32, u32, Vec<Vec3>, &Surface)> = Vec::new();
     let grey = Surface {
         reflectance: DEFAULT_REFLECTANCE,
         emission: [0.0; 3],
     };
-    for (object, model) in models.iter().enumerate() {
-        let name = if model.name.is_empty() {
-            format!("object{object}")
-        } else {
-            model.name.clone()
-        };
-        let mesh = &model.mesh;
-        let surface = match mesh.material_id.and_then(|m| surfaces.get(m)) {
-            Some(s) => s,
-            None => &grey,
-        };
-        let arities: Vec<usize> = if mesh.face_arities.is_empty() {
-            vec![3; mesh.indices.len() / 3]
-        } else {
-            mesh.face_arities.iter().map(|&a| a as usize).collect()
-        };
-        if mesh.material_id.is_none() && !arities.is_empty() {
-            warnings.push(Warning::NoMaterial {
-                object: name.clone(),
-                faces: arities.len(),
-            });
-        }
-        let mut start = 0;
-        for (face, &arity) in arities.iter().enumerate() {
-            let corners = face_corners(mesh, start, arity);
-            start += arity;
-            for poly in split_face(corners, &name, face, &mut warnings) {
-                polygons.push((object as u32, face as u32, poly, surface));
-            }
-        }
-        objects.push(name);
-    }
+    let (objects, polygons) = polygons(models, surfaces, &grey, &mut warnings);
     if polygons.is_empty() {
         return Err(SceneError::Empty { path: path.into() });
     }
     if let Some(size) = options.patch_size {
-        // Checked: a tiny size makes counts beyond u64 (reported as "more than" the limit).
-        let count = polygons
-            .iter()
-            .try_fold(0u64, |sum, p| sum.checked_add(patch_count(&p.2, size)?))
-            .filter(|&c| c <= MAX_PATCHES);
-        if count.is_none() {
-            return Err(SceneError::TooManyPatches {
-                path: path.into(),
-                size,
-                limit: MAX_PATCHES,
-            });
-        }
+        check_patch_count(path, &polygons, size)?;
     }
-    let mut patches = Vec::new();
-    for (object, face, poly, s) in polygons {
-        let pieces = match options.patch_size {
-            Some(size) => subdivide(&poly, size),
-            None => vec![poly],
-        };
-        for piece in pieces {
-            let id = patches.len() as u32;
-            if let Some(p) = Patch::new(id, object, face, piece, s.reflectance, s.emission) {
-                patches.push(p);
-            }
-        }
-    }
+    let patches = into_patches(polygons, options.patch_size);
     let mut scene = Scene {
         name: path.display().to_string(),
         objects,
@@ -433,6 +382,87 @@ fn build_scene(
         scene.warnings.push(Warning::NoEmitters);
     }
     Ok(scene)
+}
+
+/// The objects' names and their faces as planar convex polygons, with `grey` for faces
+/// without a material (warned about, as every face that had to be fixed).
+fn polygons<'s>(
+    models: &[tobj::Model],
+    surfaces: &'s [Surface],
+    grey: &'s Surface,
+    warnings: &mut Vec<Warning>,
+) -> (Vec<String>, Vec<Polygon<'s>>) {
+    let mut objects = Vec::with_capacity(models.len());
+    let mut polygons: Vec<Polygon<'s>> = Vec::new();
+    for (object, model) in models.iter().enumerate() {
+        let name = if model.name.is_empty() {
+            format!("object{object}")
+        } else {
+            model.name.clone()
+        };
+        let mesh = &model.mesh;
+        let surface = match mesh.material_id.and_then(|m| surfaces.get(m)) {
+            Some(s) => s,
+            None => grey,
+        };
+        let arities: Vec<usize> = if mesh.face_arities.is_empty() {
+            vec![3; mesh.indices.len() / 3]
+        } else {
+            mesh.face_arities.iter().map(|&a| a as usize).collect()
+        };
+        if mesh.material_id.is_none() && !arities.is_empty() {
+            warnings.push(Warning::NoMaterial {
+                object: name.clone(),
+                faces: arities.len(),
+            });
+        }
+        let mut start = 0;
+        for (face, &arity) in arities.iter().enumerate() {
+            let corners = face_corners(mesh, start, arity);
+            start += arity;
+            for poly in split_face(corners, &name, face, warnings) {
+                polygons.push((object as u32, face as u32, poly, surface));
+            }
+        }
+        objects.push(name);
+    }
+    (objects, polygons)
+}
+
+/// Refuses a split at `size` into more than [`MAX_PATCHES`] patches before any is made.
+fn check_patch_count(path: &Path, polygons: &[Polygon], size: f32) -> Result<(), SceneError> {
+    // Checked: a tiny size makes counts beyond u64 (reported as "more than" the limit).
+    let count = polygons
+        .iter()
+        .try_fold(0u64, |sum, p| sum.checked_add(patch_count(&p.2, size)?))
+        .filter(|&c| c <= MAX_PATCHES);
+    match count {
+        Some(_) => Ok(()),
+        None => Err(SceneError::TooManyPatches {
+            path: path.into(),
+            size,
+            limit: MAX_PATCHES,
+        }),
+    }
+}
+
+/// The polygons as patches (split to `patch_size` if given), ids in order; degenerate
+/// pieces dropped.
+fn into_patches(polygons: Vec<Polygon>, patch_size: Option<f32>) -> Vec<Patch> {
+    let mut patches = Vec::new();
+    for (object, face, poly, s) in polygons {
+        let pieces = match patch_size {
+            Some(size) => subdivide(&poly, size),
+            None => vec![poly],
+        };
+        for piece in pieces {
+            let id = patches.len() as u32;
+            if let Some(p) = Patch::new(id, object, face, piece, s.reflectance, s.emission) {
+                patches.push(p);
+            }
+        }
+    }
+    patches
 }
 
 /// Relative tolerance for planarity and zero area, against the face's size.
