@@ -263,6 +263,12 @@ pub enum SettingError {
     ZeroUp,
     #[error("a camera's eye and target go together")]
     EyeWithoutTarget,
+    #[error("the hierarchical bake makes no bounce layers")]
+    HierarchyBounceLayers,
+    #[error("the hierarchical bake makes no error-bar layer")]
+    HierarchyStderrLayer,
+    #[error("the hierarchical bake cannot limit the bounces")]
+    HierarchyBounceLimit,
 }
 
 /// Which side of the image a [`SettingError::ImageSize`] is about.
@@ -297,6 +303,10 @@ pub enum BakeError {
     TooLarge(#[from] PassTooLarge),
     #[error("building the Embree scene: {0}")]
     Embree(#[from] crate::raytrace::EmbreeError),
+    #[error("building the Embree scene of the leaves")]
+    EmbreeLeaves(#[source] crate::raytrace::EmbreeError),
+    #[error("hierarchical radiosity")]
+    Hierarchical(#[source] crate::hierarchical::HierarchicalError),
     #[error(transparent)]
     Camera(#[from] CameraError),
     #[error("camera {}: {source}", path.display())]

@@ -12,6 +12,7 @@
 
 mod camera;
 mod config;
+mod hierarchy;
 pub mod limits;
 mod outputs;
 mod run;
@@ -22,6 +23,7 @@ pub use config::{
     SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS, DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES,
     MAX_BOUNCE_LAYERS,
 };
+pub use hierarchy::{bake_hierarchy, BakedHierarchy, HierarchySettings};
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};
 pub use run::{

@@ -31,6 +31,10 @@ pub trait Observer: Sync {
     fn solve_iteration(&self, _channel: usize, _record: &IterationRecord) {}
     /// The solve is over.
     fn solve_end(&self) {}
+    /// The hierarchy's refinement and solve start (one stage: they alternate).
+    fn refine_start(&self) {}
+    /// The hierarchy's refinement and solve are over.
+    fn refine_end(&self) {}
 }
 
 /// No one listens: `bake(&config, &())` runs silently.
@@ -352,48 +356,57 @@ fn solve<K: RowOperator + ?Sized>(
     Ok((solution, start.elapsed().as_secs_f64()))
 }
 
-/// The EXR header's description of the run.
+/// The EXR header's description of a full-matrix run.
 fn attributes(config: &BakeConfig, baked: &Baked) -> Vec<(String, String)> {
     let est = &config.estimator;
-    let mut a = vec![
-        ("radiosity/scene".to_string(), baked.scene.name.clone()),
-        (
-            "radiosity/patches".to_string(),
-            baked.scene.patches.len().to_string(),
-        ),
-        ("radiosity/method".to_string(), config.method.to_string()),
-        (
-            "radiosity/samples".to_string(),
-            est.budget.samples.to_string(),
-        ),
-        ("radiosity/seed".to_string(), est.seed.to_string()),
-        (
-            "radiosity/solver".to_string(),
-            config.solve.solver.to_string(),
-        ),
-        (
-            "radiosity/residual".to_string(),
-            format!("{:.6e}", baked.residual()),
-        ),
-        (
-            "radiosity/bounces".to_string(),
-            config.solve.bounces.map_or("all".into(), |k| k.to_string()),
-        ),
-        (
-            "radiosity/camera".to_string(),
-            describe_camera(&baked.camera),
-        ),
-        (
-            "radiosity/units".to_string(),
-            "radiance B/pi, W m^-2 sr^-1".to_string(),
-        ),
-    ];
+    let mut a = run_attributes(
+        &baked.scene,
+        &[
+            ("method", config.method.to_string()),
+            ("samples", est.budget.samples.to_string()),
+            ("seed", est.seed.to_string()),
+            ("solver", config.solve.solver.to_string()),
+            ("residual", format!("{:.6e}", baked.residual())),
+            (
+                "bounces",
+                config.solve.bounces.map_or("all".into(), |k| k.to_string()),
+            ),
+        ],
+        &baked.camera,
+    );
     if config.method == Method::Hemicube {
         a.push((
             "radiosity/hemicube".to_string(),
             config.estimator.hemicube.describe(),
         ));
     }
+    a
+}
+
+/// The one list of a bake's `radiosity/*` attributes, for either method: the scene and its
+/// patch count, then the method's own (`method`), then the camera and the units.
+pub(super) fn run_attributes(
+    scene: &Scene,
+    method: &[(&str, String)],
+    camera: &Camera,
+) -> Vec<(String, String)> {
+    let mut a = vec![
+        ("radiosity/scene".to_string(), scene.name.clone()),
+        (
+            "radiosity/patches".to_string(),
+            scene.patches.len().to_string(),
+        ),
+    ];
+    a.extend(
+        method
+            .iter()
+            .map(|(k, v)| (format!("radiosity/{k}"), v.clone())),
+    );
+    a.push(("radiosity/camera".to_string(), describe_camera(camera)));
+    a.push((
+        "radiosity/units".to_string(),
+        "radiance B/pi, W m^-2 sr^-1".to_string(),
+    ));
     a
 }
 

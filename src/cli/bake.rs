@@ -130,6 +130,15 @@ pub(super) fn setting_in_flags(s: &SettingError) -> String {
         ),
         SettingError::ZeroUp => "--up must not be the zero vector".into(),
         SettingError::EyeWithoutTarget => "--eye and --target go together".into(),
+        SettingError::HierarchyBounceLayers => {
+            "--layers Bounces is not available with --method hierarchical (only patch)".into()
+        }
+        SettingError::HierarchyStderrLayer => {
+            "--layers Stderr is not available with --method hierarchical (only patch)".into()
+        }
+        SettingError::HierarchyBounceLimit => {
+            "--bounces is not available with --method hierarchical".into()
+        }
     }
 }
 
@@ -161,6 +170,7 @@ pub(super) struct Progress {
     quiet: bool,
     rows: Mutex<Option<ProgressBar>>,
     solve: Mutex<Option<ProgressBar>>,
+    refine: Mutex<Option<ProgressBar>>,
 }
 
 impl Progress {
@@ -169,6 +179,7 @@ impl Progress {
             quiet,
             rows: Mutex::new(None),
             solve: Mutex::new(None),
+            refine: Mutex::new(None),
         }
     }
 }
@@ -205,6 +216,18 @@ impl Observer for Progress {
     }
     fn solve_end(&self) {
         if let Ok(Some(b)) = self.solve.lock().map(|mut b| b.take()) {
+            b.finish_and_clear();
+        }
+    }
+    fn refine_start(&self) {
+        if let Ok(mut b) = self.refine.lock() {
+            let bar = progress::spinner("hierarchical", self.quiet);
+            bar.set_message("refining and solving");
+            *b = Some(bar);
+        }
+    }
+    fn refine_end(&self) {
+        if let Ok(Some(b)) = self.refine.lock().map(|mut b| b.take()) {
             b.finish_and_clear();
         }
     }

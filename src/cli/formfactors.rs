@@ -28,22 +28,12 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
     Ok(scene)
 }
 
-/// Loads the scene named by `args` with the given patch size, printing its warnings, with no
-/// limit on the patch count (for methods that make no full matrix).
-pub fn load_scene_unchecked(args: &SceneArgs, size: Option<PatchSize>) -> Result<Scene> {
-    Ok(load_with_size(args, size)?.0)
-}
-
 /// The scene and the patch size it was split with.
 fn load_with_size(args: &SceneArgs, size: Option<PatchSize>) -> Result<(Scene, Option<f32>)> {
     let patch_size = match size {
         None => None,
         Some(PatchSize::Fixed(l)) => Some(l),
-        Some(PatchSize::FractionOfBounds(k)) => {
-            let whole = scene::load(&args.scene, &LoadOptions::default())?;
-            let (lo, hi) = whole.bounds();
-            Some((hi - lo).max_element() / k)
-        }
+        Some(size) => Some(size.resolve(&scene::load(&args.scene, &LoadOptions::default())?)),
     };
     let scene = scene::load(&args.scene, &LoadOptions { patch_size })?;
     for w in &scene.warnings {
