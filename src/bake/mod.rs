@@ -11,6 +11,7 @@
 //! May use: every pipeline folder (scene, formfactor, matrix, solve, render, output).
 
 mod camera;
+mod choice;
 mod config;
 mod hierarchy;
 pub mod limits;
@@ -18,6 +19,10 @@ mod outputs;
 mod run;
 
 pub use camera::{choose_camera, describe_camera, CameraChoice};
+pub use choice::{
+    choose_bake_method, choose_method, describe_choice, BakeMethod, MethodChoice,
+    AUTO_HIERARCHICAL_ABOVE,
+};
 pub use config::{
     BakeConfig, BakeError, ImageDimension, Layers, OutputPaths, PatchSize, SettingError,
     SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS, DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES,

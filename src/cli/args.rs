@@ -241,34 +241,7 @@ pub struct BakeArgs {
 }
 
 /// `bake --method`: a form factor method for the full matrix, or `hierarchical`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BakeMethod {
-    Matrix(Method),
-    /// Hierarchical radiosity with clustering (no full matrix).
-    Hierarchical,
-}
-
-impl std::str::FromStr for BakeMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<BakeMethod, String> {
-        match s {
-            "hierarchical" => Ok(BakeMethod::Hierarchical),
-            other => other
-                .parse()
-                .map(BakeMethod::Matrix)
-                .map_err(|e: String| e.replace("auto, hemicube)", "auto, hemicube, hierarchical)")),
-        }
-    }
-}
-
-impl std::fmt::Display for BakeMethod {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            BakeMethod::Matrix(m) => m.fmt(f),
-            BakeMethod::Hierarchical => f.write_str("hierarchical"),
-        }
-    }
-}
+pub use radiosity::bake::BakeMethod;
 
 /// Form factor settings of `bake`, whose defaults favour a quick image over tight error bars.
 #[derive(Args, Clone)]

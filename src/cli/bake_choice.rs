@@ -1,39 +1,34 @@
-//! `bake` without `--method`: counts the patches the full matrix would use and lets the
-//! library choose between it and the hierarchy ([`radiosity::hierarchical::choose_bake_method`]),
-//! printing the choice and why.
+//! `bake` without `--method`: the library chooses between the full matrix and the hierarchy
+//! ([`radiosity::bake::choose_method`]); this prints the choice, why, and the flag that
+//! overrides it.
 
 use anyhow::Result;
 
-use radiosity::bake::PatchSize;
+use radiosity::bake::{choose_method, describe_choice, BakeMethod, MethodChoice};
 use radiosity::formfactor::Method;
-use radiosity::hierarchical::{choose_bake_method, describe_choice, BakeChoice};
-use radiosity::scene::{self, patch_count, LoadOptions};
+use radiosity::solve::SolverKind;
 
-use super::args::{BakeArgs, BakeMethod, Layer};
+use super::args::BakeArgs;
 
-/// The method for a bake without `--method`: the scene's input faces are read once and split
-/// in count only (no patches are made) at the patch size the full matrix would use.
+/// The method for a bake without `--method`, printed with the reason.
 pub fn choose(args: &BakeArgs) -> Result<BakeMethod> {
-    let matrix = BakeMethod::Matrix(Method::default());
-    if args.bounces.is_some() || args.layers.iter().any(|l| *l != Layer::Patch) {
-        say!("method       {matrix} (--bounces and --layers bounces|stderr need the full matrix)");
-        return Ok(matrix);
+    let config = super::bake::config(args, Method::default(), SolverKind::GaussSeidel)?;
+    let choice = choose_method(&config)?;
+    let method = choice.method();
+    match choice {
+        MethodChoice::NeedsMatrix(_) => say!(
+            "method       {method} (--bounces and --layers bounces|stderr need the full matrix)"
+        ),
+        MethodChoice::ByPatches { patches, .. } => {
+            let other = match method {
+                BakeMethod::Hierarchical => "auto",
+                BakeMethod::Matrix(_) => "hierarchical",
+            };
+            say!(
+                "method       {method} ({}; --method {other} to override)",
+                describe_choice(method, patches)
+            );
+        }
     }
-    let whole = scene::load(&args.scene.scene, &LoadOptions::default())?;
-    let size = args
-        .scene
-        .patch_size
-        .map_or_else(PatchSize::default, PatchSize::Fixed)
-        .resolve(&whole);
-    let patches = whole
-        .patches
-        .iter()
-        .map(|p| patch_count(&p.vertices, size).unwrap_or(u64::MAX))
-        .fold(0u64, u64::saturating_add);
-    let choice = choose_bake_method(patches);
-    say!("method       {}", describe_choice(choice, patches));
-    Ok(match choice {
-        BakeChoice::Hierarchical => BakeMethod::Hierarchical,
-        BakeChoice::Matrix => matrix,
-    })
+    Ok(method)
 }

@@ -16,7 +16,6 @@
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
-//! - [`choice`]: when `bake` without `--method` uses the hierarchy.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
@@ -24,7 +23,6 @@
 //! relative tolerance `rel_tol` is in the same units: each solve stops when its true residual
 //! is at most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
 
-pub mod choice;
 pub(crate) mod clusters;
 pub(crate) mod driver;
 pub(crate) mod elements;
@@ -38,7 +36,6 @@ pub(crate) mod oracle;
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
-pub use choice::{choose_bake_method, describe_choice, BakeChoice, AUTO_HIERARCHICAL_ABOVE};
 pub use clusters::Clusters;
 pub use elements::Elements;
 pub use gather::{FaceData, GatherOperator};

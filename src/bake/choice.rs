@@ -1,0 +1,161 @@
+//! Which method a bake uses when none is asked for: the full form factor matrix while its N²
+//! pass is affordable, the hierarchy above a patch count.
+//!
+//! The count is of patches after splitting at the size the full matrix would use (the
+//! configured patch size, or its default), because that is the N whose square the matrix's
+//! time and memory grow with; the hierarchy's cost grows with the input faces and ε instead, and stays
+//! at seconds where the matrix takes minutes. The threshold is measured (see
+//! `docs/hierarchical.md`): below it the full `auto` matrix bakes within about a minute on 2
+//! cores and is the more accurate per second on the Cornell box (2,464 patches); above it
+//! the matrix's time passes a minute and grows as N², while the hierarchy bakes the generated
+//! city within a few seconds at a fraction of a per cent from the full matrix.
+
+use super::config::{BakeConfig, BakeError};
+use crate::formfactor::Method;
+use crate::scene::{self, patch_count, LoadOptions};
+
+/// Above this many patches `bake` without `--method` chooses the hierarchy.
+pub const AUTO_HIERARCHICAL_ABOVE: u64 = 4_000;
+
+/// How a bake computes the light: the full form factor matrix by one of its estimators, or
+/// hierarchical radiosity with clustering (no full matrix).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BakeMethod {
+    Matrix(Method),
+    /// Hierarchical radiosity with clustering.
+    Hierarchical,
+}
+
+impl std::str::FromStr for BakeMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<BakeMethod, String> {
+        match s {
+            "hierarchical" => Ok(BakeMethod::Hierarchical),
+            other => other
+                .parse()
+                .map(BakeMethod::Matrix)
+                .map_err(|e: String| e.replace("auto, hemicube)", "auto, hemicube, hierarchical)")),
+        }
+    }
+}
+
+impl std::fmt::Display for BakeMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BakeMethod::Matrix(m) => m.fmt(f),
+            BakeMethod::Hierarchical => f.write_str("hierarchical"),
+        }
+    }
+}
+
+/// The method for a scene of `patches` patches (after splitting at the full matrix's patch
+/// size): the hierarchy strictly above [`AUTO_HIERARCHICAL_ABOVE`], the full `auto` matrix at
+/// or below it.
+pub fn choose_bake_method(patches: u64) -> BakeMethod {
+    if patches > AUTO_HIERARCHICAL_ABOVE {
+        BakeMethod::Hierarchical
+    } else {
+        BakeMethod::Matrix(Method::default())
+    }
+}
+
+/// The method chosen for a bake that names none, and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MethodChoice {
+    /// The configuration asks for what only the full matrix makes (a bounce limit, bounce or
+    /// error-bar layers): the default estimator.
+    NeedsMatrix(Method),
+    /// Chosen by the patch count at the full matrix's patch size.
+    ByPatches { method: BakeMethod, patches: u64 },
+}
+
+impl MethodChoice {
+    /// The method chosen.
+    pub fn method(self) -> BakeMethod {
+        match self {
+            MethodChoice::NeedsMatrix(m) => BakeMethod::Matrix(m),
+            MethodChoice::ByPatches { method, .. } => method,
+        }
+    }
+}
+
+/// The method for `config` when none is asked for: the scene's input faces are read once and
+/// split in count only (no patches are made) at the patch size the full matrix would use.
+///
+/// # Errors
+/// A scene that does not load.
+pub fn choose_method(config: &BakeConfig) -> Result<MethodChoice, BakeError> {
+    let (layers, solve) = (&config.layers, &config.solve);
+    if solve.bounces.is_some() || layers.bounces || layers.stderr {
+        return Ok(MethodChoice::NeedsMatrix(Method::default()));
+    }
+    let whole = scene::load(&config.scene, &LoadOptions::default())?;
+    let size = config.patch_size.resolve(&whole);
+    let patches = whole
+        .patches
+        .iter()
+        .map(|p| patch_count(&p.vertices, size).unwrap_or(u64::MAX))
+        .fold(0u64, u64::saturating_add);
+    Ok(MethodChoice::ByPatches {
+        method: choose_bake_method(patches),
+        patches,
+    })
+}
+
+/// Why `method` was chosen for `patches` patches, e.g. `auto-selected: 12,000 patches >
+/// 4,000`.
+pub fn describe_choice(method: BakeMethod, patches: u64) -> String {
+    let cmp = match method {
+        BakeMethod::Hierarchical => ">",
+        BakeMethod::Matrix(_) => "<=",
+    };
+    format!(
+        "auto-selected: {} patches {cmp} {}",
+        thousands(patches),
+        thousands(AUTO_HIERARCHICAL_ABOVE)
+    )
+}
+
+/// `12345678` as `12,345,678`.
+fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (k, c) in digits.chars().enumerate() {
+        if k > 0 && (digits.len() - k).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_threshold_separates_the_methods() {
+        // The Cornell box at bake's default patch size has 2,464 patches: the full matrix.
+        assert_eq!(choose_bake_method(2_464), BakeMethod::Matrix(Method::Auto));
+        assert_eq!(choose_bake_method(0), BakeMethod::Matrix(Method::Auto));
+        assert_eq!(
+            choose_bake_method(AUTO_HIERARCHICAL_ABOVE),
+            BakeMethod::Matrix(Method::Auto)
+        );
+        assert_eq!(
+            choose_bake_method(AUTO_HIERARCHICAL_ABOVE + 1),
+            BakeMethod::Hierarchical
+        );
+        assert_eq!(choose_bake_method(u64::MAX), BakeMethod::Hierarchical);
+    }
+
+    #[test]
+    fn the_line_names_the_count_and_the_threshold() {
+        let s = describe_choice(BakeMethod::Hierarchical, 12_000);
+        assert_eq!(s, "auto-selected: 12,000 patches > 4,000");
+        let s = describe_choice(BakeMethod::Matrix(Method::Auto), 2_464);
+        assert_eq!(s, "auto-selected: 2,464 patches <= 4,000");
+        assert_eq!(thousands(1_000_707), "1,000,707");
+        assert_eq!(thousands(999), "999");
+    }
+}
