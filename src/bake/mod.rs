@@ -1,12 +1,15 @@
 //! The bake as a library pipeline: scene → patches → form factors → solve → render → outputs.
 //!
 //! A [`BakeConfig`] says everything a bake needs, and [`BakeConfig::new`] gives the defaults
-//! of `radiosity bake`; [`BakeConfig::validate`] checks it once,
-//! before any work (settings, camera, outputs against inputs and each other). [`bake`] runs
-//! the stages and returns a [`Baked`]: the image, the radiosity per patch with its error bar,
-//! and what every stage did. [`write_outputs`] writes the EXR and every other output asked
-//! for, all together or none. The command line only builds the configuration from its
-//! arguments and prints the summary.
+//! of `radiosity bake`; [`BakeConfig::validate`] checks it once, before any work (settings,
+//! camera, outputs against inputs and each other), with typed [`SettingError`]s that name
+//! settings, not flags. [`choose_method`] picks the full matrix or the hierarchy when none
+//! is asked for. [`bake`] runs the full matrix's stages and returns a [`Baked`]: the image,
+//! the radiosity per patch with its error bar, and what every stage did;
+//! [`bake_hierarchy`] runs the hierarchy on the same configuration and returns a
+//! [`BakedHierarchy`]. [`write_outputs`] writes the EXR and every other output asked for,
+//! all together or none. The command line only builds the configuration from its arguments,
+//! names the flags in errors and prints the summary.
 //!
 //! May use: every pipeline folder (scene, formfactor, matrix, solve, render, output).
 
