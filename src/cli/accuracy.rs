@@ -5,7 +5,7 @@ use anyhow::Result;
 use clap::Args;
 
 use radiosity::formfactor::{
-    EstimatorSettings, FormFactorStats, HemicubeOptions, Method, Pass, PassOptions,
+    EstimatorError, EstimatorSettings, FormFactorStats, HemicubeOptions, Method, Pass, PassOptions,
     QuadratureOptions, SampleBudget, TargetError,
 };
 use radiosity::matrix::diagnostics::{closure, Closure, Reciprocity};
@@ -30,6 +30,24 @@ pub struct AccuracyArgs {
     /// keep, or average (replace A_i F_ij and A_j F_ji by their mean).
     #[arg(long, value_name = "MODE", default_value = "keep")]
     pub reciprocity: Reciprocity,
+}
+
+/// An estimator's error in the command line's words: the settings named by their flags.
+pub fn estimator_in_flags(e: EstimatorError) -> anyhow::Error {
+    let most = radiosity::formfactor::MOST_SAMPLES;
+    match e {
+        EstimatorError::MinAboveMax { min, max } => {
+            anyhow::anyhow!("--min-samples {min} is larger than --max-samples {max}")
+        }
+        EstimatorError::MaxTooLarge(n) => anyhow::anyhow!(
+            "--max-samples {n} is more than the {most} samples per pair the replicates' streams hold"
+        ),
+        EstimatorError::NoMinSamples => anyhow::anyhow!("--min-samples must be at least 1"),
+        EstimatorError::NoTarget(m) => anyhow::anyhow!(
+            "--target-error needs --method solid-angle, projected or auto (not {m})"
+        ),
+        other => other.into(),
+    }
 }
 
 /// Checks the settings, then runs `method` over all pairs (with a progress bar); without a
@@ -60,7 +78,8 @@ pub fn run_pass(
         keep_deviations,
     };
     let pass =
-        radiosity::formfactor::run_pass(scene, tracer, method, &settings, options, &|| bar.inc(1))?;
+        radiosity::formfactor::run_pass(scene, tracer, method, &settings, options, &|| bar.inc(1))
+            .map_err(estimator_in_flags)?;
     bar.finish_and_clear();
     Ok(pass)
 }

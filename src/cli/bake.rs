@@ -94,6 +94,7 @@ pub(super) fn config(args: &BakeArgs, method: Method, solver: SolverKind) -> Res
 pub(super) fn in_flags(e: BakeError) -> anyhow::Error {
     match e {
         BakeError::Invalid(s) => anyhow::anyhow!(setting_in_flags(&s)),
+        BakeError::Estimator(e) => super::accuracy::estimator_in_flags(e),
         other => other.into(),
     }
 }

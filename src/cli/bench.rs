@@ -48,7 +48,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         bail!("bench times area, projected or auto (not {})", args.method);
     }
     let settings = EstimatorSettings::new(args.samples, args.seed);
-    let est = build_estimator(args.method, &scene, &tracer, &settings)?;
+    let est = build_estimator(args.method, &scene, &tracer, &settings)
+        .map_err(super::accuracy::estimator_in_flags)?;
     say!(
         "method       {} ({} samples per pair)",
         args.method,

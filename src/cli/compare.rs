@@ -111,7 +111,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         bail!("--method names the reference; the hemicube is the method compared against it");
     }
     let settings = EstimatorSettings::new(args.samples, args.seed);
-    let estimator = build_estimator(args.method, &scene, &tracer, &settings)?;
+    let estimator = build_estimator(args.method, &scene, &tracer, &settings)
+        .map_err(super::accuracy::estimator_in_flags)?;
     let bar = progress::bar("monte carlo", scene.patches.len() as u64, args.quiet);
     let (mc, mc_stats) = compute(&scene, estimator.as_ref(), &|| bar.inc(1));
     bar.finish_and_clear();

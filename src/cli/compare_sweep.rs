@@ -68,7 +68,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;
     let settings = EstimatorSettings::new(args.samples, args.seed);
-    let estimator = build_estimator(args.method, &scene, &tracer, &settings)?;
+    let estimator = build_estimator(args.method, &scene, &tracer, &settings)
+        .map_err(super::accuracy::estimator_in_flags)?;
     let bar = progress::bar("monte carlo", scene.patches.len() as u64, args.quiet);
     let (mc, _) = compute(&scene, estimator.as_ref(), &|| bar.inc(1));
     bar.finish_and_clear();

@@ -173,7 +173,8 @@ fn set_up(
     if est.method == Method::Hemicube {
         settings.hemicube = hemicube::options(&args.hemicube, est.seed)?;
     }
-    radiosity::formfactor::check_settings(est.method, &settings)?;
+    radiosity::formfactor::check_settings(est.method, &settings)
+        .map_err(super::accuracy::estimator_in_flags)?;
     let scene = load_scene(&args.scene)?;
     let tracer = match needs_tracer(est.method, &scene) {
         true => Some(Tracer::new(&scene).context("building the Embree scene")?),

@@ -34,16 +34,19 @@ impl EstimatorSettings {
     }
 }
 
-/// Why an estimator cannot be built.
+/// Why an estimator cannot be built (in the settings' terms: the command line names its
+/// flags).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EstimatorError {
-    #[error("--min-samples {min} is larger than --max-samples {max}")]
+    #[error(
+        "the fewest samples per pair of a target error ({min}) are more than the most ({max})"
+    )]
     MinAboveMax { min: u32, max: u32 },
-    #[error("--max-samples {0} is more than the {max} samples per pair the replicates' streams hold", max = super::adaptive::MOST_SAMPLES)]
+    #[error("{0} samples per pair at most is more than the {max} the replicates' streams hold", max = super::adaptive::MOST_SAMPLES)]
     MaxTooLarge(u32),
-    #[error("--min-samples must be at least 1")]
+    #[error("the fewest samples per pair of a target error must be at least 1")]
     NoMinSamples,
-    #[error("--target-error needs --method solid-angle, projected or auto (not {0})")]
+    #[error("a target error needs the solid-angle, projected or auto method (not {0})")]
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
     NeedsTracer(Method),

@@ -16,7 +16,7 @@ mod pass;
 pub mod point_sets;
 mod run;
 
-pub use adaptive::{SampleBudget, TargetError};
+pub use adaptive::{SampleBudget, TargetError, MOST_SAMPLES};
 pub use build::{
     build_estimator, build_estimator_for, build_estimator_without_tracer, check_settings,
     needs_tracer, samples_per_pair, EstimatorError, EstimatorSettings,
