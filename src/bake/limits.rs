@@ -1,5 +1,5 @@
 //! The size of the form factor pass, estimated from the pair count before it runs, and the
-//! limits (`--max-patches`, `--max-memory`) that refuse a pass too large to finish.
+//! limits (the patch count and the matrix's memory) that refuse a pass too large to finish.
 //!
 //! Every method computes all `n(n − 1)` ordered pairs, so time and memory grow as `n²`:
 //! - memory: at most [`BYTES_PER_PAIR`] per pair (a row's entries, then the same entries in
@@ -9,7 +9,7 @@
 //!   of `auto` on a 22k-patch scene: 600 s for 4.8·10⁸ pairs on 2 cores), a rough figure
 //!   that only says whether a pass takes seconds or days.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::machine::human_bytes;
 
@@ -85,12 +85,80 @@ impl Default for PassLimits {
 
 /// A pass refused before it ran: the estimate, the limit and the way out.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct PassTooLarge(pub String);
+#[error("{}", self.describe(&LimitNames::SETTINGS))]
+pub struct PassTooLarge {
+    pub scene: PathBuf,
+    pub patches: usize,
+    /// Ordered pairs, `n (n − 1)`.
+    pub pairs: f64,
+    /// The matrix's bytes at most.
+    pub bytes: f64,
+    /// The pass's seconds, roughly.
+    pub seconds: f64,
+    /// The limit passed.
+    pub over: Limit,
+    /// The patch size that fits both limits (with the patch count it would give), when the
+    /// size used is known.
+    pub fit: Option<(f32, f64)>,
+}
 
-/// Refuses a pass over `patches` patches of `scene` above `--max-patches` or whose matrix may
-/// exceed `--max-memory`, with the estimate and the way out; `patch_size` (the size used, if
-/// any) lets the message suggest one that fits.
+/// Which limit a pass would pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// More patches than [`PassLimits::max_patches`].
+    Patches(u64),
+    /// A matrix larger than this many bytes.
+    Memory(u64),
+}
+
+/// What a refusal calls the limits and the patch size: the settings' names in the library,
+/// the flags on the command line.
+pub struct LimitNames<'a> {
+    pub max_patches: &'a str,
+    pub max_memory: &'a str,
+    pub patch_size: &'a str,
+}
+
+impl LimitNames<'static> {
+    /// The settings' own names.
+    pub const SETTINGS: LimitNames<'static> = LimitNames {
+        max_patches: "the patch limit",
+        max_memory: "the memory limit",
+        patch_size: "patch size",
+    };
+}
+
+impl PassTooLarge {
+    /// The estimate, the limit and the way out, with the limits called by `names`.
+    pub fn describe(&self, names: &LimitNames) -> String {
+        let way_out = match self.fit {
+            Some((size, patches)) => format!(
+                "use a larger {} ({size} or more, for at most {patches:.0} patches)",
+                names.patch_size
+            ),
+            None => format!(
+                "use a larger {} (faces split less) or a coarser mesh",
+                names.patch_size
+            ),
+        };
+        let limit = match self.over {
+            Limit::Patches(n) => format!("more than {} {n}", names.max_patches),
+            Limit::Memory(b) => format!("more than {} {}", names.max_memory, human_bytes(b)),
+        };
+        format!(
+            "{}: {} patches make {:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
+            self.scene.display(),
+            self.patches,
+            self.pairs,
+            human_bytes(self.bytes as u64),
+            human_seconds(self.seconds)
+        )
+    }
+}
+
+/// Refuses a pass over `patches` patches of `scene` above [`PassLimits::max_patches`] or whose
+/// matrix may exceed [`PassLimits::max_memory`], with the estimate and the way out;
+/// `patch_size` (the size used, if any) lets the refusal suggest one that fits.
 ///
 /// # Errors
 /// [`PassTooLarge`] over either limit.
@@ -112,24 +180,19 @@ pub fn check_pass(
     }
     // Patches fitting both limits; the patch count goes as 1/size².
     let fit = (limits.max_patches as f64).min((max_memory as f64 / BYTES_PER_PAIR).sqrt());
-    let way_out = match patch_size {
-        Some(l) => format!(
-            "use a larger --patch-size ({} or more, for at most {fit:.0} patches)",
-            round_up(f64::from(l) * (n / fit).sqrt() * 1.05)
-        ),
-        None => "use a larger --patch-size (faces split less) or a coarser mesh".to_string(),
-    };
-    let limit = if over_count {
-        format!("more than --max-patches {}", limits.max_patches)
-    } else {
-        format!("more than --max-memory {}", human_bytes(max_memory))
-    };
-    Err(PassTooLarge(format!(
-        "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
-        scene.display(),
-        human_bytes(bytes as u64),
-        human_seconds(seconds)
-    )))
+    Err(PassTooLarge {
+        scene: scene.to_path_buf(),
+        patches,
+        pairs,
+        bytes,
+        seconds,
+        over: if over_count {
+            Limit::Patches(limits.max_patches)
+        } else {
+            Limit::Memory(max_memory)
+        },
+        fit: patch_size.map(|l| (round_up(f64::from(l) * (n / fit).sqrt() * 1.05), fit)),
+    })
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ use std::sync::Mutex;
 use anyhow::Result;
 use indicatif::ProgressBar;
 
+use radiosity::bake::limits::{LimitNames, PassTooLarge};
 use radiosity::bake::{
     self, BakeConfig, BakeError, Baked, CameraChoice, ImageDimension, Layers, Observer,
     OutputPaths, PatchSize, SettingError, MAX_BOUNCE_LAYERS,
@@ -95,8 +96,18 @@ pub(super) fn in_flags(e: BakeError) -> anyhow::Error {
     match e {
         BakeError::Invalid(s) => anyhow::anyhow!(setting_in_flags(&s)),
         BakeError::Estimator(e) => super::accuracy::estimator_in_flags(e),
+        BakeError::TooLarge(e) => too_large_in_flags(&e),
         other => other.into(),
     }
+}
+
+/// A pass refused as too large, its limits and patch size named by their flags.
+pub(super) fn too_large_in_flags(e: &PassTooLarge) -> anyhow::Error {
+    anyhow::anyhow!(e.describe(&LimitNames {
+        max_patches: "--max-patches",
+        max_memory: "--max-memory",
+        patch_size: "--patch-size",
+    }))
 }
 
 /// [`SettingError`] naming the flag that set the value.

@@ -24,7 +24,8 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
         max_patches: args.max_patches,
         max_memory: args.max_memory,
     };
-    radiosity::bake::limits::check_pass(&limits, &args.scene, scene.patches.len(), patch_size)?;
+    radiosity::bake::limits::check_pass(&limits, &args.scene, scene.patches.len(), patch_size)
+        .map_err(|e| super::bake::too_large_in_flags(&e))?;
     Ok(scene)
 }
 
