@@ -1,5 +1,5 @@
 //! The size of the form factor pass, estimated from the pair count before it runs, and the
-//! limits (`--max-patches`, `--max-memory`) that refuse a pass too large to finish.
+//! limits (the patch count and the matrix's memory) that refuse a pass too large to finish.
 //!
 //! Every method computes all `n(n − 1)` ordered pairs, so time and memory grow as `n²`:
 //! - memory: at most [`BYTES_PER_PAIR`] per pair (a row's entries, then the same entries in
@@ -9,7 +9,9 @@
 //!   of `auto` on a 22k-patch scene: 600 s for 4.8·10⁸ pairs on 2 cores), a rough figure
 //!   that only says whether a pass takes seconds or days.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use crate::machine::human_bytes;
 
 /// Bytes of matrix per ordered pair at most: 12 for the row's entry, 12 in the CSR arrays.
 const BYTES_PER_PAIR: f64 = 24.0;
@@ -17,16 +19,11 @@ const BYTES_PER_PAIR: f64 = 24.0;
 /// CPU seconds per pair of the `auto` pass, measured (see the module docs).
 const CPU_SECONDS_PER_PAIR: f64 = 2.5e-6;
 
-/// `--max-memory` when not given: half the physical memory, or 8 GiB where it cannot be read.
+/// The memory limit of a bake when none is given, for either method: half the physical
+/// memory (the other half left to the system and the rest of the process), or 8 GiB where
+/// it cannot be read.
 pub fn default_max_memory() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find_map(|l| l.strip_prefix("MemTotal:"))
-                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-        })
-        .map_or(8 << 30, |kib| kib.saturating_mul(1024) / 2)
+    crate::machine::physical_memory_bytes().map_or(8 << 30, |b| b / 2)
 }
 
 /// Parses a byte count such as `8G`, `512M`, `2.5GiB` or `1000000`.
@@ -56,13 +53,6 @@ pub fn parse_bytes(s: &str) -> Result<u64, String> {
 fn round_up(x: f64) -> f32 {
     let unit = 10f64.powi(libm::log10(x).floor() as i32 - 2);
     ((x / unit).ceil() * unit) as f32
-}
-
-/// A byte count for people: `11.6 GiB`.
-fn human_bytes(b: f64) -> String {
-    let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
-    let k = ((libm::log2(b.max(1.0)) / 10.0).floor() as usize).min(units.len() - 1);
-    format!("{:.1} {}", b / 1024f64.powi(k as i32), units[k])
 }
 
 /// A duration for people: `3.2 h`.
@@ -95,12 +85,80 @@ impl Default for PassLimits {
 
 /// A pass refused before it ran: the estimate, the limit and the way out.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct PassTooLarge(pub String);
+#[error("{}", self.describe(&LimitNames::SETTINGS))]
+pub struct PassTooLarge {
+    pub scene: PathBuf,
+    pub patches: usize,
+    /// Ordered pairs, `n (n − 1)`.
+    pub pairs: f64,
+    /// The matrix's bytes at most.
+    pub bytes: f64,
+    /// The pass's seconds, roughly.
+    pub seconds: f64,
+    /// The limit passed.
+    pub over: Limit,
+    /// The patch size that fits both limits (with the patch count it would give), when the
+    /// size used is known.
+    pub fit: Option<(f32, f64)>,
+}
 
-/// Refuses a pass over `patches` patches of `scene` above `--max-patches` or whose matrix may
-/// exceed `--max-memory`, with the estimate and the way out; `patch_size` (the size used, if
-/// any) lets the message suggest one that fits.
+/// Which limit a pass would pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// More patches than [`PassLimits::max_patches`].
+    Patches(u64),
+    /// A matrix larger than this many bytes.
+    Memory(u64),
+}
+
+/// What a refusal calls the limits and the patch size: the settings' names in the library,
+/// the flags on the command line.
+pub struct LimitNames<'a> {
+    pub max_patches: &'a str,
+    pub max_memory: &'a str,
+    pub patch_size: &'a str,
+}
+
+impl LimitNames<'static> {
+    /// The settings' own names.
+    pub const SETTINGS: LimitNames<'static> = LimitNames {
+        max_patches: "the patch limit",
+        max_memory: "the memory limit",
+        patch_size: "patch size",
+    };
+}
+
+impl PassTooLarge {
+    /// The estimate, the limit and the way out, with the limits called by `names`.
+    pub fn describe(&self, names: &LimitNames) -> String {
+        let way_out = match self.fit {
+            Some((size, patches)) => format!(
+                "use a larger {} ({size} or more, for at most {patches:.0} patches)",
+                names.patch_size
+            ),
+            None => format!(
+                "use a larger {} (faces split less) or a coarser mesh",
+                names.patch_size
+            ),
+        };
+        let limit = match self.over {
+            Limit::Patches(n) => format!("more than {} {n}", names.max_patches),
+            Limit::Memory(b) => format!("more than {} {}", names.max_memory, human_bytes(b)),
+        };
+        format!(
+            "{}: {} patches make {:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
+            self.scene.display(),
+            self.patches,
+            self.pairs,
+            human_bytes(self.bytes as u64),
+            human_seconds(self.seconds)
+        )
+    }
+}
+
+/// Refuses a pass over `patches` patches of `scene` above [`PassLimits::max_patches`] or whose
+/// matrix may exceed [`PassLimits::max_memory`], with the estimate and the way out;
+/// `patch_size` (the size used, if any) lets the refusal suggest one that fits.
 ///
 /// # Errors
 /// [`PassTooLarge`] over either limit.
@@ -122,29 +180,34 @@ pub fn check_pass(
     }
     // Patches fitting both limits; the patch count goes as 1/size².
     let fit = (limits.max_patches as f64).min((max_memory as f64 / BYTES_PER_PAIR).sqrt());
-    let way_out = match patch_size {
-        Some(l) => format!(
-            "use a larger --patch-size ({} or more, for at most {fit:.0} patches)",
-            round_up(f64::from(l) * (n / fit).sqrt() * 1.05)
-        ),
-        None => "use a larger --patch-size (faces split less) or a coarser mesh".to_string(),
-    };
-    let limit = if over_count {
-        format!("more than --max-patches {}", limits.max_patches)
-    } else {
-        format!("more than --max-memory {}", human_bytes(max_memory as f64))
-    };
-    Err(PassTooLarge(format!(
-        "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
-        scene.display(),
-        human_bytes(bytes),
-        human_seconds(seconds)
-    )))
+    Err(PassTooLarge {
+        scene: scene.to_path_buf(),
+        patches,
+        pairs,
+        bytes,
+        seconds,
+        over: if over_count {
+            Limit::Patches(limits.max_patches)
+        } else {
+            Limit::Memory(max_memory)
+        },
+        fit: patch_size.map(|l| (round_up(f64::from(l) * (n / fit).sqrt() * 1.05), fit)),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One memory limit by default for either method: half the physical memory (what the
+    /// README says).
+    #[test]
+    fn the_default_memory_limit_is_half_the_physical_memory() {
+        match crate::machine::physical_memory_bytes() {
+            Some(total) => assert_eq!(default_max_memory(), total / 2),
+            None => assert_eq!(default_max_memory(), 8 << 30),
+        }
+    }
 
     #[test]
     fn sizes_parse_with_binary_units() {

@@ -4,8 +4,9 @@
 use std::time::Instant;
 
 use super::camera::{choose_camera, describe_camera};
-use super::config::{BakeConfig, BakeError, PatchSize};
+use super::config::{BakeConfig, BakeError, PatchSize, DEFAULT_BOUNCE_LAYERS};
 use super::limits::check_pass;
+use super::outputs::BakeFiles;
 use crate::formfactor::{run_pass, FormFactorStats, Method, Pass, PassOptions};
 use crate::matrix::FormFactorMatrix;
 use crate::raytrace::Tracer;
@@ -30,7 +31,14 @@ pub trait Observer: Sync {
     fn solve_iteration(&self, _channel: usize, _record: &IterationRecord) {}
     /// The solve is over.
     fn solve_end(&self) {}
+    /// The hierarchy's refinement and solve start (one stage: they alternate).
+    fn refine_start(&self) {}
+    /// The hierarchy's refinement and solve are over.
+    fn refine_end(&self) {}
 }
+
+/// No one listens: `bake(&config, &())` runs silently.
+impl Observer for () {}
 
 /// Seconds per stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -113,6 +121,24 @@ impl Baked {
     pub fn residual(&self) -> f64 {
         max_residual(&self.solution)
     }
+
+    /// The files of this bake of `config`, for [`super::write_outputs`].
+    pub fn files<'a>(&'a self, config: &BakeConfig) -> BakeFiles<'a> {
+        BakeFiles {
+            frame: &self.frame,
+            attributes: &self.attributes,
+            camera: &self.camera,
+            per_face: (
+                &self.scene,
+                &self.b,
+                self.stderr.as_deref().unwrap_or_default(),
+            ),
+            leaves: None,
+            mesh: (&self.scene, &self.b),
+            patch_layer: config.layers.patch,
+            smooth: config.render.shading == render::Shading::Smooth,
+        }
+    }
 }
 
 /// Loads the scene and splits it into patches of the configured size, refusing a pass that
@@ -123,11 +149,7 @@ impl Baked {
 pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
     let patch_size = match config.patch_size {
         PatchSize::Fixed(l) => l,
-        PatchSize::FractionOfBounds(k) => {
-            let whole = scene::load(&config.scene, &LoadOptions::default())?;
-            let (lo, hi) = whole.bounds();
-            (hi - lo).max_element() / k
-        }
+        size => size.resolve(&scene::load(&config.scene, &LoadOptions::default())?),
     };
     let loaded = scene::load(
         &config.scene,
@@ -263,7 +285,7 @@ pub fn light<K: RowOperator + ?Sized>(
     };
     let mut layers: Vec<(String, Vec<[f64; 3]>)> = vec![("rgb".into(), b.clone())];
     if config.layers.bounces {
-        let bounces = config.solve.bounces.unwrap_or(3);
+        let bounces = config.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
         layers.extend(bounce_layers(&system, &solution, bounces));
     }
     Ok(Lit {
@@ -331,7 +353,7 @@ fn form_factors(
     let black: Vec<bool> = scene
         .patches
         .iter()
-        .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .map(crate::scene::Patch::is_black)
         .collect();
     let options = PassOptions {
         reciprocity: config.reciprocity,
@@ -384,48 +406,57 @@ fn solve<K: RowOperator + ?Sized>(
     Ok((solution, start.elapsed().as_secs_f64()))
 }
 
-/// The EXR header's description of the run.
+/// The EXR header's description of a full-matrix run.
 fn attributes(config: &BakeConfig, baked: &Baked) -> Vec<(String, String)> {
     let est = &config.estimator;
-    let mut a = vec![
-        ("radiosity/scene".to_string(), baked.scene.name.clone()),
-        (
-            "radiosity/patches".to_string(),
-            baked.scene.patches.len().to_string(),
-        ),
-        ("radiosity/method".to_string(), config.method.to_string()),
-        (
-            "radiosity/samples".to_string(),
-            est.budget.samples.to_string(),
-        ),
-        ("radiosity/seed".to_string(), est.seed.to_string()),
-        (
-            "radiosity/solver".to_string(),
-            config.solve.solver.to_string(),
-        ),
-        (
-            "radiosity/residual".to_string(),
-            format!("{:.6e}", baked.residual()),
-        ),
-        (
-            "radiosity/bounces".to_string(),
-            config.solve.bounces.map_or("all".into(), |k| k.to_string()),
-        ),
-        (
-            "radiosity/camera".to_string(),
-            describe_camera(&baked.camera),
-        ),
-        (
-            "radiosity/units".to_string(),
-            "radiance B/pi, W m^-2 sr^-1".to_string(),
-        ),
-    ];
+    let mut a = run_attributes(
+        &baked.scene,
+        &[
+            ("method", config.method.to_string()),
+            ("samples", est.budget.samples.to_string()),
+            ("seed", est.seed.to_string()),
+            ("solver", config.solve.solver.to_string()),
+            ("residual", format!("{:.6e}", baked.residual())),
+            (
+                "bounces",
+                config.solve.bounces.map_or("all".into(), |k| k.to_string()),
+            ),
+        ],
+        &baked.camera,
+    );
     if config.method == Method::Hemicube {
         a.push((
             "radiosity/hemicube".to_string(),
             config.estimator.hemicube.describe(),
         ));
     }
+    a
+}
+
+/// The one list of a bake's `radiosity/*` attributes, for either method: the scene and its
+/// patch count, then the method's own (`method`), then the camera and the units.
+pub(super) fn run_attributes(
+    scene: &Scene,
+    method: &[(&str, String)],
+    camera: &Camera,
+) -> Vec<(String, String)> {
+    let mut a = vec![
+        ("radiosity/scene".to_string(), scene.name.clone()),
+        (
+            "radiosity/patches".to_string(),
+            scene.patches.len().to_string(),
+        ),
+    ];
+    a.extend(
+        method
+            .iter()
+            .map(|(k, v)| (format!("radiosity/{k}"), v.clone())),
+    );
+    a.push(("radiosity/camera".to_string(), describe_camera(camera)));
+    a.push((
+        "radiosity/units".to_string(),
+        "radiance B/pi, W m^-2 sr^-1".to_string(),
+    ));
     a
 }
 

@@ -5,7 +5,7 @@
 //! that see it); its source may be an element or a cluster. [`LinkSet`] keeps the links
 //! grouped by receiver; [`LinkSet::gather`] applies them to the sources' radiosity, giving
 //! each receiver its irradiance-like sum `Σ F_pq B_q` (reflectance is applied by the
-//! push-pull, [`super::solve`]). One receiver's sum is one thread's work, in link order, so
+//! push-pull, [`super::gather`]). One receiver's sum is one thread's work, in link order, so
 //! the result does not depend on the thread count.
 
 use rayon::prelude::*;
@@ -31,8 +31,8 @@ pub struct Radiosity {
     pub clusters: Vec<[f64; 3]>,
     /// Per cluster: the largest leaf radiosity below it, per channel.
     pub cluster_max: Vec<[f64; 3]>,
-    /// Per cluster: what it sends each way ([`super::solve::Directional`]).
-    pub cluster_dir: Vec<super::solve::Directional>,
+    /// Per cluster: what it sends each way ([`super::gather::Directional`]).
+    pub cluster_dir: Vec<super::gather::Directional>,
 }
 
 impl Radiosity {
@@ -46,14 +46,14 @@ impl Radiosity {
     }
 
     /// The radiosity node `n` shows an element centred at `at`: its own for an element, for a
-    /// cluster that of its faces facing `at` ([`super::solve::toward`]).
+    /// cluster that of its faces facing `at` ([`super::gather::toward`]).
     pub fn seen_from(&self, n: NodeId, at: glam::Vec3, clusters: &super::Clusters) -> [f64; 3] {
         match n.node() {
             Node::Element(i) => self.elements[i],
             Node::Cluster(i) => {
                 let cl = &clusters.items[i];
                 let w = (at - cl.centroid).as_dvec3().normalize_or_zero();
-                super::solve::toward(&self.cluster_dir[i], cl, w)
+                super::gather::toward(&self.cluster_dir[i], cl, w)
             }
         }
     }

@@ -12,11 +12,10 @@
 //! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
-//! - [`solve`]: gather / push-pull as an operator, solved by the engine's Jacobi;
+//! - [`gather`]: gather / push-pull as an operator, solved by the engine's Jacobi;
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
-//! - [`choice`]: when `bake` without `--method` uses the hierarchy.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
@@ -24,26 +23,24 @@
 //! relative tolerance `rel_tol` is in the same units: each solve stops when its true residual
 //! is at most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
 
-pub mod choice;
 pub(crate) mod clusters;
 pub(crate) mod driver;
 pub(crate) mod elements;
+pub(crate) mod gather;
 pub(crate) mod leaves;
 pub(crate) mod links;
 pub mod memory;
 pub(crate) mod node;
 pub(crate) mod oracle;
-pub(crate) mod solve;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
-pub use choice::{choose_bake_method, describe_choice, BakeChoice, AUTO_HIERARCHICAL_ABOVE};
 pub use clusters::Clusters;
 pub use elements::Elements;
+pub use gather::{FaceData, GatherOperator};
 pub use links::{LinkSet, Radiosity};
 pub use memory::MemoryEstimate;
-pub use solve::{FaceData, Operator};
 
 /// What can go wrong before or during a hierarchical run.
 #[derive(Debug, thiserror::Error)]
@@ -83,10 +80,10 @@ impl std::fmt::Display for MemoryRefusal {
             f,
             "at --epsilon {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to --min-element), over --max-memory {}; ",
             self.epsilon,
-            memory::human_bytes(e.bytes),
+            crate::machine::human_bytes(e.bytes),
             e.links,
-            memory::human_bytes(e.bytes_max),
-            memory::human_bytes(self.limit)
+            crate::machine::human_bytes(e.bytes_max),
+            crate::machine::human_bytes(self.limit)
         )?;
         match self.epsilon_fit {
             Some(x) => write!(
@@ -285,7 +282,7 @@ impl Solution {
             e: vec![[0.0; 3]; self.faces.e.len()],
             normal: self.faces.normal.clone(),
         };
-        let op = Operator {
+        let op = GatherOperator {
             links: &self.links,
             elements: &self.elements,
             clusters: &self.clusters,

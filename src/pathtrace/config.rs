@@ -117,6 +117,9 @@ pub enum PathTraceError {
     /// A camera or output check shared with the bake.
     #[error(transparent)]
     Check(#[from] BakeError),
+    /// A camera setting the bake would refuse too.
+    #[error(transparent)]
+    Camera(#[from] crate::bake::SettingError),
     #[error(transparent)]
     Scene(#[from] SceneError),
     #[error("building the Embree scene: {0}")]
