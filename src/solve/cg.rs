@@ -72,11 +72,12 @@ impl<K: RowOperator + ?Sized> Solver<K> for Cg {
                 return Err(run.mon.diverged(run.iterations));
             }
             if res >= 0.9 * previous {
-                return Err(SolveError::Stagnated {
+                let stagnated = SolveError::Stagnated {
                     solver: NAME,
                     iterations: run.iterations,
                     residual: res,
-                });
+                };
+                return fall_back(sys, params, run, stagnated);
             }
             previous = res;
             run.correct(&mut b, &r, res)?;
@@ -86,6 +87,47 @@ impl<K: RowOperator + ?Sized> Solver<K> for Cg {
         let iterations = run.iterations;
         Ok(run.mon.finish(b, iterations, res))
     }
+}
+
+/// After refinement stagnated (`stagnated`): Gauss–Seidel on the original system, which
+/// needs no symmetry, within the iterations left, its history appended to CG's. The
+/// solution's [`SolveInfo::note`] says so. Split rows (MPI) cannot sweep: the stagnation
+/// stays an error there.
+///
+/// Why refinement stagnates: each step shrinks the error by the spectral radius of
+/// `I − M⁻¹ M₀` (`M₀ = diag(A/ρ) − A F`, `M` its symmetrised part), which is small only
+/// when `A F` is nearly symmetric. A noisy, non-reciprocal F (area sampling of large patches
+/// that share edges, where its variance diverges, with rows summing far above 1) pushes it
+/// to 1 or past: the symmetrised system no longer describes the original, while Gauss–Seidel
+/// still converges on the original (its sweep uses F as it is).
+fn fall_back<K: RowOperator + ?Sized>(
+    sys: &System<'_, K>,
+    params: &SolveParams,
+    run: Run<'_, '_, K>,
+    stagnated: SolveError,
+) -> Result<SolveInfo, SolveError> {
+    if sys.k.split().is_some() {
+        return Err(stagnated);
+    }
+    let Run {
+        mut mon,
+        iterations,
+        ..
+    } = run;
+    let left = SolveParams {
+        max_iters: params.max_iters.saturating_sub(iterations).max(1),
+        ..*params
+    };
+    let gs = super::gauss_seidel::GaussSeidel.solve(sys, &left, &mut |r| {
+        mon.record(iterations + r.iteration, r.step, r.residual)
+    })?;
+    let total = iterations + gs.iterations;
+    let mut info = mon.finish(gs.b, total, gs.residual);
+    info.note = Some(format!(
+        "{stagnated} (the symmetrised matrix is far from the non-reciprocal F); solved by gauss-seidel in {} more iterations",
+        gs.iterations
+    ));
+    Ok(info)
 }
 
 /// `M = diag(A/ρ) − G` on the patches with `ρ > 0`, in compact numbering.

@@ -227,6 +227,9 @@ pub struct SolveInfo {
     pub history: Vec<IterationRecord>,
     /// Name of the solver, as [`Solver::name`].
     pub solver: &'static str,
+    /// What the solver had to do besides its own method (CG: the fall-back to Gauss–Seidel
+    /// after its refinement stagnated), for the caller to print.
+    pub note: Option<String>,
 }
 
 /// Why a solve produced no solution.

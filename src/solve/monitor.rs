@@ -49,6 +49,7 @@ impl<'p> Monitor<'p> {
             residual,
             history: self.history,
             solver: self.solver,
+            note: None,
         }
     }
 
