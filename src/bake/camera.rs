@@ -17,8 +17,9 @@ pub struct CameraChoice {
     pub eye: Option<Vec3>,
     pub target: Option<Vec3>,
     pub up: Option<Vec3>,
-    /// Vertical field of view in degrees.
-    pub fov: Option<f32>,
+    /// Vertical field of view in degrees, as given (checked in f64, then rounded to the
+    /// nearest f32 inside (0°, 180°)).
+    pub fov: Option<f64>,
     pub width: Option<u32>,
     pub height: Option<u32>,
 }
@@ -65,7 +66,14 @@ pub fn choose_camera(
     if let (Some(eye), Some(target)) = (c.eye, c.target) {
         let up = c.up.unwrap_or(Vec3::Y);
         let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
-        return Ok(Camera::new(eye, target, up, c.fov.unwrap_or(40.0), w, h)?);
+        return Ok(Camera::new(
+            eye,
+            target,
+            up,
+            c.fov.map_or(40.0, fov_f32),
+            w,
+            h,
+        )?);
     }
     let file = camera_file_beside(scene_path);
     if file.exists() {
@@ -80,13 +88,26 @@ pub fn choose_camera(
     override_camera(cam, c)
 }
 
+/// A field of view checked in (0°, 180°) as f64, as the f32 the camera holds: rounding must
+/// not push it onto a bound (179.999999° would round to 180°).
+fn fov_f32(fov: f64) -> f32 {
+    let f = fov as f32;
+    if f >= 180.0 {
+        180f32.next_down()
+    } else if f <= 0.0 {
+        f32::MIN_POSITIVE
+    } else {
+        f
+    }
+}
+
 /// `cam` with `up` and `fov` applied where given.
 fn override_camera(cam: Camera, c: &CameraChoice) -> Result<Camera, BakeError> {
     if c.up.is_none() && c.fov.is_none() {
         return Ok(cam);
     }
     let up = c.up.unwrap_or(cam.up);
-    let fov = c.fov.unwrap_or(cam.fov_y_deg);
+    let fov = c.fov.map_or(cam.fov_y_deg, fov_f32);
     Ok(Camera::new(
         cam.eye, cam.target, up, fov, cam.width, cam.height,
     )?)

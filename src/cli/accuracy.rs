@@ -19,7 +19,7 @@ use super::progress;
 pub struct AccuracyArgs {
     /// Refine each pair until its error bar meets E (absolute on F, or E% relative);
     /// solid-angle, projected and auto only.
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
     pub target_error: Option<TargetError>,
     /// With --target-error: samples per pair to start from.
     #[arg(long, value_name = "N", default_value_t = 64)]

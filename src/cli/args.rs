@@ -44,7 +44,7 @@ pub struct SceneArgs {
     /// Wavefront OBJ scene (materials from the MTL files it names), or View3D `.vs3`.
     pub scene: PathBuf,
     /// Split faces until no patch edge is longer than this (scene units).
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
     pub patch_size: Option<f32>,
     /// Refuse a form factor pass over more patches than this (its time and memory grow as
     /// the square of the patch count).
@@ -171,13 +171,13 @@ pub struct CameraArgs {
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     pub up: Option<Vec3Arg>,
     /// Vertical field of view in degrees (default 40, or the camera file's).
-    #[arg(long, value_name = "DEG")]
-    pub fov: Option<f32>,
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub fov: Option<f64>,
     /// Image width in pixels (default 512, or the camera file's).
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub width: Option<u32>,
     /// Image height in pixels.
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub height: Option<u32>,
 }
 
@@ -198,16 +198,31 @@ pub struct BakeArgs {
     pub solver: Option<radiosity::solve::SolverKind>,
     /// Relative tolerance: stop when the true residual ‖e − (I − RF) b‖∞ is at most this
     /// fraction of the largest emitted radiosity (per channel), or --abs-tol if larger.
-    #[arg(long, value_name = "T", default_value_t = 1e-7)]
+    #[arg(
+        long,
+        value_name = "T",
+        default_value_t = 1e-7,
+        allow_negative_numbers = true
+    )]
     pub tol: f64,
     /// Absolute tolerance on the true residual, in radiosity units (W m⁻²).
-    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "T",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub abs_tol: f64,
     /// Iteration limit (reaching it is an error that says how far the solve got).
     #[arg(long, value_name = "N", default_value_t = 10_000)]
     pub max_iters: usize,
     /// First iterate: e (emission), zero, or a constant such as 0.5.
-    #[arg(long, value_name = "START", default_value = "e")]
+    #[arg(
+        long,
+        value_name = "START",
+        default_value = "e",
+        allow_negative_numbers = true
+    )]
     pub start: StartArg,
     /// Limit the light to K bounces (the first K+1 terms of the power series).
     #[arg(long, value_name = "K")]
@@ -280,11 +295,16 @@ pub struct BakeEstimatorArgs {
     pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
     /// more than E times the largest emitted radiosity (π L_e).
-    #[arg(long, value_name = "E", default_value_t = 0.01)]
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = 0.01,
+        allow_negative_numbers = true
+    )]
     pub epsilon: f64,
     /// --method hierarchical: do not split elements whose longest edge is at most L (scene
     /// units; default: 1/64 of the longest side of the scene's bounding box).
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
     pub min_element: Option<f32>,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).

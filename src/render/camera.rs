@@ -25,13 +25,20 @@ pub enum CameraError {
     NotFinite { field: &'static str, value: Vec3 },
     #[error("camera eye and target are the same point {0:?}; they must differ")]
     EyeIsTarget(Vec3),
+    #[error("camera eye {eye:?} and target {target:?} are {distance:.3e} apart: {why}")]
+    Distance {
+        eye: Vec3,
+        target: Vec3,
+        distance: f64,
+        why: &'static str,
+    },
     #[error("camera up {up:?} is zero or parallel to the view direction {forward:?}")]
     UpParallel { up: Vec3, forward: Vec3 },
     #[error("camera field of view must be strictly between 0 and 180 degrees, got {0}")]
     Fov(f32),
     #[error("image {field} must be in 1..={MAX_SIZE}, got {value}")]
     Size { field: &'static str, value: u64 },
-    #[error("cannot read camera file {path}: {source}")]
+    #[error("cannot read camera file {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,
@@ -44,7 +51,7 @@ pub enum CameraError {
         field: String,
         message: String,
     },
-    #[error("camera file {path}: {source}")]
+    #[error("camera file {path}")]
     Invalid {
         path: PathBuf,
         source: Box<CameraError>,
@@ -92,9 +99,7 @@ impl Camera {
                 return Err(CameraError::NotFinite { field, value });
             }
         }
-        let forward = (target - eye)
-            .try_normalize()
-            .ok_or(CameraError::EyeIsTarget(eye))?;
+        let forward = view_direction(eye, target)?;
         let parallel = up
             .try_normalize()
             .is_none_or(|u| u.cross(forward).length() < 1e-6);
@@ -122,7 +127,7 @@ impl Camera {
     }
 
     pub(crate) fn basis(&self) -> Basis {
-        let forward = (self.target - self.eye).normalize_or_zero();
+        let forward = view_direction(self.eye, self.target).unwrap_or(Vec3::ZERO);
         let right = forward.cross(self.up).normalize_or_zero();
         let half_h = (0.5 * self.fov_y_deg.to_radians()).tan();
         Basis {
@@ -169,6 +174,31 @@ impl Basis {
         let dir = self.forward + ndc_x * self.half_w * self.right + ndc_y * self.half_h * self.up;
         (self.eye, dir.normalize())
     }
+}
+
+/// The unit vector from `eye` to `target`, in f32 as the renderer uses it. Where f32 cannot
+/// normalise the difference, f64 says why: the same point, or a distance whose square f32
+/// cannot hold (beyond about 1e19, or below 1e-19), from where the f32 ray tracer cannot
+/// resolve the scene: refused as such, not as "the same point".
+fn view_direction(eye: Vec3, target: Vec3) -> Result<Vec3, CameraError> {
+    if let Some(forward) = (target - eye).try_normalize() {
+        return Ok(forward);
+    }
+    let distance = (target.as_dvec3() - eye.as_dvec3()).length();
+    if distance == 0.0 {
+        return Err(CameraError::EyeIsTarget(eye));
+    }
+    let why = if (target - eye).length_squared() < 1.0 {
+        "too close together for f32 geometry (the ray tracer's), whose squared lengths underflow; move the eye back from the target"
+    } else {
+        "too far apart for f32 geometry (the ray tracer's), whose squared lengths overflow; bring the eye closer to the scene"
+    };
+    Err(CameraError::Distance {
+        eye,
+        target,
+        distance,
+        why,
+    })
 }
 
 fn check_size(field: &'static str, value: u64) -> Result<u32, CameraError> {
