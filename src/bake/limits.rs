@@ -29,26 +29,102 @@ pub fn default_max_memory() -> u64 {
         .map_or(8 << 30, |kib| kib.saturating_mul(1024) / 2)
 }
 
-/// Parses a byte count such as `8G`, `512M`, `2.5GiB` or `1000000`.
+/// Parses a byte count such as `8G`, `512M`, `2.5GiB` or `1000000` (a whole number is taken
+/// exactly, up to `u64::MAX`).
 pub fn parse_bytes(s: &str) -> Result<u64, String> {
     let t = s.trim();
     let split = t
         .find(|c: char| !(c.is_ascii_digit() || c == '.'))
         .unwrap_or(t.len());
     let (num, unit) = t.split_at(split);
-    let scale: f64 = match unit.trim().to_ascii_uppercase().as_str() {
-        "" | "B" => 1.0,
-        "K" | "KB" | "KIB" => 1024.0,
-        "M" | "MB" | "MIB" => 1024f64.powi(2),
-        "G" | "GB" | "GIB" => 1024f64.powi(3),
-        "T" | "TB" | "TIB" => 1024f64.powi(4),
+    let scale: u64 = match unit.trim().to_ascii_uppercase().as_str() {
+        "" | "B" => 1,
+        "K" | "KB" | "KIB" => 1 << 10,
+        "M" | "MB" | "MIB" => 1 << 20,
+        "G" | "GB" | "GIB" => 1 << 30,
+        "T" | "TB" | "TIB" => 1 << 40,
         _ => return Err(format!("expected a size such as 8G or 512M, got '{s}'")),
     };
-    match num.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v * scale < u64::MAX as f64 => Ok((v * scale) as u64),
-        _ => Err(format!(
+    let too_large = || {
+        format!(
+            "'{s}' is more than the largest size this machine can count ({} bytes)",
+            u64::MAX
+        )
+    };
+    let bytes = if let Ok(whole) = num.parse::<u64>() {
+        whole.checked_mul(scale).ok_or_else(too_large)?
+    } else {
+        match num.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => {
+                let b = v * scale as f64;
+                // u64::MAX as f64 rounds up to 2^64, which does not fit.
+                if b >= u64::MAX as f64 {
+                    return Err(too_large());
+                }
+                b as u64
+            }
+            _ => 0,
+        }
+    };
+    if bytes == 0 {
+        return Err(format!(
             "expected a positive size such as 8G or 512M, got '{s}'"
-        )),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// What [`patch_size_that_fits`] found.
+enum Fit {
+    /// This patch size (3 significant digits) makes this many patches, few enough.
+    Size(f32, u64),
+    /// Even unsplit, the scene has this many faces: too many.
+    Faces(u64),
+    /// The scene could not be read again.
+    Unknown,
+}
+
+/// The smallest patch size above `from`, rounded up to 3 significant digits, that splits the
+/// faces of `scene` into at most `fit` patches: counted with the splitting rule itself
+/// (whole pieces per edge), not guessed from the 1/size² trend. Only on the refusal path.
+fn patch_size_that_fits(scene: &Path, from: f32, fit: u64) -> Fit {
+    let Ok(whole) = crate::scene::load(scene, &crate::scene::LoadOptions::default()) else {
+        return Fit::Unknown;
+    };
+    let count = |size: f32| {
+        whole
+            .patches
+            .iter()
+            .map(|p| crate::scene::patch_count(&p.vertices, size).unwrap_or(u64::MAX))
+            .fold(0u64, u64::saturating_add)
+    };
+    let faces = whole.patches.len() as u64;
+    if faces > fit {
+        return Fit::Faces(faces);
+    }
+    let (lo, hi) = whole.bounds();
+    // No edge is longer than the bounding box's diagonal: at that size no face is split.
+    let largest = f64::from((hi - lo).length()) * 1.01;
+    let (mut lo, mut hi) = (
+        f64::from(from.max(f32::MIN_POSITIVE)),
+        largest.max(f64::from(from)),
+    );
+    if count(hi as f32) > fit {
+        return Fit::Unknown;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if count(mid as f32) <= fit {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    // Rounding up only makes pieces fewer.
+    let size = round_up(hi);
+    match count(size) {
+        c if c <= fit => Fit::Size(size, c),
+        _ => Fit::Size(hi as f32, count(hi as f32)),
     }
 }
 
@@ -110,6 +186,11 @@ pub fn check_pass(
     patches: usize,
     patch_size: Option<f32>,
 ) -> Result<(), PassTooLarge> {
+    if limits.max_patches == 0 {
+        return Err(PassTooLarge(
+            "--max-patches must be at least 1 (0 refuses every scene)".to_string(),
+        ));
+    }
     let n = patches as f64;
     let pairs = n * (n - 1.0).max(0.0);
     let bytes = pairs * BYTES_PER_PAIR;
@@ -120,14 +201,29 @@ pub fn check_pass(
     if !(over_count || over_memory) {
         return Ok(());
     }
-    // Patches fitting both limits; the patch count goes as 1/size².
-    let fit = (limits.max_patches as f64).min((max_memory as f64 / BYTES_PER_PAIR).sqrt());
+    // The most patches fitting both limits: m (m − 1) pairs within the memory.
+    let pairs_max = max_memory as f64 / BYTES_PER_PAIR;
+    let by_memory = ((1.0 + (1.0 + 4.0 * pairs_max).sqrt()) / 2.0).floor();
+    let fit = (limits.max_patches as f64).min(by_memory);
     let way_out = match patch_size {
-        Some(l) => format!(
-            "use a larger --patch-size ({} or more, for at most {fit:.0} patches)",
-            round_up(f64::from(l) * (n / fit).sqrt() * 1.05)
+        _ if by_memory < 2.0 => format!(
+            "no pass over 2 or more patches fits (it needs at least {}): raise --max-memory",
+            human_bytes(2.0 * BYTES_PER_PAIR)
         ),
-        None => "use a larger --patch-size (faces split less) or a coarser mesh".to_string(),
+        _ if fit < 2.0 => "no pass over 2 or more patches fits: raise --max-patches".to_string(),
+        Some(l) => match patch_size_that_fits(scene, l, fit as u64) {
+            Fit::Size(size, count) => format!(
+                "use a larger --patch-size ({size} or more: {count} patches, at most {fit:.0} fit), or raise the limit"
+            ),
+            Fit::Faces(faces) => format!(
+                "no --patch-size fits: the scene's {faces} faces unsplit are more than the {fit:.0} patches that fit; use a coarser mesh, or raise the limit"
+            ),
+            Fit::Unknown => format!(
+                "use a larger --patch-size (at most {fit:.0} patches fit), or raise the limit"
+            ),
+        },
+        None => "use a larger --patch-size (faces split less) or a coarser mesh, or raise the limit"
+            .to_string(),
     };
     let limit = if over_count {
         format!("more than --max-patches {}", limits.max_patches)
@@ -135,7 +231,7 @@ pub fn check_pass(
         format!("more than --max-memory {}", human_bytes(max_memory as f64))
     };
     Err(PassTooLarge(format!(
-        "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}, or raise the limit",
+        "{}: {patches} patches make {pairs:.3e} pairs: the form factor matrix may take up to {} and the pass about {}, {limit}; {way_out}",
         scene.display(),
         human_bytes(bytes),
         human_seconds(seconds)
@@ -154,5 +250,8 @@ mod tests {
         assert!(parse_bytes("-1G").is_err());
         assert!(parse_bytes("lots").is_err());
         assert!(parse_bytes("0").is_err());
+        assert_eq!(parse_bytes("18446744073709551615"), Ok(u64::MAX));
+        assert!(parse_bytes("18446744073709551616").is_err());
+        assert!(parse_bytes("17179869184G").is_err());
     }
 }
