@@ -221,7 +221,7 @@ fn temporaries(dir: &Path) -> Vec<String> {
         .expect("list")
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".radiosity-tmp-"))
+        .filter(|n| n.starts_with(".rad-tmp-"))
         .collect()
 }
 
@@ -298,7 +298,9 @@ fn sigint_while_writing_leaves_no_temporary_and_no_partial_set() {
     // The preview's temporary appears once the EXR is written: with the EXR renamed at once,
     // this signal would leave a new EXR beside the earlier preview and patch file.
     interrupt("INT", 130, |d| {
-        temporaries(d).iter().any(|t| t.starts_with(".box.png."))
+        temporaries(d)
+            .iter()
+            .any(|t| t.starts_with(".rad-tmp-box.png-"))
     });
 }
 

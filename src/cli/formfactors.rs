@@ -66,6 +66,7 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
         .chain(args.view3d.outputs())
         .collect();
     radiosity::output::check_outputs(&inputs, &outputs)?;
+    super::out::keep_stdout_for(&outputs);
     let view3d = super::view3d::plan(&args.view3d, &args.scene.scene)?;
     let est = &args.estimator;
     let hemicube = match est.method {

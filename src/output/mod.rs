@@ -25,7 +25,7 @@ pub(crate) mod temp;
 pub mod view3d;
 
 use std::fs::{self, File};
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 pub use self::dirs::{create_out_dir, OutDir};
@@ -41,17 +41,17 @@ pub use self::temp::{remove_stale, remove_temporaries_on_signals};
 /// A failure to write or read an image; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("OpenEXR error for {path}: {source}")]
+    #[error("OpenEXR error for {path}")]
     Exr {
         path: PathBuf,
         source: ::exr::error::Error,
     },
-    #[error("PNG error for {path}: {source}")]
+    #[error("PNG error for {path}")]
     Png {
         path: PathBuf,
         source: ::png::EncodingError,
@@ -116,8 +116,9 @@ impl AtomicWriteError<OutputError> for OutputError {
     }
 }
 
-/// Writes `path` atomically: `write` fills a buffered, locked temporary
-/// `.<name>.radiosity-tmp-<pid>-<n>` in the same directory ([`temp`]), which is then flushed,
+/// Writes `path` atomically (a special file such as `/dev/stdout` or a FIFO in place, see
+/// [`is_special`]): `write` fills a buffered, locked temporary
+/// `.rad-tmp-<start of name>-<hash>-<pid>-<n>` in the same directory ([`temp`]), which is then flushed,
 /// synced and renamed over `path` (inside [`together`], renamed with the rest of the set). On
 /// any error the temporary file is removed and `path` is left untouched.
 ///
@@ -128,6 +129,9 @@ where
     F: FnOnce(&mut BufWriter<File>) -> Result<(), E>,
     R: AtomicWriteError<E> + AtomicWriteError<io::Error>,
 {
+    if is_special(path) {
+        return write_in_place(path, write);
+    }
     let io_err = |e: io::Error| <R as AtomicWriteError<io::Error>>::from_write(path, e);
     let temp = temp::create(path).map_err(io_err)?;
     let file = match temp.file.try_clone() {
@@ -159,6 +163,38 @@ where
             Err(io_err(e))
         }
     }
+}
+
+/// Whether `path` exists and is neither a regular file nor a directory: a character device
+/// (`/dev/null`, `/dev/stdout`), a FIFO, a socket. Such a file is written in place: renaming
+/// a temporary over it would replace the device or pipe by a regular file.
+pub(crate) fn is_special(path: &Path) -> bool {
+    fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
+
+/// Writes a special file ([`is_special`]) in place, now (not with the rest of a set: what a
+/// pipe or device took cannot be taken back). The bytes are first made in an unnamed
+/// temporary in the system's temporary directory (writers such as OpenEXR's seek), then
+/// copied into `path` opened for writing (a FIFO waits for its reader here).
+fn write_in_place<F, E, R>(path: &Path, write: F) -> Result<(), R>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<(), E>,
+    R: AtomicWriteError<E> + AtomicWriteError<io::Error>,
+{
+    let io_err = |e: io::Error| <R as AtomicWriteError<io::Error>>::from_write(path, e);
+    let name = path.file_name().unwrap_or(path.as_os_str());
+    let scratch = temp::create(&std::env::temp_dir().join(name)).map_err(io_err)?;
+    let mut out = BufWriter::new(scratch.unnamed());
+    write(&mut out).map_err(|e| <R as AtomicWriteError<E>>::from_write(path, e))?;
+    out.flush().map_err(io_err)?;
+    let mut bytes = out.into_inner().map_err(|e| io_err(e.into_error()))?;
+    bytes.seek(io::SeekFrom::Start(0)).map_err(io_err)?;
+    let mut target = fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(io_err)?;
+    io::copy(&mut bytes, &mut target).map_err(io_err)?;
+    target.flush().map_err(io_err)
 }
 
 /// Writes, flushes and syncs the temporary file.

@@ -1,15 +1,19 @@
 //! Temporary files of atomic writes: their names, the registry that removes them when the
 //! process is interrupted, and the removal of stale ones that a killed run left behind.
 //!
-//! The temporary of `dir/NAME` is `dir/.NAME.radiosity-tmp-<pid>-<n>`: hidden, beside its
-//! target (so the final rename stays on one file system), named after the process writing it,
-//! and held under an exclusive advisory lock from creation until it is renamed or removed.
+//! The temporary of `dir/NAME` is `dir/.rad-tmp-<start>-<hash>-<pid>-<n>`: hidden, beside
+//! its target (so the final rename stays on one file system), named after the process
+//! writing it, and held under an exclusive advisory lock from creation until it is renamed or
+//! removed. `<start>` is the first 32 bytes (at most) of `NAME`, for people; `<hash>` is 16 hex
+//! digits of a fixed hash (64-bit FNV-1a) of all of `NAME`, for the cleanup. The name stays
+//! short (at most 90 bytes) whatever the target's: any name the file system takes as an
+//! output takes its temporary too.
 //!
 //! A temporary is *stale* when the process named in it is gone (checked in `/proc` where it
 //! exists) or when no one holds its lock (the process died and its pid was reused). Before
 //! writing a target, and in [`super::check_outputs`], the stale temporaries of that target are
-//! removed ([`remove_stale`]); so are those of the older naming `.NAME.tmp.<pid>.<n>` whose
-//! process is gone.
+//! removed ([`remove_stale`]); so are those of the older namings `.NAME.radiosity-tmp-<pid>-<n>`
+//! (same rule) and `.NAME.tmp.<pid>.<n>` (whose process is gone).
 //!
 //! Every live temporary is listed in a process-wide registry. After
 //! [`remove_temporaries_on_signals`] (the command-line tool calls it first), SIGINT or SIGTERM
@@ -23,8 +27,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
-/// The marker between the target's name and the pid.
-const MARK: &str = ".radiosity-tmp-";
+/// The start of every temporary's name.
+const PREFIX: &str = ".rad-tmp-";
+
+/// The marker between the target's name and the pid in the older naming.
+const LEGACY_MARK: &str = ".radiosity-tmp-";
 
 /// Distinguishes temporaries created by one process.
 static COUNTER: AtomicU64 = AtomicU64::new(0);
@@ -83,6 +90,15 @@ pub(crate) struct Temp {
 }
 
 impl Temp {
+    /// Removes the temporary's name (and forgets it) but keeps the open file: its bytes live
+    /// until the file is closed, and nothing is left behind whatever happens to the process.
+    pub(crate) fn unnamed(self) -> File {
+        let mut reg = registry();
+        let _ = fs::remove_file(&self.path);
+        reg.forget(&self.path);
+        self.file
+    }
+
     /// Removes the temporary and forgets it.
     pub(crate) fn discard(self) {
         let mut reg = registry();
@@ -94,13 +110,19 @@ impl Temp {
 /// Creates a new locked temporary beside `target`, after removing the target's stale ones.
 pub(crate) fn create(target: &Path) -> io::Result<Temp> {
     let name = file_name(target)?;
+    let ours = our_prefix(&name);
     remove_stale(target);
     let mut reg = registry();
     let mut attempts = 0;
     loop {
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let path = target.with_file_name(format!(".{name}{MARK}{}-{n}", std::process::id()));
-        match OpenOptions::new().write(true).create_new(true).open(&path) {
+        let path = target.with_file_name(format!("{ours}{}-{n}", std::process::id()));
+        match OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
             Ok(file) => {
                 reg.temps.push(path.clone());
                 // Without a lock (file systems that have none) the pid alone marks it live.
@@ -111,6 +133,25 @@ pub(crate) fn create(target: &Path) -> io::Result<Temp> {
             Err(e) => return Err(e),
         }
     }
+}
+
+/// Bytes of the target's name kept in its temporary's name.
+const START_BYTES: usize = 32;
+
+/// `.rad-tmp-<start>-<hash>-`: the start of the names of `name`'s temporaries.
+fn our_prefix(name: &str) -> String {
+    let mut end = name.len().min(START_BYTES);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{PREFIX}{}-{:016x}-", &name[..end], fnv1a(name.as_bytes()))
+}
+
+/// The 64-bit FNV-1a hash: fixed, so a later run (another build) finds the same names.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 fn file_name(target: &Path) -> io::Result<String> {
@@ -132,12 +173,16 @@ pub fn remove_stale(target: &Path) -> usize {
     let Ok(entries) = fs::read_dir(dir) else {
         return 0;
     };
-    let (ours, legacy) = (format!(".{name}{MARK}"), format!(".{name}.tmp."));
+    let ours = our_prefix(&name);
+    let (named, legacy) = (format!(".{name}{LEGACY_MARK}"), format!(".{name}.tmp."));
     let mut removed = 0;
     for entry in entries.flatten() {
         let file = entry.file_name();
         let file = file.to_string_lossy();
-        let stale = if let Some(rest) = file.strip_prefix(&ours) {
+        let stale = if let Some(rest) = file
+            .strip_prefix(&ours)
+            .or_else(|| file.strip_prefix(&named))
+        {
             pid_of(rest, '-').is_some_and(|pid| is_stale(&entry.path(), pid))
         } else if let Some(rest) = file.strip_prefix(&legacy) {
             // The older writer held no lock: only a process known to be gone marks it stale.
@@ -231,16 +276,18 @@ mod tests {
             fs::write(&p, b"partial").expect("plant");
             p
         };
-        let dead = plant(&format!(".x.exr{MARK}{DEAD}-0"));
+        let ours = our_prefix("x.exr");
+        let dead = plant(&format!("{ours}{DEAD}-0"));
+        let named_dead = plant(&format!(".x.exr{LEGACY_MARK}{DEAD}-0"));
         let legacy_dead = plant(&format!(".x.exr.tmp.{DEAD}.3"));
         // Our own pid: alive, but unlocked, so a reused pid: stale.
-        let unlocked = plant(&format!(".x.exr{MARK}{}-99", std::process::id()));
+        let unlocked = plant(&format!("{ours}{}-99", std::process::id()));
         let legacy_alive = plant(&format!(".x.exr.tmp.{}.0", std::process::id()));
-        let other_target = plant(&format!(".y.exr{MARK}{DEAD}-0"));
-        let not_ours = plant(&format!(".x.exr{MARK}{DEAD}-zz"));
+        let other_target = plant(&format!("{}{DEAD}-0", our_prefix("y.exr")));
+        let not_ours = plant(&format!("{ours}{DEAD}-zz"));
         let live = create(&target).expect("temp");
         assert_eq!(remove_stale(&target), 0, "create removed them already");
-        for p in [&dead, &legacy_dead, &unlocked] {
+        for p in [&dead, &named_dead, &legacy_dead, &unlocked] {
             assert!(!p.exists(), "{} should be removed", p.display());
         }
         for p in [&legacy_alive, &other_target, &not_ours, &live.path] {
@@ -250,6 +297,16 @@ mod tests {
         live.discard();
         assert!(!path.exists());
         assert!(!registry().temps.contains(&path));
+    }
+
+    #[test]
+    fn a_temporary_name_is_short_whatever_the_target_name() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let target = dir.path().join(format!("{}.json", "n".repeat(250)));
+        let t = create(&target).expect("a 255-byte name takes a temporary");
+        let name = t.path.file_name().expect("name").len();
+        assert!(name <= 90, "{name} bytes");
+        t.discard();
     }
 
     #[test]
