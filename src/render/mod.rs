@@ -11,13 +11,14 @@
 pub mod camera;
 pub(crate) mod shading;
 
+use glam::Vec3;
 use rayon::prelude::*;
 
 pub use camera::{camera_file_beside, frame_bounds, load_camera_file, Camera, CameraError};
 pub use shading::corner_radiance;
 
 use crate::raytrace::Tracer;
-use crate::scene::Scene;
+use crate::scene::{Patch, Scene};
 use camera::Basis;
 use shading::{Scratch, Shader};
 
@@ -164,8 +165,14 @@ impl Context<'_> {
             return;
         };
         if dir.dot(patch.normal) < 0.0 {
+            let point = match hit.point.is_finite() {
+                true => hit.point,
+                // Embree's distance overflowed f32 (scenes near 1e14 units, where its
+                // products of coordinates pass 1e38): the hit on the patch's plane, in f64.
+                false => plane_hit(patch, origin, dir),
+            };
             self.shader
-                .add(hit.patch as usize, patch, hit.point, scratch, acc);
+                .add(hit.patch as usize, patch, point, scratch, acc);
         }
     }
 
@@ -212,4 +219,13 @@ fn splitmix64(x: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// Where the ray `origin + t·dir` meets the plane of `patch`, computed in f64 (not finite if
+/// the ray runs along the plane: the shader then shades the patch flat).
+fn plane_hit(patch: &Patch, origin: Vec3, dir: Vec3) -> Vec3 {
+    let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
+    let n = patch.normal.as_dvec3();
+    let t = n.dot(patch.centroid.as_dvec3() - o) / n.dot(d);
+    (o + d * t).as_vec3()
 }

@@ -231,6 +231,9 @@ fn cell_of(v: Vec3, cell: f32) -> [i64; 3] {
 /// Mean-value coordinates of `x` in `patch`, written to `scratch.weights` (summing to 1).
 /// Returns false if they cannot be computed (the caller falls back to flat shading).
 pub(crate) fn mean_value_weights(patch: &Patch, x: Vec3, scratch: &mut Scratch) -> bool {
+    if !x.is_finite() {
+        return false;
+    }
     let verts = &patch.vertices;
     let m = verts.len();
     let n = patch.normal.as_dvec3();
@@ -258,7 +261,7 @@ pub(crate) fn mean_value_weights(patch: &Patch, x: Vec3, scratch: &mut Scratch) 
             // x lies on edge i (α ≈ π): linear interpolation along it.
             w[i] = rb / (ra + rb);
             w[(i + 1) % m] = ra / (ra + rb);
-            return true;
+            return w[i].is_finite() && w[(i + 1) % m].is_finite();
         }
         tan_half[i] = a.cross(b).dot(n) / denom;
     }
