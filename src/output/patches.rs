@@ -29,7 +29,8 @@ struct PatchResults<'a> {
 /// Writes `{"patches": [{"id", "object", "area", "radiosity": [r, g, b], "stderr": [r, g,
 /// b]}, …]}` to a `.json` path, or the same columns (`id,object,area,r,g,b,sr,sg,sb`) to any
 /// other path as CSV. `stderr` may be empty (no error bar per patch, as with the hierarchical
-/// bake): then it is written as `null` (JSON) or `NaN` (CSV).
+/// bake): then it is written as `null` (JSON) or an empty field (CSV); so is any value that
+/// is not finite, so the two files always say the same.
 pub fn write_patch_results(
     path: &Path,
     scene: &Scene,
@@ -59,14 +60,22 @@ pub fn write_patch_results(
             writeln!(w, "id,object,area,r,g,b,sr,sg,sb")?;
             for r in &rows {
                 let name = r.object.replace('"', "\"\"");
-                let [sr, sg, sb] = r.stderr;
-                writeln!(
-                    w,
-                    "{},\"{}\",{},{},{},{},{sr},{sg},{sb}",
-                    r.id, name, r.area, r.radiosity[0], r.radiosity[1], r.radiosity[2]
-                )?;
+                write!(w, "{},\"{}\",{}", r.id, name, csv_number(r.area))?;
+                for v in r.radiosity.iter().chain(&r.stderr) {
+                    write!(w, ",{}", csv_number(*v))?;
+                }
+                writeln!(w)?;
             }
             Ok(())
         }
     })
+}
+
+/// A CSV field for `v`: the number, or empty where JSON writes `null` (not finite).
+fn csv_number(v: f64) -> String {
+    if v.is_finite() {
+        v.to_string()
+    } else {
+        String::new()
+    }
 }
