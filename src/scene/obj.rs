@@ -268,6 +268,28 @@ fn scan_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
                     format!("{key} needs three numbers, got '{}'", values.join(" ")),
                 ));
             }
+            // Named as written: the material check sees only the f32 that tobj rounded to.
+            for v in &values[..3] {
+                let wide = v.parse::<f64>().unwrap_or(f64::NAN);
+                let narrow = wide as f32;
+                if wide.is_finite() && narrow.is_infinite() {
+                    return Err(syntax(
+                        path,
+                        k + 1,
+                        format!(
+                            "{key} component {v} is beyond single precision (at most {:e})",
+                            f32::MAX
+                        ),
+                    ));
+                }
+                if key == "Kd" && (0.0..1.0).contains(&wide) && narrow >= 1.0 {
+                    return Err(syntax(
+                        path,
+                        k + 1,
+                        format!("Kd component {v} rounds to 1 in single precision, and a surface cannot reflect all it receives: use at most {}", 1f32.next_down()),
+                    ));
+                }
+            }
         }
     }
     Ok(())

@@ -5,7 +5,9 @@
 //! `name=value` pairs, `F 3`, then `V n x y z` vertices and `S n v1 v2 v3 v4 base cmb emit name`
 //! surfaces (`v4 = 0` for a triangle; corners counter-clockwise seen from the front; convex).
 //! `O` lines are surfaces that only obstruct. `!` or `/` starts a comment, also after data;
-//! `End of data` (any line starting with `E`, `e` or `*`) stops reading.
+//! `End of data` (any line starting with `E`, `e` or `*`) stops reading, and is required: a
+//! file without it was cut short (surfaces may be missing) and is refused, as is one with no
+//! `S` surface (nothing to compute).
 //!
 //! Each input surface becomes one scene object (object `k` is surface `k + 1`, named after it).
 //! A surface that is the `base` of subsurfaces loses their area: its patches are its polygon
@@ -129,6 +131,8 @@ fn parse(path: &Path, text: &str) -> Result<Vs3Case, SceneError> {
     let mut format_seen = false;
     let mut vertices: Vec<Vec3> = Vec::new();
     let mut surfaces: Vec<Vs3Surface> = Vec::new();
+    let mut control_line = 0;
+    let mut ended = false;
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
         let trimmed = raw.trim_start();
@@ -142,7 +146,10 @@ fn parse(path: &Path, text: &str) -> Result<Vs3Case, SceneError> {
         let rest = chars.as_str();
         let fail = |m: String| syntax(path, line, m);
         match key {
-            'C' | 'c' => parse_control(rest, &mut control).map_err(fail)?,
+            'C' | 'c' => {
+                parse_control(rest, &mut control).map_err(fail)?;
+                control_line = line;
+            }
             'F' | 'f' => {
                 match rest.trim() {
                     "3" => {}
@@ -174,7 +181,10 @@ fn parse(path: &Path, text: &str) -> Result<Vs3Case, SceneError> {
                     "'{key}' (masking or null surface) is not supported: only S and O surfaces are read"
                 )))
             }
-            'E' | 'e' | '*' => break,
+            'E' | 'e' | '*' => {
+                ended = true;
+                break;
+            }
             other => return Err(fail(format!("unknown line type '{other}'"))),
         }
     }
@@ -183,6 +193,27 @@ fn parse(path: &Path, text: &str) -> Result<Vs3Case, SceneError> {
             path,
             text.lines().count().max(1),
             "no format line 'F 3'",
+        ));
+    }
+    let last = text.lines().count().max(1);
+    if !ended {
+        return Err(syntax(
+            path,
+            last,
+            format!(
+                "the file ends without its 'End of data' line: it may be cut short ({} surfaces read); add the line if the file is complete",
+                surfaces.len()
+            ),
+        ));
+    }
+    if !surfaces.iter().any(|s| s.kind == SurfaceKind::Radiating) {
+        return Err(syntax(
+            path,
+            last,
+            format!(
+                "no radiating surface (S line), only {} obstruction(s) (O lines): no view factors to compute",
+                surfaces.len()
+            ),
         ));
     }
     if let Some(s) = surfaces.iter().find(|s| {
@@ -198,10 +229,11 @@ fn parse(path: &Path, text: &str) -> Result<Vs3Case, SceneError> {
     let count = surfaces.len();
     for (what, n) in [("row", control.row), ("col", control.col)] {
         if n > count {
-            return Err(SceneError::Parse {
-                path: path.into(),
-                message: format!("control {what}={n}, but there are only {count} surfaces"),
-            });
+            return Err(syntax(
+                path,
+                control_line,
+                format!("control {what}={n}, but there are only {count} surfaces"),
+            ));
         }
     }
     Ok(Vs3Case {
