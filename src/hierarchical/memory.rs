@@ -67,6 +67,34 @@ pub struct MemoryEstimate {
     pub links_max: u64,
     /// Bytes with every face split down to `min_element` (what refinement could grow to).
     pub bytes_max: u64,
+    /// Elements in one row of `min_element` along every edge of the faces larger than it:
+    /// where faces meet, the light's error does not shrink with the receiver, so refinement
+    /// goes down to the floor along shared edges whatever ε is.
+    pub edge_elements: u64,
+    /// Links of those edge elements (calibrated per element, as `links`).
+    pub edge_links: u64,
+    /// Bytes of the edge elements and their links.
+    pub edge_bytes: u64,
+}
+
+/// CPU seconds per link of a refinement and its solves, measured: the unit box at ε = 1e-3
+/// evaluated 2.48·10⁶ links in 34 s on 2 threads (2.7·10⁻⁵). A rough figure that says
+/// whether a run takes seconds or days.
+pub const CPU_SECONDS_PER_LINK: f64 = 2.7e-5;
+
+/// The smallest ε the link estimate is calibrated at (the report's sweep ends there). Below
+/// it refinement splits nearly every face to `min_element` (the unit box at 1e-4: 91% of the
+/// elements of the full trees), so the run is judged by the figures at the floor.
+pub const CALIBRATED_EPSILON: f64 = 1e-4;
+
+/// Longest a run may be estimated to take before it is refused (see [`MemoryEstimate::seconds`]).
+pub const MAX_SECONDS: f64 = 3600.0;
+
+impl MemoryEstimate {
+    /// Seconds `links` links take on the worker threads ([`CPU_SECONDS_PER_LINK`]).
+    pub fn seconds(links: u64) -> f64 {
+        links as f64 * CPU_SECONDS_PER_LINK / rayon::current_num_threads().max(1) as f64
+    }
 }
 
 /// The estimate for `scene` under `settings` (ε and `min_element`).
@@ -76,8 +104,22 @@ pub fn estimate(scene: &Scene, settings: &Settings) -> MemoryEstimate {
 
 fn estimate_with(scene: &Scene, epsilon: f64, min_element: f32) -> MemoryEstimate {
     let (mut elements, mut receivers, mut receiving_faces) = (0u64, 0u64, 0u64);
+    let mut edge_elements = 0u64;
     for p in &scene.patches {
         let n = tree_nodes(&p.vertices, min_element);
+        if n > 1 {
+            let v = &p.vertices;
+            let perimeter: f64 = (0..v.len())
+                .map(|k| f64::from(v[k].distance(v[(k + 1) % v.len()])))
+                .sum();
+            let row = (perimeter / f64::from(min_element)).ceil();
+            let row = if row < u64::MAX as f64 {
+                row as u64
+            } else {
+                u64::MAX
+            };
+            edge_elements = edge_elements.saturating_add(row);
+        }
         elements = elements.saturating_add(n);
         if !p.is_black() {
             receivers = receivers.saturating_add(n);
@@ -104,12 +146,16 @@ fn estimate_with(scene: &Scene, epsilon: f64, min_element: f32) -> MemoryEstimat
     };
     let links = links_of(receiving_faces, faces.saturating_mul(2));
     let links_max = links_of(receivers, elements.saturating_add(faces));
+    let edge_links = links_of(edge_elements, edge_elements.saturating_add(faces));
     MemoryEstimate {
         links,
         bytes: bytes_of(faces, links),
         elements_max: elements,
         links_max,
         bytes_max: bytes_of(elements, links_max),
+        edge_elements,
+        edge_links,
+        edge_bytes: bytes_of(edge_elements.saturating_add(faces), edge_links),
     }
 }
 

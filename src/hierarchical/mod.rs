@@ -62,7 +62,11 @@ pub enum HierarchicalError {
     Memory { needed: u64, limit: u64 },
     #[error("{0}")]
     MemoryEstimate(Box<MemoryRefusal>),
-    #[error("hierarchical solve: {0}")]
+    /// A run whose refinement must reach the size floor and would not fit the memory or
+    /// would take more than [`memory::MAX_SECONDS`]: the estimate and the flag to change.
+    #[error("{0}")]
+    Unbounded(String),
+    #[error("hierarchical solve")]
     Solve(#[from] crate::solve::SolveError),
 }
 
@@ -121,7 +125,66 @@ pub fn check_memory_estimate(
                 epsilon_fit: memory::epsilon_that_fits(scene, settings, limit),
             })))
         }
-        _ => Ok(estimate),
+        _ => check_floor(&estimate, settings).map(|()| estimate),
+    }
+}
+
+/// Refuses a run whose refinement goes down to `min_element` (ε below the calibrated range,
+/// or along the faces' shared edges) and would not fit the memory or would take more than
+/// [`memory::MAX_SECONDS`], with the estimate and the flag to change.
+fn check_floor(e: &MemoryEstimate, settings: &Settings) -> Result<(), HierarchicalError> {
+    let limit = settings.max_memory.unwrap_or(u64::MAX);
+    let over = |bytes: u64, links: u64| {
+        let seconds = MemoryEstimate::seconds(links);
+        (bytes > limit || seconds > memory::MAX_SECONDS).then_some(seconds)
+    };
+    let threads = rayon::current_num_threads();
+    let limits = format!(
+        "{} of --max-memory and an hour on {threads} thread(s)",
+        settings
+            .max_memory
+            .map_or("no limit".into(), memory::human_bytes)
+    );
+    let m = settings.min_element;
+    if let Some(seconds) = over(e.edge_bytes, e.edge_links) {
+        // The edge row shrinks as 1/min_element: the smallest one that fits both limits.
+        let factor = (e.edge_bytes as f64 / limit as f64)
+            .max(seconds / memory::MAX_SECONDS)
+            .max(1.0);
+        return Err(HierarchicalError::Unbounded(format!(
+            "with --min-element {m:e} refinement goes down to it along every edge where faces meet (the light's error there does not shrink with the element): about {:.3e} elements and {:.3e} links, an estimated {} and {}, over {limits}; raise --min-element (to {:.3e} or more)",
+            e.edge_elements as f64,
+            e.edge_links as f64,
+            memory::human_bytes(e.edge_bytes),
+            human_seconds(seconds),
+            f64::from(m) * factor * 1.1
+        )));
+    }
+    if settings.epsilon < memory::CALIBRATED_EPSILON {
+        if let Some(seconds) = over(e.bytes_max, e.links_max) {
+            return Err(HierarchicalError::Unbounded(format!(
+                "at --epsilon {:e} (below {:e}) refinement splits every face down to --min-element {m:e}: up to {} elements and {:.3e} links, an estimated {} and {}, over {limits}; raise --epsilon (to {:e} or more) or --min-element",
+                settings.epsilon,
+                memory::CALIBRATED_EPSILON,
+                e.elements_max,
+                e.links_max as f64,
+                memory::human_bytes(e.bytes_max),
+                human_seconds(seconds),
+                memory::CALIBRATED_EPSILON
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A duration for people: `3.2 h`.
+fn human_seconds(s: f64) -> String {
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s if s < 2.0 * 86400.0 => format!("{:.1} h", s / 3600.0),
+        s if s < 3.0e9 => format!("{:.0} days", s / 86400.0),
+        s => format!("{:.1e} years", s / 3.156e7),
     }
 }
 
