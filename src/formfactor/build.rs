@@ -47,7 +47,7 @@ pub enum EstimatorError {
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
     NeedsTracer(Method),
-    #[error("invalid hemicube settings: {0}")]
+    #[error("invalid hemicube settings")]
     Hemicube(#[from] HemicubeError),
 }
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 /// object or material at fault.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         path: PathBuf,
         #[source]

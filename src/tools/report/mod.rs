@@ -39,9 +39,9 @@ pub enum ReportError {
     Estimator(#[from] crate::formfactor::EstimatorError),
     #[error(transparent)]
     Hemicube(#[from] crate::formfactor::hemicube::HemicubeError),
-    #[error("solving the reference system: {0}")]
+    #[error("solving the reference system")]
     Solve(#[from] crate::solve::SolveError),
-    #[error("reading {path}: {source}")]
+    #[error("reading {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,
@@ -52,7 +52,7 @@ pub enum ReportError {
     Write { path: PathBuf, reason: String },
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
-    #[error("hierarchical run: {0}")]
+    #[error("hierarchical run")]
     Hierarchical(#[from] crate::hierarchical::HierarchicalError),
 }
 
