@@ -13,11 +13,15 @@ use super::args::StressArgs;
 const SAMPLES: u32 = 4096;
 
 pub fn run(args: &StressArgs) -> Result<()> {
-    if let Some(dir) = &args.out {
-        if !dir.is_dir() {
-            bail!("--out {}: not a directory", dir.display());
-        }
-    }
+    // Created if missing (as `report` and `compare` do), removed again if the run fails
+    // before writing into it.
+    let out_dir = match &args.out {
+        Some(dir) => Some(
+            radiosity::output::create_out_dir(dir)
+                .with_context(|| format!("--out {}", dir.display()))?,
+        ),
+        None => None,
+    };
     let files = args
         .out
         .iter()
@@ -59,6 +63,9 @@ pub fn run(args: &StressArgs) -> Result<()> {
             }
             Ok(())
         })?;
+        if let Some(made) = out_dir {
+            made.keep();
+        }
         for (name, _) in &texts {
             say!("wrote        {}", dir.join(name).display());
         }
