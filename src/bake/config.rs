@@ -152,20 +152,20 @@ pub enum BakeError {
     Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
     TooLarge(#[from] PassTooLarge),
-    #[error("building the Embree scene: {0}")]
+    #[error("building the Embree scene")]
     Embree(#[from] crate::raytrace::EmbreeError),
     #[error(transparent)]
     Camera(#[from] CameraError),
-    #[error("camera {}: {source}", path.display())]
+    #[error("camera {}", path.display())]
     CameraFile { path: PathBuf, source: CameraError },
-    #[error("solving with {solver}: {source}")]
+    #[error("solving with {solver}")]
     Solve {
         solver: SolverKind,
         source: SolveError,
     },
     #[error(transparent)]
     Output(#[from] OutputError),
-    #[error("writing {}: {source}", path.display())]
+    #[error("writing {}", path.display())]
     Write { path: PathBuf, source: OutputError },
 }
 
@@ -179,6 +179,12 @@ impl BakeConfig {
     /// # Errors
     /// The first setting, camera or output that cannot give a meaningful result.
     pub fn validate(&self) -> Result<(), BakeError> {
+        if self.outputs.leaves.is_some() {
+            return Err(setting(format!(
+                "--leaves-out needs --method hierarchical: --method {} makes the full matrix, which has no leaf elements",
+                self.method
+            )));
+        }
         self.outputs.check(&self.scene)?;
         self.check_settings()?;
         self.camera.check()?;
@@ -227,6 +233,10 @@ fn extension(path: &Path) -> Option<String> {
 /// The directory of `path` exists and takes a new file now, not after the form factors,
 /// solve and render; `path` is not a directory.
 fn check_writable(path: &Path) -> Result<(), BakeError> {
+    // A device or FIFO is written in place: its directory (`/dev`) takes no new file.
+    if crate::output::is_special(path) {
+        return Ok(());
+    }
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())

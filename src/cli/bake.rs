@@ -3,7 +3,7 @@
 
 use std::sync::Mutex;
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 use indicatif::ProgressBar;
 
 use radiosity::bake::{
@@ -37,13 +37,28 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     if radiosity::distributed::launched_by_mpirun() {
         return super::bake_mpi::run(args);
     }
+    super::out::keep_stdout_for(&output_paths(args).all());
     let method = match args.estimator.method {
         Some(BakeMethod::Hierarchical) => return super::bake_hierarchical::run(args),
         Some(BakeMethod::Matrix(m)) => m,
-        None => match super::bake_choice::choose(args)? {
-            BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
-            BakeMethod::Matrix(m) => m,
-        },
+        None => {
+            // Every setting is checked before the choice is made and printed (the leaf file
+            // is checked once the method is known).
+            let mut early = config(args, Method::default(), SolverKind::GaussSeidel)?;
+            early.outputs.leaves = None;
+            early.validate()?;
+            let (choice, why) = super::bake_choice::choose(args)?;
+            if let (BakeMethod::Matrix(_), Some(_)) = (choice, &args.leaves_out) {
+                bail!("--leaves-out needs --method hierarchical: this bake uses the full matrix ({why}), which has no leaf elements");
+            }
+            if !args.quiet {
+                say!("method       {why}");
+            }
+            match choice {
+                BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
+                BakeMethod::Matrix(m) => m,
+            }
+        }
     };
     let config = config(args, method, SolverKind::GaussSeidel)?;
     let baked = bake::bake(&config, &Progress::new(args.quiet))?;
@@ -290,6 +305,13 @@ fn print_solve(config: &BakeConfig, sol: &RgbSolution, seconds: f64) {
         radiosity::bake::max_residual(sol),
         seconds
     );
+    for (k, c) in sol.channels.iter().enumerate() {
+        if let ChannelSolve::Solved(info) = c {
+            if let Some(note) = &info.note {
+                eprintln!("note: channel {k}: {note}");
+            }
+        }
+    }
     if let Some(k) = config.solve.bounces {
         say!("bounces      light limited to {k} bounce(s)");
     }

@@ -10,13 +10,14 @@ use radiosity::scene::{self, patch_count, LoadOptions};
 
 use super::args::{BakeArgs, BakeMethod, Layer};
 
-/// The method for a bake without `--method`: the scene's input faces are read once and split
-/// in count only (no patches are made) at the patch size the full matrix would use.
-pub fn choose(args: &BakeArgs) -> Result<BakeMethod> {
+/// The method for a bake without `--method`, and the line that says why: the scene's input
+/// faces are read once and split in count only (no patches are made) at the patch size the
+/// full matrix would use.
+pub fn choose(args: &BakeArgs) -> Result<(BakeMethod, String)> {
     let matrix = BakeMethod::Matrix(Method::default());
     if args.bounces.is_some() || args.layers.iter().any(|l| *l != Layer::Patch) {
-        say!("method       {matrix} (--bounces and --layers bounces|stderr need the full matrix)");
-        return Ok(matrix);
+        let why = format!("{matrix} (--bounces and --layers bounces|stderr need the full matrix)");
+        return Ok((matrix, why));
     }
     let whole = scene::load(&args.scene.scene, &LoadOptions::default())?;
     let size = match args.scene.patch_size {
@@ -32,9 +33,9 @@ pub fn choose(args: &BakeArgs) -> Result<BakeMethod> {
         .map(|p| patch_count(&p.vertices, size).unwrap_or(u64::MAX))
         .fold(0u64, u64::saturating_add);
     let choice = choose_bake_method(patches);
-    say!("method       {}", describe_choice(choice, patches));
-    Ok(match choice {
+    let method = match choice {
         BakeChoice::Hierarchical => BakeMethod::Hierarchical,
         BakeChoice::Matrix => matrix,
-    })
+    };
+    Ok((method, describe_choice(choice, patches)))
 }
