@@ -190,6 +190,47 @@ fn report(scene: &'static str, extra: &[&'static str]) -> Vec<&'static str> {
     a
 }
 
+/// View3D's unit cube (six inward-facing squares, emissivity 0.5), as in `tests/view3d.rs`.
+const CUBE_VS3: &str = "T The unit cube
+C encl=0 list=3 eps=1e-4
+F 3
+V  1   0.   0.   0.
+V  2   1.   0.   0.
+V  3   1.   1.   0.
+V  4   0.   1.   0.
+V  5   0.   0.   1.
+V  6   1.   0.   1.
+V  7   1.   1.   1.
+V  8   0.   1.   1.
+S  1    1   2   3   4   0   0   0.50  zeq0
+S  2    1   4   8   5   0   0   0.50  xeq0
+S  3    1   5   6   2   0   0   0.50  yeq0
+S  4    7   6   5   8   0   0   0.50  zeq1
+S  5    7   3   2   6   0   0   0.50  xeq1
+S  6    7   8   4   3   0   0   0.50  yeq1
+End of data
+";
+
+/// The cube's first `lines` lines (`head -n lines`).
+fn cube_head(lines: usize) -> Vec<(String, Vec<u8>)> {
+    let text: String = CUBE_VS3
+        .lines()
+        .take(lines)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    vec![("c.vs3".into(), text.into_bytes())]
+}
+
+fn cube_vs3(from: &str, to: &str) -> Vec<(String, Vec<u8>)> {
+    vec![("c.vs3".into(), CUBE_VS3.replace(from, to).into_bytes())]
+}
+
+/// An output name of `len` bytes ending in `.ext`, under the row's directory (`@/`).
+fn long_name(len: usize, ext: &str) -> &'static str {
+    let stem = "n".repeat(len - ext.len() - 1);
+    Box::leak(format!("@/{stem}.{ext}").into_boxed_str())
+}
+
 fn rows() -> Vec<Row> {
     use Expect::{Error, Ok};
     let row = |name, files, args, expect| Row {
@@ -554,6 +595,162 @@ fn rows() -> Vec<Row> {
             ),
             Error(1, "must be between 1 and 65536, got 1000000"),
         ),
+        // Hostile-input round: flags, limits, special and long output names, View3D input.
+        row(
+            "--leaves-out without --method",
+            sq(),
+            bake("@/s.obj", &["--leaves-out", "@/l.csv"]),
+            Error(1, "--leaves-out needs --method hierarchical: this bake uses the full matrix"),
+        ),
+        row(
+            "--leaves-out with --method auto",
+            sq(),
+            bake("@/s.obj", &["--method", "auto", "--leaves-out", "@/l.csv"]),
+            Error(1, "--leaves-out needs --method hierarchical: --method auto makes the full matrix"),
+        ),
+        row(
+            "--fov -10 (a separate negative value)",
+            sq(),
+            bake("@/s.obj", &["--fov", "-10"]),
+            Error(
+                1,
+                "--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got -10",
+            ),
+        ),
+        row(
+            "--tol -1 (a separate negative value)",
+            sq(),
+            bake("@/s.obj", &["--tol", "-1"]),
+            Error(1, "--tol must be a positive finite fraction (such as 1e-7), got -1"),
+        ),
+        row(
+            "--fov 179.999999 is inside (0, 180)",
+            sq(),
+            bake("@/s.obj", &["--fov", "179.999999"]),
+            Ok("render       8x8"),
+        ),
+        row(
+            "--max-patches 0",
+            sq(),
+            ff("@/s.obj", &["--max-patches", "0"]),
+            Error(1, "--max-patches must be at least 1 (0 refuses every scene)"),
+        ),
+        row(
+            "--max-memory 1",
+            sq(),
+            ff("@/s.obj", &["--max-memory", "1"]),
+            Error(
+                1,
+                "more than --max-memory 1.0 B; no pass over 2 or more patches fits (it needs at least 48.0 B): raise --max-memory",
+            ),
+        ),
+        // 1000 bytes hold 6 patches (6·5·24 = 720 B; 7 need 1008 B). Two unit squares split
+        // at size 0.5 or more but below 1 make 4 patches each: the size that fits is 1.
+        row(
+            "--max-memory 1000 suggests a patch size that fits",
+            sq(),
+            ff("@/s.obj", &["--patch-size", "0.05", "--max-memory", "1000"]),
+            Error(
+                1,
+                "use a larger --patch-size (1 or more: 2 patches, at most 6 fit)",
+            ),
+        ),
+        row(
+            "the suggested patch size fits",
+            sq(),
+            ff("@/s.obj", &["--patch-size", "1", "--max-memory", "1000"]),
+            Ok("patches      2 (0 warnings)"),
+        ),
+        row(
+            "--max-memory u64::MAX",
+            sq(),
+            ff("@/s.obj", &["--max-memory=18446744073709551615"]),
+            Ok("row sums"),
+        ),
+        row(
+            "--max-memory above u64::MAX",
+            sq(),
+            ff("@/s.obj", &["--max-memory=18446744073709551616"]),
+            Error(2, "is more than the largest size"),
+        ),
+        row(
+            "--eye 1e30 from the scene",
+            sq(),
+            bake("@/s.obj", &["--eye", "1e30,0.5,3", "--target", "0.5,0.5,0"]),
+            Error(1, "are 1.000e30 apart: too far apart for f32 geometry"),
+        ),
+        row(
+            "Ke 1e300",
+            with(
+                sq(),
+                "m.mtl",
+                b"newmtl light\nKd 0.5 0.5 0.5\nKe 1e300 1 1\nnewmtl grey\nKd 0.5 0.5 0.5\n",
+            ),
+            ff("@/s.obj", &[]),
+            Error(1, "m.mtl:3: Ke component 1e300 is beyond single precision"),
+        ),
+        row(
+            "Kd 0.99999999",
+            with(
+                sq(),
+                "m.mtl",
+                b"newmtl light\nKd 0.99999999 0.5 0.5\nKe 1 1 1\nnewmtl grey\nKd 0.5 0.5 0.5\n",
+            ),
+            ff("@/s.obj", &[]),
+            Error(1, "m.mtl:2: Kd component 0.99999999 rounds to 1 in single precision"),
+        ),
+        row(
+            "a 250-byte --json name",
+            sq(),
+            vec!["formfactors", "@/s.obj", "--quiet", "--json", long_name(250, "json")],
+            Ok("row sums"),
+        ),
+        row(
+            "a 255-byte --out name",
+            sq(),
+            {
+                let mut a = vec!["bake", "@/s.obj", "--out", long_name(255, "exr")];
+                a.extend_from_slice(&SMALL);
+                a
+            },
+            Ok("wrote"),
+        ),
+        row(
+            "stress --out in a missing directory",
+            vec![],
+            vec!["stress", "--out", "@/st/new"],
+            Ok("st/new/stress.md"),
+        ),
+        row(
+            ".vs3 cut before End of data",
+            cube_head(15),
+            ff("@/c.vs3", &[]),
+            Error(
+                1,
+                "c.vs3:15: the file ends without its 'End of data' line: it may be cut short (4 surfaces read)",
+            ),
+        ),
+        row(
+            ".vs3 of obstructions only",
+            vec![(
+                "c.vs3".into(),
+                CUBE_VS3.replace("\nS ", "\nO ").into_bytes(),
+            )],
+            ff("@/c.vs3", &[]),
+            Error(1, "c.vs3:18: no radiating surface (S line), only 6 obstruction(s)"),
+        ),
+        row(
+            ".vs3 control row=99",
+            cube_vs3("C encl=0 list=3 eps=1e-4", "C row=99"),
+            ff("@/c.vs3", &[]),
+            Error(1, "c.vs3:2: control row=99, but there are only 6 surfaces"),
+        ),
+        row(
+            ".vs3 complete",
+            cube_vs3("", ""),
+            ff("@/c.vs3", &[]),
+            Ok("patches      6"),
+        ),
     ]
 }
 
@@ -842,5 +1039,476 @@ fn a_corrupted_reference_cache_is_recomputed_with_a_warning() {
         let again: serde_json::Value =
             serde_json::from_slice(&fs::read(&path).expect("read")).expect("json");
         assert_eq!(again["rows"], good["rows"], "{name}: cache not rewritten");
+    }
+}
+
+/// Runs the binary with `args` (a finished run, its stdout and stderr as text).
+fn run_text(args: &[&str]) -> (Output, String, String) {
+    let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    let (o, took) = run_bounded(&args);
+    assert!(took < TIME_BOUND, "{args:?} did not finish");
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    );
+    (o, out, err)
+}
+
+/// Writes the squares into a fresh directory; returns it and its `s.obj` path.
+fn squares_dir() -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, bytes) in squares("v 0 0 0", "") {
+        fs::write(dir.path().join(name), bytes).expect("write");
+    }
+    let obj = dir.path().join("s.obj").to_str().expect("utf8").to_string();
+    (dir, obj)
+}
+
+#[cfg(unix)]
+#[test]
+fn hostile_a_fifo_or_a_device_output_is_written_in_place() {
+    use std::os::unix::fs::FileTypeExt;
+    let (dir, obj) = squares_dir();
+    let fifo = dir.path().join("f.json");
+    let made = Command::new("mkfifo").arg(&fifo).status().expect("mkfifo");
+    assert!(made.success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || fs::read(fifo).expect("read the fifo"))
+    };
+    let fifo_s = fifo.to_str().expect("utf8");
+    let exr = dir.path().join("o.exr");
+    let (o, _, err) = run_text(&[
+        "bake",
+        &obj,
+        "--out",
+        exr.to_str().expect("utf8"),
+        "--patches-out",
+        fifo_s,
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{err}");
+    // Checked before the reader is joined: a replaced FIFO never gets its writer.
+    let kind = fs::symlink_metadata(&fifo).expect("fifo").file_type();
+    assert!(kind.is_fifo(), "the FIFO was replaced: {kind:?}");
+    let bytes = reader.join().expect("reader");
+    let json: serde_json::Value = serde_json::from_slice(&bytes).expect("the FIFO got the JSON");
+    let patches = json["patches"].as_array().expect("patches");
+    assert_eq!(patches.len(), 512, "every patch of the squares");
+    assert!(exr.is_file(), "the rest of the set is written as usual");
+
+    // /dev/null stays a character device.
+    let (o, _, err) = run_text(&[
+        "formfactors",
+        &obj,
+        "--quiet",
+        "--method",
+        "analytic",
+        "--json",
+        "/dev/null",
+    ]);
+    assert!(o.status.success(), "{err}");
+    let kind = fs::metadata("/dev/null").expect("/dev/null").file_type();
+    assert!(kind.is_char_device(), "{kind:?}");
+    let stray: Vec<_> = fs::read_dir(std::env::temp_dir())
+        .expect("tmp")
+        .flatten()
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(".rad-tmp-null-")
+        })
+        .collect();
+    assert!(stray.is_empty(), "scratch files left: {stray:?}");
+
+    // `--json /dev/stdout | jq`: stdout holds the JSON alone, the summary goes to stderr.
+    let (o, out, err) = run_text(&[
+        "formfactors",
+        &obj,
+        "--quiet",
+        "--method",
+        "analytic",
+        "--json",
+        "/dev/stdout",
+    ]);
+    assert!(o.status.success(), "{err}");
+    let json: serde_json::Value = serde_json::from_str(&out).expect("stdout is the JSON alone");
+    assert_eq!(json["patches"].as_array().map(Vec::len), Some(2));
+    assert!(err.contains("row sums"), "{err}");
+}
+
+/// 64-bit FNV-1a, written out from its definition (offset basis, prime) for the test.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 14_695_981_039_346_656_037;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(1_099_511_628_211);
+    }
+    h
+}
+
+#[test]
+fn hostile_a_stale_temporary_of_a_dead_process_is_removed_by_the_next_run() {
+    let (dir, obj) = squares_dir();
+    // 4194305 is above the largest pid Linux hands out: that process is gone.
+    let stale = format!(".rad-tmp-ff.json-{:016x}-4194305-0", fnv1a(b"ff.json"));
+    let other = format!(".rad-tmp-gg.json-{:016x}-4194305-0", fnv1a(b"gg.json"));
+    for n in [&stale, &other] {
+        fs::write(dir.path().join(n), "half a file").expect("plant");
+    }
+    let json = dir.path().join("ff.json");
+    let (o, _, err) = run_text(&[
+        "formfactors",
+        &obj,
+        "--quiet",
+        "--method",
+        "analytic",
+        "--json",
+        json.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{err}");
+    assert!(json.is_file());
+    assert!(
+        !dir.path().join(&stale).exists(),
+        "the stale temporary of ff.json stays"
+    );
+    assert!(
+        dir.path().join(&other).exists(),
+        "another target's temporary went"
+    );
+}
+
+#[test]
+fn hostile_leaf_csv_leaves_missing_error_bars_empty_as_the_json_has_null() {
+    let (dir, obj) = squares_dir();
+    let d = |n: &str| dir.path().join(n).to_str().expect("utf8").to_string();
+    let (o, _, err) = run_text(&[
+        "bake",
+        &obj,
+        "--method",
+        "hierarchical",
+        "--out",
+        &d("h.exr"),
+        "--leaves-out",
+        &d("l.csv"),
+        "--patches-out",
+        &d("p.csv"),
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{err}");
+    let (o, _, err) = run_text(&[
+        "bake",
+        &obj,
+        "--method",
+        "hierarchical",
+        "--out",
+        &d("h2.exr"),
+        "--leaves-out",
+        &d("l.json"),
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&fs::read(d("l.json")).expect("json")).expect("json");
+    let leaves = json["patches"].as_array().expect("patches");
+    for name in ["l.csv", "p.csv"] {
+        let text = fs::read_to_string(d(name)).expect("csv");
+        assert!(!text.contains("NaN"), "{name}: {text}");
+        for line in text.lines().skip(1) {
+            let fields: Vec<&str> = line.split(',').collect();
+            assert_eq!(fields.len(), 9, "{line}");
+            assert_eq!(&fields[6..], ["", "", ""], "{name}: {line}");
+            for f in &fields[3..6] {
+                assert!(f.parse::<f64>().is_ok_and(f64::is_finite), "{line}");
+            }
+        }
+    }
+    // The same leaves, the same B, and null where the CSV is empty.
+    let csv = fs::read_to_string(d("l.csv")).expect("csv");
+    assert_eq!(csv.lines().count() - 1, leaves.len());
+    for (line, leaf) in csv.lines().skip(1).zip(leaves) {
+        let r: f64 = line.split(',').nth(3).expect("r").parse().expect("r");
+        assert_eq!(Some(r), leaf["radiosity"][0].as_f64());
+        assert!(leaf["stderr"]
+            .as_array()
+            .expect("stderr")
+            .iter()
+            .all(|v| v.is_null()));
+    }
+}
+
+#[test]
+fn hostile_quiet_silences_the_method_choice_and_errors_come_first() {
+    let (dir, obj) = squares_dir();
+    let out = dir.path().join("o.exr");
+    let out = out.to_str().expect("utf8");
+    let (o, stdout, err) = run_text(&[
+        "bake", &obj, "--out", out, "--width", "8", "--height", "8", "--quiet",
+    ]);
+    assert!(o.status.success(), "{err}");
+    assert!(!stdout.contains("auto-selected"), "{stdout}");
+    // Without --quiet the choice is printed ...
+    let (o, stdout, err) = run_text(&["bake", &obj, "--out", out, "--width", "8", "--height", "8"]);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        stdout.contains("method       auto (auto-selected: "),
+        "{stdout}"
+    );
+    // ... but not before a bad setting is refused.
+    let (o, stdout, err) = run_text(&["bake", &obj, "--out", out, "--tol", "NaN"]);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("--tol must be a positive finite fraction"),
+        "{err}"
+    );
+    assert_eq!(stdout, "", "printed before the error");
+}
+
+#[test]
+fn hostile_messages_do_not_repeat_their_cause() {
+    let (dir, obj) = squares_dir();
+    let missing = dir.path().join("missing.obj");
+    let out = dir.path().join("o.exr");
+    let (o, _, err) = run_text(&[
+        "bake",
+        missing.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    let (o, _, err) = run_text(&[
+        "bake",
+        &obj,
+        "--out",
+        out.to_str().expect("utf8"),
+        "--method",
+        "auto",
+        "--max-iters",
+        "1",
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches("did not converge").count(), 1, "{err}");
+    // An output that cannot be written, named once with its cause once.
+    let (o, _, err) = run_text(&[
+        "formfactors",
+        &obj,
+        "--quiet",
+        "--json",
+        "/proc/self/x/ff.json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let first = err.lines().next().unwrap_or("");
+    assert_eq!(first.matches("(os error").count(), 1, "{err}");
+}
+
+#[test]
+fn hostile_a_hierarchical_smooth_bake_at_1e14_scale_is_finite_and_scale_free() {
+    // The unit box, and the same box scaled by 1e14 (its framing camera scales with it).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = fs::read_to_string(scene_path("unit-box")).expect("unit box");
+    let scaled: String = obj
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(rest) => {
+                let c: Vec<String> = rest
+                    .split_whitespace()
+                    .map(|x| format!("{:e}", x.parse::<f64>().expect("number") * 1e14))
+                    .collect();
+                format!("v {}\n", c.join(" "))
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    fs::write(dir.path().join("small.obj"), &obj).expect("write");
+    fs::write(dir.path().join("big.obj"), scaled).expect("write");
+    fs::copy(
+        scene_path("unit-box").with_extension("mtl"),
+        dir.path().join("unit-box.mtl"),
+    )
+    .expect("mtl");
+    let image = |name: &str, shading: &str| {
+        let scene = dir.path().join(format!("{name}.obj"));
+        let exr = dir.path().join(format!("{name}-{shading}.exr"));
+        // From inside, looking down past a wall at the emitting floor.
+        let s = if name == "big" { 1e14 } else { 1.0 };
+        let (eye, target) = (
+            format!("{:e},{:e},{:e}", 0.5 * s, 0.5 * s, 0.9 * s),
+            format!("{:e},{:e},{:e}", 0.5 * s, 0.0, 0.3 * s),
+        );
+        let (o, _, err) = run_text(&[
+            "bake",
+            scene.to_str().expect("utf8"),
+            "--method",
+            "hierarchical",
+            "--shading",
+            shading,
+            "--out",
+            exr.to_str().expect("utf8"),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "4",
+            "--eye",
+            &eye,
+            "--target",
+            &target,
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{err}");
+        ["R", "G", "B"].map(|c| radiosity::output::read_exr_channel(&exr, c).expect("channel"))
+    };
+    let worst = |shading: &str| {
+        let (small, big) = (image("small", shading), image("big", shading));
+        let peak = small[0].iter().fold(0.0f32, |m, &v| m.max(v));
+        assert!(peak > 0.0);
+        let mut worst = 0.0f32;
+        for (s, b) in small.iter().zip(&big) {
+            for (&x, &y) in s.iter().zip(b) {
+                assert!(
+                    y.is_finite(),
+                    "{shading}: a pixel of the scaled bake is {y}"
+                );
+                worst = worst.max((x - y).abs());
+            }
+        }
+        worst / peak
+    };
+    // Radiance does not depend on the scene's scale, but each hierarchy is refined to its own
+    // error ε = 0.01 of max E (on f32 geometry, so the leaves differ slightly): the images
+    // agree to 2ε of the brightest pixel, flat (no interpolation) as well as smooth.
+    let (smooth, flat) = (worst("smooth"), worst("flat"));
+    assert!(
+        smooth <= 0.02,
+        "smooth: largest difference {smooth} of the peak"
+    );
+    assert!(flat <= 0.02, "flat: largest difference {flat} of the peak");
+}
+
+#[test]
+fn hostile_cg_converges_where_its_refinement_stagnated() {
+    // Area sampling of large Cornell patches: rows of F up to 2.4, far from reciprocal.
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, bytes) in shipped("cornell-box") {
+        fs::write(dir.path().join(name), bytes).expect("write");
+    }
+    let obj = dir.path().join("cornell-box.obj");
+    let solve = |solver: &str| {
+        let exr = dir.path().join(format!("{solver}.exr"));
+        let json = dir.path().join(format!("{solver}.json"));
+        let (o, out, err) = run_text(&[
+            "bake",
+            obj.to_str().expect("utf8"),
+            "--patch-size",
+            "150",
+            "--method",
+            "area",
+            "--samples",
+            "64",
+            "--solver",
+            solver,
+            "--out",
+            exr.to_str().expect("utf8"),
+            "--patches-out",
+            json.to_str().expect("utf8"),
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{solver}: {err}");
+        let residual: f64 = out
+            .lines()
+            .find_map(|l| l.split("residual ").nth(1))
+            .and_then(|r| r.split(',').next())
+            .expect("residual")
+            .parse()
+            .expect("number");
+        let v: serde_json::Value =
+            serde_json::from_slice(&fs::read(&json).expect("json")).expect("json");
+        let b: Vec<f64> = v["patches"]
+            .as_array()
+            .expect("patches")
+            .iter()
+            .flat_map(|p| (0..3).map(|c| p["radiosity"][c].as_f64().expect("B")))
+            .collect();
+        (residual, b, err)
+    };
+    let (cg_res, cg_b, cg_err) = solve("cg");
+    let (_, gs_b, _) = solve("gauss-seidel");
+    // The stopping threshold: --tol 1e-7 of the largest emitted radiosity, π · Ke 17.
+    let tol = 1e-7 * std::f64::consts::PI * 17.0;
+    assert!(cg_res <= tol, "true residual {cg_res} > {tol}");
+    assert!(
+        cg_err.contains("solved by gauss-seidel"),
+        "no word of the fall-back: {cg_err}"
+    );
+    let b_max = gs_b.iter().fold(0.0f64, |m, &v| m.max(v));
+    for (x, y) in cg_b.iter().zip(&gs_b) {
+        // Two solutions whose residuals are below tol differ by at most tol / (1 − ρ·ΣF),
+        // well under 1e-5 of the largest B here.
+        assert!((x - y).abs() <= 1e-5 * b_max, "cg {x} vs gauss-seidel {y}");
+    }
+}
+
+#[test]
+fn hostile_a_hierarchical_run_that_cannot_finish_is_refused_at_once() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, bytes) in shipped("unit-box") {
+        fs::write(dir.path().join(name), bytes).expect("write");
+    }
+    let obj = dir.path().join("unit-box.obj");
+    let exr = dir.path().join("u.exr");
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["--epsilon", "1e-12"],
+            "at --epsilon 1e-12 (below 1e-4) refinement splits every face",
+        ),
+        (
+            &["--epsilon", "1e-6"],
+            "raise --epsilon (to 1e-4 or more) or --min-element",
+        ),
+        (&["--epsilon", "1e-300"], "up to 32766 elements"),
+        (&["--min-element", "1e-12"], "raise --min-element"),
+    ];
+    for (flags, fragment) in cases {
+        let mut args = vec![
+            "bake",
+            obj.to_str().expect("utf8"),
+            "--method",
+            "hierarchical",
+            "--out",
+            exr.to_str().expect("utf8"),
+            "--quiet",
+        ];
+        args.extend_from_slice(flags);
+        let start = Instant::now();
+        let (o, _, err) = run_text(&args);
+        let took = start.elapsed();
+        assert_eq!(o.status.code(), Some(1), "{flags:?}: {err}");
+        assert!(err.contains(fragment), "{flags:?}: no '{fragment}': {err}");
+        // The estimate of time as well as of memory.
+        assert!(
+            err.contains("GiB and") && err.contains("an hour"),
+            "{flags:?}: {err}"
+        );
+        assert!(took < Duration::from_secs(5), "{flags:?} took {took:?}");
+        assert!(!exr.exists());
     }
 }
