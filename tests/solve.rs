@@ -470,11 +470,13 @@ fn reported_residual_is_the_true_residual_and_history_is_complete() {
 
 /// Below rounding error a solve either ends at a fixed point of the rounded iteration, where
 /// the computed residual `(e + ρ K b) − b` is exactly 0, or says it stagnated: never a result
-/// above the threshold. Both happen on these scenes (CG stagnates on seed 7, Southwell runs
-/// out of unshot radiosity to shoot).
+/// above the threshold. Both happen on these scenes (CG's refinement stagnates on seed 7 and
+/// it falls back to Gauss–Seidel, which reaches a fixed point; Southwell runs out of unshot
+/// radiosity to shoot).
 #[test]
 fn a_tolerance_below_rounding_error_is_met_exactly_or_an_error() {
     let mut stagnated = Vec::new();
+    let mut fell_back = Vec::new();
     for seed in [7, 29] {
         let scene = random_scene(30, seed);
         let sys = scene.sys();
@@ -486,6 +488,9 @@ fn a_tolerance_below_rounding_error_is_met_exactly_or_an_error() {
                 Ok(info) => {
                     assert_eq!(info.residual, 0.0, "{kind} on seed {seed}");
                     assert_eq!(true_residual(&sys, &info.b), 0.0, "{kind} on seed {seed}");
+                    if info.note.is_some() {
+                        fell_back.push((kind, seed));
+                    }
                 }
                 Err(SolveError::Stagnated { residual, .. }) => {
                     assert!(residual > 1e-300, "{kind} on seed {seed}: {residual:e}");
@@ -497,7 +502,7 @@ fn a_tolerance_below_rounding_error_is_met_exactly_or_an_error() {
             }
         }
     }
-    assert!(stagnated.contains(&(SolverKind::Cg, 7)), "{stagnated:?}");
+    assert_eq!(fell_back, [(SolverKind::Cg, 7)], "{stagnated:?}");
     assert!(
         stagnated.contains(&(SolverKind::Southwell, 29)),
         "{stagnated:?}"

@@ -51,10 +51,11 @@ pub enum CameraError {
         field: String,
         message: String,
     },
-    #[error("camera file {path}")]
+    /// The file's values make no camera: the reason in the message (not also as a source).
+    #[error("camera file {path}: {error}")]
     Invalid {
         path: PathBuf,
-        source: Box<CameraError>,
+        error: Box<CameraError>,
     },
 }
 
@@ -284,7 +285,7 @@ pub fn load_camera_file(
     };
     Camera::new(eye, target, up, fov as f32, width, height).map_err(|e| CameraError::Invalid {
         path: path.to_path_buf(),
-        source: Box::new(e),
+        error: Box::new(e),
     })
 }
 
