@@ -10,25 +10,26 @@ use radiosity::solve::SolverKind;
 
 use super::args::BakeArgs;
 
-/// The method for a bake without `--method`, printed with the reason.
-pub fn choose(args: &BakeArgs) -> Result<BakeMethod> {
+/// The method for a bake without `--method`, and the line that says why (printed by the
+/// caller once every setting has been checked, and not with `--quiet`).
+pub fn choose(args: &BakeArgs) -> Result<(BakeMethod, String)> {
     let config = super::bake::config(args, Method::default(), SolverKind::GaussSeidel)?;
-    let choice = choose_method(&config)?;
+    let choice = choose_method(&config).map_err(super::bake::in_flags)?;
     let method = choice.method();
-    match choice {
-        MethodChoice::NeedsMatrix(_) => say!(
-            "method       {method} (--bounces and --layers bounces|stderr need the full matrix)"
-        ),
+    let why = match choice {
+        MethodChoice::NeedsMatrix(_) => {
+            format!("{method} (--bounces and --layers bounces|stderr need the full matrix)")
+        }
         MethodChoice::ByPatches { patches, .. } => {
             let other = match method {
                 BakeMethod::Hierarchical => "auto",
                 BakeMethod::Matrix(_) => "hierarchical",
             };
-            say!(
-                "method       {method} ({}; --method {other} to override)",
+            format!(
+                "{method} ({}; --method {other} to override)",
                 describe_choice(method, patches)
-            );
+            )
         }
-    }
-    Ok(method)
+    };
+    Ok((method, why))
 }
