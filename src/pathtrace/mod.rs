@@ -17,7 +17,7 @@
 //! - [`image`]: each sample has its own counter-based stream ([`stream`]) keyed by (seed,
 //!   pixel, sample), so the image is bit-identical for any thread count and the samples are
 //!   independent: the `stderr` layer (sample standard deviation / √n) is an unbiased
-//!   variance estimate of each pixel's mean; [`noise`] summarises it per pixel and block.
+//!   variance estimate of each pixel's mean; [`mod@noise`] summarises it per pixel and block.
 //!
 //! May use: scene, sampling, raytrace, render, output, and bake's camera and output checks.
 

@@ -6,7 +6,7 @@
 //! `σ = sqrt(σ_ref² + σ_bake²)` ([`blocks`]): per pixel and per channel, and per block of
 //! `block × block` pixels, whose mean has `σ = sqrt(Σ σ_p²) / N` (pixels are independent).
 //! A value is within `k` standard errors when `|bake − ref| ≤ k σ`; values with `σ = 0` and no
-//! difference (background seen by both) are not judged. The heat map and the CSV ([`write`])
+//! difference (background seen by both) are not judged. The heat map and the CSV ([`mod@write`])
 //! show each block's relative error `|Y_bake / Y_ref − 1|` of the Rec. 709 luminance `Y`.
 
 pub mod blocks;
