@@ -14,6 +14,7 @@ mod compare;
 mod covered;
 mod formfactors;
 mod fuzz_input;
+mod gather;
 mod generate;
 mod gltf;
 mod golden;

@@ -8,7 +8,7 @@ use crate::formfactor::{EstimatorError, EstimatorSettings, Method, QuadratureOpt
 use crate::matrix::diagnostics::Reciprocity;
 use crate::output::{scene_files, OutputError};
 use crate::render::camera::MAX_SIZE;
-use crate::render::{CameraError, RenderOptions, Shading};
+use crate::render::{CameraError, GatherOptions, RenderOptions, Shading};
 use crate::solve::{SolveError, SolverKind, Start};
 
 /// Most bounce layers [`Layers::bounces`] may add (each is a full image per sample).
@@ -194,6 +194,9 @@ pub struct BakeConfig {
     pub layers: Layers,
     pub camera: CameraChoice,
     pub render: RenderOptions,
+    /// The final gather: direct light computed per shading point at render time (off by
+    /// default; full-matrix bakes on one process only, see `docs/final-gather.md`).
+    pub gather: Option<GatherOptions>,
     pub outputs: OutputPaths,
 }
 
@@ -220,6 +223,7 @@ impl BakeConfig {
                 shading: Shading::Smooth,
                 ..RenderOptions::default()
             },
+            gather: None,
             outputs: OutputPaths {
                 exr: exr.into(),
                 ..OutputPaths::default()

@@ -224,9 +224,41 @@ pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeE
             &mut lit,
         );
     }
+    remove_direct(config, &prepared.scene, &pass.matrix, &mut lit);
     let mut baked = finish(config, prepared, pass.stats, violations, lit);
     baked.covered = covered;
     Ok(baked)
+}
+
+/// For the final gather (`config.gather`): replaces the `rgb` layer by `E + ρ·H_indirect`,
+/// the radiosity without the direct part the solve gave it, `B_p − ρ_p Σ_j F_pj E_j` (the
+/// same `F` the solve used), so that the render can add the direct light per point. `b`, the
+/// other layers and the error bar are left as they are. Nothing to do without a gather, or
+/// when only emission is kept (`bounces` 0: the image has no direct light to replace).
+pub fn remove_direct(config: &BakeConfig, scene: &Scene, matrix: &FormFactorMatrix, lit: &mut Lit) {
+    if config.gather.is_none() || config.solve.bounces == Some(0) {
+        return;
+    }
+    let e = scene.emitted_radiosity();
+    let emitters: Vec<bool> = e.iter().map(|v| v.iter().any(|&c| c != 0.0)).collect();
+    let Some((_, rgb)) = lit.layers.first_mut() else {
+        return;
+    };
+    for (i, (b, patch)) in rgb.iter_mut().zip(&scene.patches).enumerate() {
+        let mut direct = [0.0f64; 3];
+        for entry in matrix.row_entries(i) {
+            let j = entry.j as usize;
+            if emitters.get(j).copied().unwrap_or(false) {
+                for ch in 0..3 {
+                    direct[ch] += f64::from(entry.value) * e[j][ch];
+                }
+            }
+        }
+        for ch in 0..3 {
+            b[ch] -= f64::from(patch.reflectance[ch]) * direct[ch];
+        }
+    }
+    lit.direct_removed = true;
 }
 
 /// Adds the error bar of `B` to `lit` (and its `stderr` layer if configured): the form
@@ -263,6 +295,9 @@ pub struct Lit {
     /// Whether that error bar comes from the entries' replicates.
     pub stderr_from_replicates: bool,
     pub seconds: StageSeconds,
+    /// Whether the `rgb` layer is without its direct part ([`remove_direct`]): the render
+    /// then adds the direct light per point (the final gather).
+    pub direct_removed: bool,
 }
 
 /// Solves the three channels on the operator `k` (the matrix, or this process's rows of it
@@ -294,6 +329,7 @@ pub fn light<K: RowOperator + ?Sized>(
         layers,
         stderr: None,
         stderr_from_replicates: false,
+        direct_removed: false,
         seconds: StageSeconds {
             solve: solve_seconds,
             ..StageSeconds::default()
@@ -320,7 +356,22 @@ pub fn finish(
         .iter()
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
-    let frame = render::render(&scene, &tracer, &camera, &config.render, &refs);
+    let gather = config.gather.filter(|_| lit.direct_removed);
+    let frame = match gather {
+        Some(gather) => {
+            let stderr_layer = refs.iter().position(|(n, _)| *n == "stderr");
+            render::render_gathered(
+                &scene,
+                &tracer,
+                &camera,
+                &config.render,
+                &refs,
+                &gather,
+                stderr_layer,
+            )
+        }
+        None => render::render(&scene, &tracer, &camera, &config.render, &refs),
+    };
     lit.seconds.render = render_start.elapsed().as_secs_f64();
     let mut baked = Baked {
         attributes: Vec::new(),
@@ -337,6 +388,17 @@ pub fn finish(
         covered: Covered::default(),
     };
     baked.attributes = attributes(config, &baked);
+    if let Some(gather) = gather {
+        baked.attributes.push((
+            "radiosity/gather".to_string(),
+            format!(
+                "direct, {} shadow rays per emitter and camera sample",
+                gather
+                    .rays
+                    .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS)
+            ),
+        ));
+    }
     baked
 }
 

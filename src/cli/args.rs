@@ -161,6 +161,13 @@ impl From<ShadingArg> for radiosity::render::Shading {
     }
 }
 
+/// `--gather`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GatherArg {
+    None,
+    Direct,
+}
+
 /// Camera and image size.
 #[derive(Args, Clone)]
 pub struct CameraArgs {
@@ -227,6 +234,13 @@ pub struct BakeArgs {
     /// Flat (one value per patch) or smooth (interpolated across shared vertices).
     #[arg(long, default_value = "smooth")]
     pub shading: ShadingArg,
+    /// Final gather: `direct` computes each emitter's direct light at every shading point
+    /// (exact form factor, shadow rays), the solution giving only the indirect light.
+    #[arg(long, default_value = "none")]
+    pub gather: GatherArg,
+    /// --gather direct: shadow rays per emitter and camera sample.
+    #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(2..=1024))]
+    pub gather_rays: u32,
     /// Also write a tone-mapped sRGB PNG.
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,

@@ -12,23 +12,29 @@ use radiosity::bake::{
     OutputPaths, PatchSize, SettingError, MAX_BOUNCE_LAYERS,
 };
 use radiosity::formfactor::Method;
+use radiosity::render::GatherOptions;
 use radiosity::scene::Scene;
 use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, SolverKind};
 
-use super::args::{BakeArgs, BakeMethod, CameraArgs, Layer};
+use super::args::{BakeArgs, BakeMethod, CameraArgs, GatherArg, Layer};
 use super::{hemicube, progress};
 
 pub fn run(args: &BakeArgs) -> Result<()> {
     // Started by mpirun in a build with MPI: one rank of the distributed bake.
     #[cfg(feature = "mpi")]
     if radiosity::distributed::launched_by_mpirun() {
+        gather_on_one_matrix(args, "an MPI bake")?;
         return super::bake_mpi::run(args);
     }
+    let hierarchical = |args| {
+        gather_on_one_matrix(args, "the hierarchical method")?;
+        super::bake_hierarchical::run(args)
+    };
     let method = match args.estimator.method {
-        Some(BakeMethod::Hierarchical) => return super::bake_hierarchical::run(args),
+        Some(BakeMethod::Hierarchical) => return hierarchical(args),
         Some(BakeMethod::Matrix(m)) => m,
         None => match super::bake_choice::choose(args)? {
-            BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
+            BakeMethod::Hierarchical => return hierarchical(args),
             BakeMethod::Matrix(m) => m,
         },
     };
@@ -56,6 +62,16 @@ pub(super) fn warn_row_sums(baked: &Baked) {
             baked.row_sum_violations.len()
         );
     }
+}
+
+/// `--gather direct` is for the full-matrix bake on one process only.
+fn gather_on_one_matrix(args: &BakeArgs, what: &str) -> Result<()> {
+    if args.gather == GatherArg::Direct {
+        anyhow::bail!(
+            "--gather direct needs the full-matrix bake on one process, not {what} (choose --method auto, analytic, area, … or leave out --gather)"
+        );
+    }
+    Ok(())
 }
 
 /// The bake's configuration: [`BakeConfig::new`] with what the arguments set (checked by the
@@ -87,6 +103,11 @@ pub(super) fn config(args: &BakeArgs, method: Method, solver: SolverKind) -> Res
     config.camera = camera_choice(&args.camera);
     config.render.spp = args.spp;
     config.render.shading = args.shading.into();
+    if args.gather == GatherArg::Direct {
+        config.gather = Some(GatherOptions {
+            rays: args.gather_rays,
+        });
+    }
     config.outputs = output_paths(args);
     Ok(config)
 }

@@ -7,18 +7,25 @@
 //! are black. All layers share the same rays, so layers that add up per patch add up per
 //! pixel. Rows are rendered in parallel with rayon and every sample position depends only on
 //! (seed, pixel, sample index), so the image is bit-identical for any thread count.
+//!
+//! [`render_gathered`] is the final gather: layer 0 then holds only the emitted and indirect
+//! part of the radiosity, and each hit adds its patch's reflectance times the direct light at
+//! the hit point itself ([`direct`]), exact where an emitter is wholly visible or hidden.
 
 pub mod camera;
+pub(crate) mod direct;
 pub(crate) mod shading;
 
 use rayon::prelude::*;
 
 pub use camera::{camera_file_beside, frame_bounds, load_camera_file, Camera, CameraError};
+pub use direct::{MAX_GATHER_RAYS, MIN_GATHER_RAYS};
 pub use shading::corner_radiance;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 use camera::Basis;
+use direct::DirectLight;
 use shading::{Scratch, Shader};
 
 /// Most samples per pixel (the limit of `sobol_burley`'s sample index).
@@ -50,6 +57,20 @@ impl Default for RenderOptions {
             shading: Shading::Flat,
             seed: 0,
         }
+    }
+}
+
+/// Settings of the final gather ([`render_gathered`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GatherOptions {
+    /// Shadow rays per emitter and camera sample, clamped to
+    /// `MIN_GATHER_RAYS..=MAX_GATHER_RAYS`.
+    pub rays: u32,
+}
+
+impl Default for GatherOptions {
+    fn default() -> Self {
+        GatherOptions { rays: 4 }
     }
 }
 
@@ -93,6 +114,43 @@ pub fn render(
     opts: &RenderOptions,
     layers: &[(&str, &[[f64; 3]])],
 ) -> Frame {
+    render_with(scene, tracer, camera, opts, layers, None)
+}
+
+/// [`render`] with the final gather. Layer 0 must hold, per patch, `E + ρ·H_indirect` (the
+/// radiosity without its direct part); at every front-face hit on patch `p` the pixel's
+/// layer 0 gains `ρ_p Σ_e L_e F_{x→e} v(x, e)`, the direct light at the hit point `x` itself
+/// (see [`direct`]). If `stderr_layer` names a layer, the direct light's sampling error of
+/// the pixel is added to it in quadrature. Random streams are keyed by (seed, pixel, camera
+/// sample, emitter), so the image is bit-identical for any thread count.
+pub fn render_gathered(
+    scene: &Scene,
+    tracer: &Tracer,
+    camera: &Camera,
+    opts: &RenderOptions,
+    layers: &[(&str, &[[f64; 3]])],
+    gather: &GatherOptions,
+    stderr_layer: Option<usize>,
+) -> Frame {
+    let light = DirectLight::new(scene, gather.rays, opts.seed);
+    render_with(
+        scene,
+        tracer,
+        camera,
+        opts,
+        layers,
+        Some((&light, stderr_layer)),
+    )
+}
+
+fn render_with(
+    scene: &Scene,
+    tracer: &Tracer,
+    camera: &Camera,
+    opts: &RenderOptions,
+    layers: &[(&str, &[[f64; 3]])],
+    direct: Option<(&DirectLight, Option<usize>)>,
+) -> Frame {
     let ctx = Context {
         scene,
         tracer,
@@ -101,6 +159,10 @@ pub fn render(
         spp: opts.spp.clamp(1, MAX_SPP),
         seed: opts.seed,
         width: camera.width,
+        direct: direct.map(|(light, _)| light),
+        stderr_layer: direct
+            .and_then(|(_, s)| s)
+            .filter(|&s| s > 0 && s < layers.len()),
     };
     let rows: Vec<Row> = (0..camera.height)
         .into_par_iter()
@@ -124,6 +186,10 @@ struct Context<'a> {
     spp: u32,
     seed: u64,
     width: u32,
+    /// The final gather's direct light, added to layer 0.
+    direct: Option<&'a DirectLight>,
+    /// The layer that gains the direct light's sampling error.
+    stderr_layer: Option<usize>,
 }
 
 impl Context<'_> {
@@ -135,14 +201,23 @@ impl Context<'_> {
         let mut scratch = Scratch::default();
         for x in 0..self.width {
             acc.iter_mut().for_each(|a| *a = [0.0; 3]);
+            let mut variance = [0.0f64; 3];
             let index = u64::from(y) * u64::from(self.width) + u64::from(x);
             let seed = pixel_seed(self.seed, index);
             for s in 0..self.spp {
                 let u = sobol_burley::sample(s, 0, seed);
                 let v = sobol_burley::sample(s, 1, seed);
-                self.sample(x as f32 + u, y as f32 + v, &mut scratch, &mut acc);
+                let at = (x as f32 + u, y as f32 + v);
+                self.sample(at, (index, s), &mut scratch, &mut acc, &mut variance);
             }
             let inv = 1.0 / f64::from(self.spp);
+            if let Some(l) = self.stderr_layer {
+                // The mean of spp independent estimates: variances add, over spp².
+                for ch in 0..3 {
+                    let mean = acc[l][ch] * inv;
+                    acc[l][ch] = (mean * mean + variance[ch] * inv * inv).sqrt() / inv;
+                }
+            }
             for (out, a) in pixels.iter_mut().zip(&acc) {
                 out.push(a.map(|c| (c * inv) as f32));
             }
@@ -151,8 +226,17 @@ impl Context<'_> {
         Row { pixels, patch_id }
     }
 
-    /// Adds the radiance seen along the ray through image position `(x, y)` to `acc`.
-    fn sample(&self, x: f32, y: f32, scratch: &mut Scratch, acc: &mut [[f64; 3]]) {
+    /// Adds the radiance seen along the ray through image position `(x, y)` to `acc`, and
+    /// the variance of its sampled direct light to `variance`; `(pixel, sample)` key the
+    /// direct light's random streams.
+    fn sample(
+        &self,
+        (x, y): (f32, f32),
+        (pixel, sample): (u64, u32),
+        scratch: &mut Scratch,
+        acc: &mut [[f64; 3]],
+        variance: &mut [f64; 3],
+    ) {
         let (origin, dir) = self.basis.ray(x, y);
         if !dir.is_finite() {
             return; // only for a Camera built by hand, bypassing Camera::new
@@ -166,6 +250,23 @@ impl Context<'_> {
         if dir.dot(patch.normal) < 0.0 {
             self.shader
                 .add(hit.patch as usize, patch, hit.point, scratch, acc);
+            if let (Some(light), Some(main)) = (self.direct, acc.first_mut()) {
+                if patch.reflectance.iter().any(|&r| r > 0.0) {
+                    let h = light.at(
+                        self.tracer,
+                        hit.patch,
+                        hit.point,
+                        patch.normal,
+                        pixel,
+                        sample,
+                    );
+                    for ch in 0..3 {
+                        let rho = f64::from(patch.reflectance[ch]);
+                        main[ch] += rho * h.value[ch];
+                        variance[ch] += rho * rho * h.variance[ch];
+                    }
+                }
+            }
         }
     }
 
