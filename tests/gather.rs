@@ -180,3 +180,30 @@ fn pixels_in_the_umbra_get_no_direct_light() {
     }
     assert!(umbra > 20, "only {umbra} umbra pixels");
 }
+
+/// The gather is for the full-matrix bake: the hierarchical method refuses it by its flag.
+#[test]
+fn the_hierarchical_bake_refuses_the_gather() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene = write_scene(dir.path(), false);
+    let out = crate::support::run_cli(
+        &[
+            "bake",
+            scene.to_str().expect("utf-8 path"),
+            "--out",
+            dir.path().join("h.exr").to_str().expect("utf-8 path"),
+            "--method",
+            "hierarchical",
+            "--gather",
+            "direct",
+            "--quiet",
+        ],
+        &[],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--gather direct"),
+        "{err}"
+    );
+    assert!(!dir.path().join("h.exr").exists());
+}
