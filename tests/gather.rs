@@ -207,3 +207,24 @@ fn the_hierarchical_bake_refuses_the_gather() {
     );
     assert!(!dir.path().join("h.exr").exists());
 }
+
+/// The gather's random streams are keyed by pixel, sample and emitter: one thread and two
+/// give the same image and error bars, bit for bit (penumbra pixels included).
+#[test]
+fn the_gathered_image_is_identical_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| bake_scene(dir.path(), true, true).frame)
+    };
+    let (one, two) = (on(1), on(2));
+    let stderr = one.layer("stderr").expect("stderr");
+    assert!(
+        stderr.iter().any(|p| p[0] > 0.0),
+        "the stderr layer is empty"
+    );
+    assert!(one == two, "the image depends on the thread count");
+}
