@@ -328,11 +328,16 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
         );
     }
     say!(
-        "render       {}x{}, {} spp, {:?} shading: {:.2} s",
+        "render       {}x{}, {} spp, {:?} shading{}: {:.2} s",
         baked.camera.width,
         baked.camera.height,
         config.render.spp,
         config.render.shading,
+        baked
+            .attributes
+            .iter()
+            .find(|(k, _)| k == "radiosity/gather")
+            .map_or(String::new(), |(_, v)| format!(", final gather ({v})")),
         baked.seconds.render
     );
     for p in config.outputs.all() {
