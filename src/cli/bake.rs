@@ -12,21 +12,27 @@ use radiosity::bake::{
     OutputPaths, PatchSize, SettingError, MAX_BOUNCE_LAYERS,
 };
 use radiosity::formfactor::Method;
+use radiosity::render::GatherOptions;
 use radiosity::scene::Scene;
 use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, SolverKind};
 
-use super::args::{BakeArgs, BakeMethod, CameraArgs, Layer};
+use super::args::{BakeArgs, BakeMethod, CameraArgs, GatherArg, Layer};
 use super::{hemicube, progress};
 
 pub fn run(args: &BakeArgs) -> Result<()> {
     // Started by mpirun in a build with MPI: one rank of the distributed bake.
     #[cfg(feature = "mpi")]
     if radiosity::distributed::launched_by_mpirun() {
+        gather_on_one_matrix(args, "an MPI bake")?;
         return super::bake_mpi::run(args);
     }
     super::out::keep_stdout_for(&output_paths(args).all());
+    let hierarchical = |args| {
+        gather_on_one_matrix(args, "the hierarchical method")?;
+        super::bake_hierarchical::run(args)
+    };
     let method = match args.estimator.method {
-        Some(BakeMethod::Hierarchical) => return super::bake_hierarchical::run(args),
+        Some(BakeMethod::Hierarchical) => return hierarchical(args),
         Some(BakeMethod::Matrix(m)) => m,
         None => {
             // Every setting is checked before the choice is made and printed (the leaf file
@@ -42,7 +48,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
                 say!("method       {why}");
             }
             match choice {
-                BakeMethod::Hierarchical => return super::bake_hierarchical::run(args),
+                BakeMethod::Hierarchical => return hierarchical(args),
                 BakeMethod::Matrix(m) => m,
             }
         }
@@ -71,6 +77,16 @@ pub(super) fn warn_row_sums(baked: &Baked) {
             baked.row_sum_violations.len()
         );
     }
+}
+
+/// `--gather direct` is for the full-matrix bake on one process only.
+fn gather_on_one_matrix(args: &BakeArgs, what: &str) -> Result<()> {
+    if args.gather == GatherArg::Direct {
+        anyhow::bail!(
+            "--gather direct needs the full-matrix bake on one process, not {what} (choose --method auto, analytic, area, … or leave out --gather)"
+        );
+    }
+    Ok(())
 }
 
 /// The bake's configuration: [`BakeConfig::new`] with what the arguments set (checked by the
@@ -102,6 +118,11 @@ pub(super) fn config(args: &BakeArgs, method: Method, solver: SolverKind) -> Res
     config.camera = camera_choice(&args.camera);
     config.render.spp = args.spp;
     config.render.shading = args.shading.into();
+    if args.gather == GatherArg::Direct {
+        config.gather = Some(GatherOptions {
+            rays: args.gather_rays,
+        });
+    }
     config.outputs = output_paths(args);
     Ok(config)
 }
@@ -322,11 +343,16 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
         );
     }
     say!(
-        "render       {}x{}, {} spp, {:?} shading: {:.2} s",
+        "render       {}x{}, {} spp, {:?} shading{}: {:.2} s",
         baked.camera.width,
         baked.camera.height,
         config.render.spp,
         config.render.shading,
+        baked
+            .attributes
+            .iter()
+            .find(|(k, _)| k == "radiosity/gather")
+            .map_or(String::new(), |(_, v)| format!(", final gather ({v})")),
         baked.seconds.render
     );
     for p in config.outputs.all() {
