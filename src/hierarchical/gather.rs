@@ -77,7 +77,13 @@ impl GatherOperator<'_> {
         for (f, m) in face_max.iter_mut().enumerate() {
             *m = self.push(f, [0.0; 3], gathered, &mut elements).1;
         }
-        let (clusters, cluster_max, cluster_dir) = self.pull_clusters(&elements, Some(&face_max));
+        self.pulled(elements, &face_max)
+    }
+
+    /// Element radiosities with the clusters pulled up from them, given each face's brightest
+    /// leaf.
+    fn pulled(&self, elements: Vec<[f64; 3]>, face_max: &[[f64; 3]]) -> Radiosity {
+        let (clusters, cluster_max, cluster_dir) = self.pull_clusters(&elements, Some(face_max));
         Radiosity {
             elements,
             clusters,
@@ -220,13 +226,7 @@ impl GatherOperator<'_> {
         let face_max: Vec<[f64; 3]> = (0..self.faces.e.len())
             .map(|f| self.brightest_leaf(f, &elements))
             .collect();
-        let (clusters, cluster_max, cluster_dir) = self.pull_clusters(&elements, Some(&face_max));
-        Radiosity {
-            elements,
-            clusters,
-            cluster_max,
-            cluster_dir,
-        }
+        self.pulled(elements, &face_max)
     }
 
     /// Per channel, the largest radiosity of a leaf under element `e`.
