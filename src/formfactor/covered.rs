@@ -55,8 +55,8 @@ fn open_fraction(scene: &Scene, tracer: &Tracer, p: &Patch, seed: u64) -> f64 {
     let sampler = PolygonSampler::new(&p.vertices);
     let s = stream_seed(seed, u64::from(p.id), 0, 0x434f_5645);
     let dirs = directions(p);
-    let covered_among = |n: u32| {
-        (0..n)
+    let covered_among = |points: std::ops::Range<u32>| {
+        points
             .filter(|&k| {
                 let u = sobol4(k, s);
                 let x = sampler.sample([u[0], u[1]]);
@@ -65,12 +65,14 @@ fn open_fraction(scene: &Scene, tracer: &Tracer, p: &Patch, seed: u64) -> f64 {
             })
             .count()
     };
-    // The scout points are the first of the full set (one Sobol sequence), so a patch found
-    // open by them would also show them open in the full count.
-    if covered_among(SCOUT_POINTS) == 0 {
+    // The scout points are the first of the full set (one Sobol sequence): the full count
+    // goes on from them.
+    let scouts = covered_among(0..SCOUT_POINTS);
+    if scouts == 0 {
         return 1.0;
     }
-    1.0 - covered_among(POINTS) as f64 / f64::from(POINTS)
+    let covered = scouts + covered_among(SCOUT_POINTS..POINTS);
+    1.0 - covered as f64 / f64::from(POINTS)
 }
 
 /// At least [`INSIDE_RAYS`] of the rays from `origin` meet cover (see the module docs); stops

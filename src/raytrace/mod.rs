@@ -133,20 +133,23 @@ impl Tracer {
         let hit = self.rays.intersect(origin, dir, 0.0, f32::INFINITY)?;
         let candidate = self.patch_of_triangle(hit.triangle);
         let surfaces = self.surfaces.get_or_init(|| Surfaces::new(scene));
-        let mut stack = Vec::new();
-        Some(
-            match surfaces.resolve(candidate, origin, dir, self.scale, &mut stack) {
-                Some(r) => SurfaceHit {
-                    patch: r.patch,
-                    t: r.t as f32,
-                    point: r.point.as_vec3(),
-                },
-                None => SurfaceHit {
-                    patch: candidate,
-                    t: hit.t,
-                    point: origin + dir * hit.t,
-                },
+        // One traversal stack per thread: first_hit runs per camera ray and per path vertex.
+        thread_local! {
+            static STACK: std::cell::RefCell<Vec<usize>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        let resolved = STACK
+            .with_borrow_mut(|stack| surfaces.resolve(candidate, origin, dir, self.scale, stack));
+        Some(match resolved {
+            Some(r) => SurfaceHit {
+                patch: r.patch,
+                t: r.t as f32,
+                point: r.point.as_vec3(),
             },
-        )
+            None => SurfaceHit {
+                patch: candidate,
+                t: hit.t,
+                point: origin + dir * hit.t,
+            },
+        })
     }
 }
