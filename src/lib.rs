@@ -13,6 +13,7 @@ pub mod distributed;
 pub mod formfactor;
 pub mod geometry;
 pub mod hierarchical;
+pub mod machine;
 pub mod matrix;
 pub mod output;
 pub mod pathtrace;
@@ -22,5 +23,5 @@ pub mod sampling;
 pub mod scene;
 pub mod solve;
 pub mod tools;
-// The tools by their short names: `radiosity::tools::report` is `radiosity::tools::report`.
+// The tools by their short names: `radiosity::report` is `radiosity::tools::report`.
 pub use tools::{compare, generate, report, stress};

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::config::BakeError;
+use super::config::{BakeError, ImageDimension, SettingError};
 use crate::raytrace::Tracer;
 use crate::render::camera::MAX_SIZE;
 use crate::render::{camera_file_beside, choose_view, load_camera_file, survey, Camera, ViewNote};
@@ -21,8 +21,9 @@ pub struct CameraChoice {
     pub eye: Option<Vec3>,
     pub target: Option<Vec3>,
     pub up: Option<Vec3>,
-    /// Vertical field of view in degrees.
-    pub fov: Option<f32>,
+    /// Vertical field of view in degrees, as given (checked in f64, then rounded to the
+    /// nearest f32 inside (0°, 180°)).
+    pub fov: Option<f64>,
     pub width: Option<u32>,
     pub height: Option<u32>,
 }
@@ -32,24 +33,26 @@ impl CameraChoice {
     /// or not an `eye` is given (the framing view would otherwise clamp a size silently).
     ///
     /// # Errors
-    /// The first setting out of range, named by its flag.
-    pub fn check(&self) -> Result<(), BakeError> {
-        let bad = |m: String| Err(BakeError::Setting(m));
-        for (flag, size) in [("--width", self.width), ("--height", self.height)] {
-            if let Some(v) = size.filter(|v| !(1..=MAX_SIZE).contains(v)) {
-                return bad(format!("{flag} must be in 1..={MAX_SIZE}, got {v}"));
+    /// The first setting out of range.
+    pub fn check(&self) -> Result<(), SettingError> {
+        for (dimension, size) in [
+            (ImageDimension::Width, self.width),
+            (ImageDimension::Height, self.height),
+        ] {
+            if let Some(value) = size.filter(|v| !(1..=MAX_SIZE).contains(v)) {
+                return Err(SettingError::ImageSize { dimension, value });
             }
         }
         if let Some(fov) = self.fov {
             if !(fov > 0.0 && fov < 180.0) {
-                return bad(format!("--fov: the vertical field of view must be between 0 and 180 degrees (exclusive), got {fov}"));
+                return Err(SettingError::FieldOfView(fov));
             }
         }
         if self.up.is_some_and(|up| up.length_squared() == 0.0) {
-            return bad("--up must not be the zero vector".into());
+            return Err(SettingError::ZeroUp);
         }
         if self.eye.is_some() != self.target.is_some() {
-            return bad("--eye and --target go together".into());
+            return Err(SettingError::EyeWithoutTarget);
         }
         Ok(())
     }
@@ -73,7 +76,14 @@ pub fn choose_camera(
     let mut cam = if let (Some(eye), Some(target)) = (c.eye, c.target) {
         let up = c.up.unwrap_or(Vec3::Y);
         let (w, h) = (c.width.unwrap_or(512), c.height.unwrap_or(512));
-        Camera::new(local(eye), local(target), up, c.fov.unwrap_or(40.0), w, h)?
+        Camera::new(
+            local(eye),
+            local(target),
+            up,
+            c.fov.map_or(40.0, fov_f32),
+            w,
+            h,
+        )?
     } else {
         let file = camera_file_beside(scene_path);
         if file.exists() {
@@ -111,13 +121,26 @@ pub fn choose_camera(
     Ok(cam)
 }
 
+/// A field of view checked in (0°, 180°) as f64, as the f32 the camera holds: rounding must
+/// not push it onto a bound (179.999999° would round to 180°).
+fn fov_f32(fov: f64) -> f32 {
+    let f = fov as f32;
+    if f >= 180.0 {
+        180f32.next_down()
+    } else if f <= 0.0 {
+        f32::MIN_POSITIVE
+    } else {
+        f
+    }
+}
+
 /// `cam` with `up` and `fov` applied where given.
 fn override_camera(cam: Camera, c: &CameraChoice) -> Result<Camera, BakeError> {
     if c.up.is_none() && c.fov.is_none() {
         return Ok(cam);
     }
     let up = c.up.unwrap_or(cam.up);
-    let fov = c.fov.unwrap_or(cam.fov_y_deg);
+    let fov = c.fov.map_or(cam.fov_y_deg, fov_f32);
     Ok(Camera::new(
         cam.eye, cam.target, up, fov, cam.width, cam.height,
     )?)

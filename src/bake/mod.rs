@@ -1,27 +1,40 @@
 //! The bake as a library pipeline: scene → patches → form factors → solve → render → outputs.
 //!
-//! A [`BakeConfig`] says everything a bake needs; [`BakeConfig::validate`] checks it once,
-//! before any work (settings, camera, outputs against inputs and each other). [`bake`] runs
-//! the stages and returns a [`Baked`]: the image, the radiosity per patch with its error bar,
-//! and what every stage did. [`write_outputs`] writes the EXR and every other output asked
-//! for, all together or none. The command line only builds the configuration from its
-//! arguments and prints the summary.
+//! A [`BakeConfig`] says everything a bake needs, and [`BakeConfig::new`] gives the defaults
+//! of `radiosity bake`; [`BakeConfig::validate`] checks it once, before any work (settings,
+//! camera, outputs against inputs and each other), with typed [`SettingError`]s that name
+//! settings, not flags. [`choose_method`] picks the full matrix or the hierarchy when none
+//! is asked for. [`bake`] runs the full matrix's stages and returns a [`Baked`]: the image,
+//! the radiosity per patch with its error bar, and what every stage did;
+//! [`bake_hierarchy`] runs the hierarchy on the same configuration and returns a
+//! [`BakedHierarchy`]. [`write_outputs`] writes the EXR and every other output asked for,
+//! all together or none. The command line only builds the configuration from its arguments,
+//! names the flags in errors and prints the summary.
 //!
 //! May use: every pipeline folder (scene, formfactor, matrix, solve, render, output).
 
 mod camera;
+mod choice;
 mod config;
+mod hierarchy;
 pub mod limits;
 mod outputs;
 mod run;
 
 pub use camera::{choose_camera, describe_camera, CameraChoice};
-pub use config::{
-    BakeConfig, BakeError, Layers, OutputPaths, PatchSize, SolveSettings, MAX_BOUNCE_LAYERS,
+pub use choice::{
+    choose_bake_method, choose_method, describe_choice, BakeMethod, MethodChoice,
+    AUTO_HIERARCHICAL_ABOVE,
 };
+pub use config::{
+    BakeConfig, BakeError, ImageDimension, Layers, OutputPaths, PatchSize, SettingError,
+    SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS, DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES,
+    MAX_BOUNCE_LAYERS,
+};
+pub use hierarchy::{bake_hierarchy, BakedHierarchy, HierarchySettings};
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};
 pub use run::{
-    add_error_bar, bake, finish, light, load_scene, max_residual, prepare, wants_stderr, Baked,
-    Lit, Observer, Prepared, StageSeconds,
+    add_error_bar, bake, finish, light, load_scene, max_residual, prepare, uncover, wants_stderr,
+    Baked, Covered, Lit, Observer, Prepared, StageSeconds,
 };

@@ -4,8 +4,9 @@
 use std::time::Instant;
 
 use super::camera::{choose_camera, describe_camera};
-use super::config::{BakeConfig, BakeError, PatchSize};
+use super::config::{BakeConfig, BakeError, PatchSize, DEFAULT_BOUNCE_LAYERS};
 use super::limits::check_pass;
+use super::outputs::BakeFiles;
 use crate::formfactor::{run_pass, FormFactorStats, Method, Pass, PassOptions};
 use crate::matrix::FormFactorMatrix;
 use crate::raytrace::Tracer;
@@ -30,7 +31,14 @@ pub trait Observer: Sync {
     fn solve_iteration(&self, _channel: usize, _record: &IterationRecord) {}
     /// The solve is over.
     fn solve_end(&self) {}
+    /// The hierarchy's refinement and solve start (one stage: they alternate).
+    fn refine_start(&self) {}
+    /// The hierarchy's refinement and solve are over.
+    fn refine_end(&self) {}
 }
+
+/// No one listens: `bake(&config, &())` runs silently.
+impl Observer for () {}
 
 /// Seconds per stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -39,6 +47,50 @@ pub struct StageSeconds {
     /// The error bar of `B` from the form factors' replicates.
     pub stderr: f64,
     pub render: f64,
+}
+
+/// The patches found partly inside other geometry, whose rows were divided by their open
+/// fraction ([`crate::formfactor::covered`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Covered {
+    /// Patches partly covered (rows rescaled).
+    pub patches: usize,
+    /// Patches wholly covered (left as they are: no one sees them).
+    pub whole: usize,
+    /// Covered area, and the scene's whole area.
+    pub area: f64,
+    pub total_area: f64,
+    pub seconds: f64,
+}
+
+/// Measures each patch's open fraction and divides its row of `matrix` by it, so that `B` is
+/// the radiosity of the part others see (see [`crate::formfactor::covered`]).
+pub fn uncover(
+    config: &BakeConfig,
+    scene: &Scene,
+    tracer: &Tracer,
+    matrix: &mut crate::matrix::FormFactorMatrix,
+) -> Covered {
+    let start = Instant::now();
+    let open = crate::formfactor::covered::covered_fractions(scene, tracer, config.estimator.seed);
+    let sums: Vec<f64> = (0..matrix.n()).map(|i| matrix.row_sum(i)).collect();
+    matrix.scale_rows(&crate::formfactor::covered::row_factors(&open, &sums));
+    let mut c = Covered {
+        total_area: scene.patches.iter().map(|p| p.area).sum(),
+        ..Covered::default()
+    };
+    for (p, &a) in scene.patches.iter().zip(&open) {
+        if a < 1.0 {
+            c.area += p.area * (1.0 - a);
+            if a > 0.0 {
+                c.patches += 1;
+            } else {
+                c.whole += 1;
+            }
+        }
+    }
+    c.seconds = start.elapsed().as_secs_f64();
+    c
 }
 
 /// A finished bake: everything the outputs and the summary need.
@@ -60,12 +112,32 @@ pub struct Baked {
     /// independent: the hemicube has no replicates).
     pub stderr_from_replicates: bool,
     pub seconds: StageSeconds,
+    /// What [`uncover`] found.
+    pub covered: Covered,
 }
 
 impl Baked {
     /// The largest true residual of the channels solved.
     pub fn residual(&self) -> f64 {
         max_residual(&self.solution)
+    }
+
+    /// The files of this bake of `config`, for [`super::write_outputs`].
+    pub fn files<'a>(&'a self, config: &BakeConfig) -> BakeFiles<'a> {
+        BakeFiles {
+            frame: &self.frame,
+            attributes: &self.attributes,
+            camera: &self.camera,
+            per_face: (
+                &self.scene,
+                &self.b,
+                self.stderr.as_deref().unwrap_or_default(),
+            ),
+            leaves: None,
+            mesh: (&self.scene, &self.b),
+            patch_layer: config.layers.patch,
+            smooth: config.render.shading == render::Shading::Smooth,
+        }
     }
 }
 
@@ -77,11 +149,7 @@ impl Baked {
 pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
     let patch_size = match config.patch_size {
         PatchSize::Fixed(l) => l,
-        PatchSize::FractionOfBounds(k) => {
-            let whole = scene::load(&config.scene, &LoadOptions::default())?;
-            let (lo, hi) = whole.bounds();
-            (hi - lo).max_element() / k
-        }
+        size => size.resolve(&scene::load(&config.scene, &LoadOptions::default())?),
     };
     let loaded = scene::load(
         &config.scene,
@@ -137,13 +205,14 @@ pub fn wants_stderr(config: &BakeConfig) -> bool {
 pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeError> {
     let prepared = prepare(config, observer)?;
     let want_stderr = wants_stderr(config);
-    let pass = form_factors(
+    let mut pass = form_factors(
         config,
         &prepared.scene,
         &prepared.tracer,
         want_stderr,
         observer,
     )?;
+    let covered = uncover(config, &prepared.scene, &prepared.tracer, &mut pass.matrix);
     let violations = row_sum_violations(&pass.matrix, 4.0);
     let mut lit = light(config, &prepared.scene, &pass.matrix, observer)?;
     if want_stderr {
@@ -155,7 +224,41 @@ pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeE
             &mut lit,
         );
     }
-    Ok(finish(config, prepared, pass.stats, violations, lit))
+    remove_direct(config, &prepared.scene, &pass.matrix, &mut lit);
+    let mut baked = finish(config, prepared, pass.stats, violations, lit);
+    baked.covered = covered;
+    Ok(baked)
+}
+
+/// For the final gather (`config.gather`): replaces the `rgb` layer by `E + ρ·H_indirect`,
+/// the radiosity without the direct part the solve gave it, `B_p − ρ_p Σ_j F_pj E_j` (the
+/// same `F` the solve used), so that the render can add the direct light per point. `b`, the
+/// other layers and the error bar are left as they are. Nothing to do without a gather, or
+/// when only emission is kept (`bounces` 0: the image has no direct light to replace).
+pub fn remove_direct(config: &BakeConfig, scene: &Scene, matrix: &FormFactorMatrix, lit: &mut Lit) {
+    if config.gather.is_none() || config.solve.bounces == Some(0) {
+        return;
+    }
+    let e = scene.emitted_radiosity();
+    let emitters: Vec<bool> = e.iter().map(|v| v.iter().any(|&c| c != 0.0)).collect();
+    let Some((_, rgb)) = lit.layers.first_mut() else {
+        return;
+    };
+    for (i, (b, patch)) in rgb.iter_mut().zip(&scene.patches).enumerate() {
+        let mut direct = [0.0f64; 3];
+        for entry in matrix.row_entries(i) {
+            let j = entry.j as usize;
+            if emitters.get(j).copied().unwrap_or(false) {
+                for ch in 0..3 {
+                    direct[ch] += f64::from(entry.value) * e[j][ch];
+                }
+            }
+        }
+        for ch in 0..3 {
+            b[ch] -= f64::from(patch.reflectance[ch]) * direct[ch];
+        }
+    }
+    lit.direct_removed = true;
 }
 
 /// Adds the error bar of `B` to `lit` (and its `stderr` layer if configured): the form
@@ -192,6 +295,9 @@ pub struct Lit {
     /// Whether that error bar comes from the entries' replicates.
     pub stderr_from_replicates: bool,
     pub seconds: StageSeconds,
+    /// Whether the `rgb` layer is without its direct part ([`remove_direct`]): the render
+    /// then adds the direct light per point (the final gather).
+    pub direct_removed: bool,
 }
 
 /// Solves the three channels on the operator `k` (the matrix, or this process's rows of it
@@ -214,7 +320,7 @@ pub fn light<K: RowOperator + ?Sized>(
     };
     let mut layers: Vec<(String, Vec<[f64; 3]>)> = vec![("rgb".into(), b.clone())];
     if config.layers.bounces {
-        let bounces = config.solve.bounces.unwrap_or(3);
+        let bounces = config.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
         layers.extend(bounce_layers(&system, &solution, bounces));
     }
     Ok(Lit {
@@ -223,6 +329,7 @@ pub fn light<K: RowOperator + ?Sized>(
         layers,
         stderr: None,
         stderr_from_replicates: false,
+        direct_removed: false,
         seconds: StageSeconds {
             solve: solve_seconds,
             ..StageSeconds::default()
@@ -249,7 +356,22 @@ pub fn finish(
         .iter()
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
-    let frame = render::render(&scene, &tracer, &camera, &config.render, &refs);
+    let gather = config.gather.filter(|_| lit.direct_removed);
+    let frame = match gather {
+        Some(gather) => {
+            let stderr_layer = refs.iter().position(|(n, _)| *n == "stderr");
+            render::render_gathered(
+                &scene,
+                &tracer,
+                &camera,
+                &config.render,
+                &refs,
+                &gather,
+                stderr_layer,
+            )
+        }
+        None => render::render(&scene, &tracer, &camera, &config.render, &refs),
+    };
     lit.seconds.render = render_start.elapsed().as_secs_f64();
     let mut baked = Baked {
         attributes: Vec::new(),
@@ -263,8 +385,20 @@ pub fn finish(
         b: lit.b,
         stderr: lit.stderr,
         seconds: lit.seconds,
+        covered: Covered::default(),
     };
     baked.attributes = attributes(config, &baked);
+    if let Some(gather) = gather {
+        baked.attributes.push((
+            "radiosity/gather".to_string(),
+            format!(
+                "direct, {} shadow rays per emitter and camera sample",
+                gather
+                    .rays
+                    .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS)
+            ),
+        ));
+    }
     baked
 }
 
@@ -281,7 +415,7 @@ fn form_factors(
     let black: Vec<bool> = scene
         .patches
         .iter()
-        .map(|p| p.reflectance.iter().all(|&r| r == 0.0))
+        .map(crate::scene::Patch::is_black)
         .collect();
     let options = PassOptions {
         reciprocity: config.reciprocity,
@@ -334,48 +468,57 @@ fn solve<K: RowOperator + ?Sized>(
     Ok((solution, start.elapsed().as_secs_f64()))
 }
 
-/// The EXR header's description of the run.
+/// The EXR header's description of a full-matrix run.
 fn attributes(config: &BakeConfig, baked: &Baked) -> Vec<(String, String)> {
     let est = &config.estimator;
-    let mut a = vec![
-        ("radiosity/scene".to_string(), baked.scene.name.clone()),
-        (
-            "radiosity/patches".to_string(),
-            baked.scene.patches.len().to_string(),
-        ),
-        ("radiosity/method".to_string(), config.method.to_string()),
-        (
-            "radiosity/samples".to_string(),
-            est.budget.samples.to_string(),
-        ),
-        ("radiosity/seed".to_string(), est.seed.to_string()),
-        (
-            "radiosity/solver".to_string(),
-            config.solve.solver.to_string(),
-        ),
-        (
-            "radiosity/residual".to_string(),
-            format!("{:.6e}", baked.residual()),
-        ),
-        (
-            "radiosity/bounces".to_string(),
-            config.solve.bounces.map_or("all".into(), |k| k.to_string()),
-        ),
-        (
-            "radiosity/camera".to_string(),
-            describe_camera(&baked.camera),
-        ),
-        (
-            "radiosity/units".to_string(),
-            "radiance B/pi, W m^-2 sr^-1".to_string(),
-        ),
-    ];
+    let mut a = run_attributes(
+        &baked.scene,
+        &[
+            ("method", config.method.to_string()),
+            ("samples", est.budget.samples.to_string()),
+            ("seed", est.seed.to_string()),
+            ("solver", config.solve.solver.to_string()),
+            ("residual", format!("{:.6e}", baked.residual())),
+            (
+                "bounces",
+                config.solve.bounces.map_or("all".into(), |k| k.to_string()),
+            ),
+        ],
+        &baked.camera,
+    );
     if config.method == Method::Hemicube {
         a.push((
             "radiosity/hemicube".to_string(),
             config.estimator.hemicube.describe(),
         ));
     }
+    a
+}
+
+/// The one list of a bake's `radiosity/*` attributes, for either method: the scene and its
+/// patch count, then the method's own (`method`), then the camera and the units.
+pub(super) fn run_attributes(
+    scene: &Scene,
+    method: &[(&str, String)],
+    camera: &Camera,
+) -> Vec<(String, String)> {
+    let mut a = vec![
+        ("radiosity/scene".to_string(), scene.name.clone()),
+        (
+            "radiosity/patches".to_string(),
+            scene.patches.len().to_string(),
+        ),
+    ];
+    a.extend(
+        method
+            .iter()
+            .map(|(k, v)| (format!("radiosity/{k}"), v.clone())),
+    );
+    a.push(("radiosity/camera".to_string(), describe_camera(camera)));
+    a.push((
+        "radiosity/units".to_string(),
+        "radiance B/pi, W m^-2 sr^-1".to_string(),
+    ));
     a
 }
 

@@ -48,7 +48,7 @@ pub struct SceneArgs {
     /// Wavefront OBJ scene (materials from the MTL files it names), or View3D `.vs3`.
     pub scene: PathBuf,
     /// Split faces until no patch edge is longer than this (scene units).
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
     pub patch_size: Option<f32>,
     /// Refuse a form factor pass over more patches than this (its time and memory grow as
     /// the square of the patch count).
@@ -161,6 +161,13 @@ impl From<ShadingArg> for radiosity::render::Shading {
     }
 }
 
+/// `--gather`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GatherArg {
+    None,
+    Direct,
+}
+
 /// Camera and image size.
 #[derive(Args, Clone)]
 pub struct CameraArgs {
@@ -175,13 +182,13 @@ pub struct CameraArgs {
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     pub up: Option<Vec3Arg>,
     /// Vertical field of view in degrees (default 40, or the camera file's).
-    #[arg(long, value_name = "DEG")]
-    pub fov: Option<f32>,
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub fov: Option<f64>,
     /// Image width in pixels (default 512, or the camera file's).
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub width: Option<u32>,
     /// Image height in pixels.
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub height: Option<u32>,
 }
 
@@ -202,16 +209,31 @@ pub struct BakeArgs {
     pub solver: Option<radiosity::solve::SolverKind>,
     /// Relative tolerance: stop when the true residual ‖e − (I − RF) b‖∞ is at most this
     /// fraction of the largest emitted radiosity (per channel), or --abs-tol if larger.
-    #[arg(long, value_name = "T", default_value_t = 1e-7)]
+    #[arg(
+        long,
+        value_name = "T",
+        default_value_t = 1e-7,
+        allow_negative_numbers = true
+    )]
     pub tol: f64,
     /// Absolute tolerance on the true residual, in radiosity units (W m⁻²).
-    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "T",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub abs_tol: f64,
     /// Iteration limit (reaching it is an error that says how far the solve got).
     #[arg(long, value_name = "N", default_value_t = 10_000)]
     pub max_iters: usize,
     /// First iterate: e (emission), zero, or a constant such as 0.5.
-    #[arg(long, value_name = "START", default_value = "e")]
+    #[arg(
+        long,
+        value_name = "START",
+        default_value = "e",
+        allow_negative_numbers = true
+    )]
     pub start: StartArg,
     /// Limit the light to K bounces (the first K+1 terms of the power series).
     #[arg(long, value_name = "K")]
@@ -227,6 +249,13 @@ pub struct BakeArgs {
     /// Flat (one value per patch) or smooth (interpolated across shared vertices).
     #[arg(long, default_value = "smooth")]
     pub shading: ShadingArg,
+    /// Final gather: `direct` computes each emitter's direct light at every shading point
+    /// (exact form factor, shadow rays), the solution giving only the indirect light.
+    #[arg(long, default_value = "none")]
+    pub gather: GatherArg,
+    /// --gather direct: shadow rays per emitter and camera sample.
+    #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(2..=1024))]
+    pub gather_rays: u32,
     /// Also write a tone-mapped sRGB PNG.
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
@@ -245,34 +274,7 @@ pub struct BakeArgs {
 }
 
 /// `bake --method`: a form factor method for the full matrix, or `hierarchical`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BakeMethod {
-    Matrix(Method),
-    /// Hierarchical radiosity with clustering (no full matrix).
-    Hierarchical,
-}
-
-impl std::str::FromStr for BakeMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<BakeMethod, String> {
-        match s {
-            "hierarchical" => Ok(BakeMethod::Hierarchical),
-            other => other
-                .parse()
-                .map(BakeMethod::Matrix)
-                .map_err(|e: String| e.replace("auto, hemicube)", "auto, hemicube, hierarchical)")),
-        }
-    }
-}
-
-impl std::fmt::Display for BakeMethod {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            BakeMethod::Matrix(m) => m.fmt(f),
-            BakeMethod::Hierarchical => f.write_str("hierarchical"),
-        }
-    }
-}
+pub use radiosity::bake::BakeMethod;
 
 /// Form factor settings of `bake`, whose defaults favour a quick image over tight error bars.
 #[derive(Args, Clone)]
@@ -284,11 +286,16 @@ pub struct BakeEstimatorArgs {
     pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
     /// more than E times the largest emitted radiosity (π L_e).
-    #[arg(long, value_name = "E", default_value_t = 0.01)]
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = 0.01,
+        allow_negative_numbers = true
+    )]
     pub epsilon: f64,
     /// --method hierarchical: do not split elements whose longest edge is at most L (scene
     /// units; default: 1/64 of the longest side of the scene's bounding box).
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
     pub min_element: Option<f32>,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).

@@ -1,40 +1,35 @@
-//! `bake` without `--method`: counts the patches the full matrix would use and lets the
-//! library choose between it and the hierarchy ([`radiosity::hierarchical::choose_bake_method`]),
-//! printing the choice and why.
+//! `bake` without `--method`: the library chooses between the full matrix and the hierarchy
+//! ([`radiosity::bake::choose_method`]); this prints the choice, why, and the flag that
+//! overrides it.
 
 use anyhow::Result;
 
+use radiosity::bake::{choose_method, describe_choice, BakeMethod, MethodChoice};
 use radiosity::formfactor::Method;
-use radiosity::hierarchical::{choose_bake_method, describe_choice, BakeChoice};
-use radiosity::scene::{self, patch_count, LoadOptions};
+use radiosity::solve::SolverKind;
 
-use super::args::{BakeArgs, BakeMethod, Layer};
+use super::args::BakeArgs;
 
-/// The method for a bake without `--method`: the scene's input faces are read once and split
-/// in count only (no patches are made) at the patch size the full matrix would use.
-pub fn choose(args: &BakeArgs) -> Result<BakeMethod> {
-    let matrix = BakeMethod::Matrix(Method::default());
-    if args.bounces.is_some() || args.layers.iter().any(|l| *l != Layer::Patch) {
-        say!("method       {matrix} (--bounces and --layers bounces|stderr need the full matrix)");
-        return Ok(matrix);
-    }
-    let whole = scene::load(&args.scene.scene, &LoadOptions::default())?;
-    let size = match args.scene.patch_size {
-        Some(l) => l,
-        None => {
-            let (lo, hi) = whole.bounds();
-            (hi - lo).max_element() / super::bake::DEFAULT_PATCH_FRACTION
+/// The method for a bake without `--method`, and the line that says why (printed by the
+/// caller once every setting has been checked, and not with `--quiet`).
+pub fn choose(args: &BakeArgs) -> Result<(BakeMethod, String)> {
+    let config = super::bake::config(args, Method::default(), SolverKind::GaussSeidel)?;
+    let choice = choose_method(&config).map_err(super::bake::in_flags)?;
+    let method = choice.method();
+    let why = match choice {
+        MethodChoice::NeedsMatrix(_) => {
+            format!("{method} (--bounces and --layers bounces|stderr need the full matrix)")
+        }
+        MethodChoice::ByPatches { patches, .. } => {
+            let other = match method {
+                BakeMethod::Hierarchical => "auto",
+                BakeMethod::Matrix(_) => "hierarchical",
+            };
+            format!(
+                "{method} ({}; --method {other} to override)",
+                describe_choice(method, patches)
+            )
         }
     };
-    let patches = whole
-        .patches
-        .iter()
-        .map(|p| patch_count(&p.vertices, size).unwrap_or(u64::MAX))
-        .fold(0u64, u64::saturating_add);
-    let choice = choose_bake_method(patches);
-    say!("method       {}", describe_choice(choice, patches));
-    Ok(match choice {
-        BakeChoice::Hierarchical => BakeMethod::Hierarchical,
-        BakeChoice::Matrix => matrix,
-    })
+    Ok((method, why))
 }

@@ -18,10 +18,10 @@ use rayon::prelude::*;
 
 use super::clusters::Clusters;
 use super::elements::Elements;
+use super::gather::{solve_gather, FaceData, GatherOperator};
 use super::links::{Link, LinkSet, Radiosity};
 use super::node::{Node, NodeId, MAX_NODES};
 use super::oracle::{transported_error, Geometry};
-use super::solve::{solve, FaceData, Operator};
 use super::{HierarchicalError, Settings, Solution, Stats};
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -106,7 +106,7 @@ fn refine_and_solve(
         stats.refine_seconds += t.elapsed().as_secs_f64();
         stats.passes += 1;
         let t = Instant::now();
-        let info = solve(
+        let info = solve_gather(
             &operator(&st, &links),
             &mut b,
             settings.abs_tol,
@@ -135,8 +135,8 @@ fn refine_and_solve(
     })
 }
 
-fn operator<'s>(st: &'s State, links: &'s LinkSet) -> Operator<'s> {
-    Operator {
+fn operator<'s>(st: &'s State, links: &'s LinkSet) -> GatherOperator<'s> {
+    GatherOperator {
         links,
         elements: &st.elements,
         clusters: &st.clusters,
@@ -149,6 +149,7 @@ pub fn face_data(scene: &Scene) -> FaceData {
     FaceData {
         rho: scene.reflectances(),
         e: scene.emitted_radiosity(),
+        normal: scene.patches.iter().map(|p| p.normal.as_dvec3()).collect(),
     }
 }
 
@@ -273,7 +274,8 @@ fn evaluate(st: &State, pairs: &[(u32, NodeId)], stats: &mut Stats) -> Vec<Link>
 fn decide(st: &State, b: &Radiosity, l: &Link) -> Decision {
     let p = &st.elements.items[l.receiver as usize];
     let rho = st.faces.rho[p.face as usize];
-    let (bs, bm) = (b.of(l.source), b.max_of(l.source));
+    let bs = b.seen_from(l.source, p.centroid, &st.clusters);
+    let bm = b.max_of(l.source);
     let err = (0..3)
         .map(|c| transported_error(l.kind, l.f, l.df, rho[c], bs[c], bm[c]))
         .fold(0.0, f64::max);

@@ -35,7 +35,8 @@ fn t_vertices(a: Vec3, b: Vec3, corners: &HashSet<[u32; 3]>, depth: u32, out: &m
 
 impl Solution {
     /// The leaves as patches (same objects and materials as their faces, T-vertices made
-    /// corners), with their radiosity, in [`Solution::leaves`] order.
+    /// corners), with their radiosity, in [`Solution::leaves`] order, in the scene's
+    /// coordinates (and with its origin).
     pub fn leaf_scene(&self, scene: &Scene) -> (Scene, Vec<[f64; 3]>) {
         let leaves = self.leaves();
         let corners: HashSet<[u32; 3]> = leaves
@@ -67,10 +68,12 @@ impl Solution {
             });
             b.push(self.b.elements[e]);
         }
-        (
-            Scene::from_patches(&scene.name, scene.objects.clone(), patches),
-            b,
-        )
+        // Same coordinates as the faces: outputs of the leaves add the same origin back.
+        let leaf_scene = Scene {
+            origin: scene.origin,
+            ..Scene::from_patches(&scene.name, scene.objects.clone(), patches)
+        };
+        (leaf_scene, b)
     }
 }
 

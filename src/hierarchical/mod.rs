@@ -12,11 +12,10 @@
 //! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
-//! - [`solve`]: gather / push-pull as an operator, solved by the engine's Jacobi;
+//! - [`gather`]: gather / push-pull as an operator, solved by the engine's Jacobi;
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
-//! - [`choice`]: when `bake` without `--method` uses the hierarchy.
 //!
 //! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
 //! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
@@ -24,26 +23,24 @@
 //! relative tolerance `rel_tol` is in the same units: each solve stops when its true residual
 //! is at most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
 
-pub mod choice;
 pub(crate) mod clusters;
 pub(crate) mod driver;
 pub(crate) mod elements;
+pub(crate) mod gather;
 pub(crate) mod leaves;
 pub(crate) mod links;
 pub mod memory;
 pub(crate) mod node;
 pub(crate) mod oracle;
-pub(crate) mod solve;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
-pub use choice::{choose_bake_method, describe_choice, BakeChoice, AUTO_HIERARCHICAL_ABOVE};
 pub use clusters::Clusters;
 pub use elements::Elements;
+pub use gather::{FaceData, GatherOperator};
 pub use links::{LinkSet, Radiosity};
 pub use memory::MemoryEstimate;
-pub use solve::{FaceData, Operator};
 
 /// What can go wrong before or during a hierarchical run.
 #[derive(Debug, thiserror::Error)]
@@ -62,7 +59,11 @@ pub enum HierarchicalError {
     Memory { needed: u64, limit: u64 },
     #[error("{0}")]
     MemoryEstimate(Box<MemoryRefusal>),
-    #[error("hierarchical solve: {0}")]
+    /// A run whose refinement must reach the size floor and would not fit the memory or
+    /// would take more than [`memory::MAX_SECONDS`]: the estimate and the flag to change.
+    #[error("{0}")]
+    Unbounded(String),
+    #[error("hierarchical solve")]
     Solve(#[from] crate::solve::SolveError),
 }
 
@@ -83,10 +84,10 @@ impl std::fmt::Display for MemoryRefusal {
             f,
             "at --epsilon {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to --min-element), over --max-memory {}; ",
             self.epsilon,
-            memory::human_bytes(e.bytes),
+            crate::machine::human_bytes(e.bytes),
             e.links,
-            memory::human_bytes(e.bytes_max),
-            memory::human_bytes(self.limit)
+            crate::machine::human_bytes(e.bytes_max),
+            crate::machine::human_bytes(self.limit)
         )?;
         match self.epsilon_fit {
             Some(x) => write!(
@@ -121,7 +122,66 @@ pub fn check_memory_estimate(
                 epsilon_fit: memory::epsilon_that_fits(scene, settings, limit),
             })))
         }
-        _ => Ok(estimate),
+        _ => check_floor(&estimate, settings).map(|()| estimate),
+    }
+}
+
+/// Refuses a run whose refinement goes down to `min_element` (ε below the calibrated range,
+/// or along the faces' shared edges) and would not fit the memory or would take more than
+/// [`memory::MAX_SECONDS`], with the estimate and the flag to change.
+fn check_floor(e: &MemoryEstimate, settings: &Settings) -> Result<(), HierarchicalError> {
+    let limit = settings.max_memory.unwrap_or(u64::MAX);
+    let over = |bytes: u64, links: u64| {
+        let seconds = MemoryEstimate::seconds(links);
+        (bytes > limit || seconds > memory::MAX_SECONDS).then_some(seconds)
+    };
+    let threads = rayon::current_num_threads();
+    let limits = format!(
+        "{} of --max-memory and an hour on {threads} thread(s)",
+        settings
+            .max_memory
+            .map_or("no limit".into(), crate::machine::human_bytes)
+    );
+    let m = settings.min_element;
+    if let Some(seconds) = over(e.edge_bytes, e.edge_links) {
+        // The edge row shrinks as 1/min_element: the smallest one that fits both limits.
+        let factor = (e.edge_bytes as f64 / limit as f64)
+            .max(seconds / memory::MAX_SECONDS)
+            .max(1.0);
+        return Err(HierarchicalError::Unbounded(format!(
+            "with --min-element {m:e} refinement goes down to it along every edge where faces meet (the light's error there does not shrink with the element): about {:.3e} elements and {:.3e} links, an estimated {} and {}, over {limits}; raise --min-element (to {:.3e} or more)",
+            e.edge_elements as f64,
+            e.edge_links as f64,
+            crate::machine::human_bytes(e.edge_bytes),
+            human_seconds(seconds),
+            f64::from(m) * factor * 1.1
+        )));
+    }
+    if settings.epsilon < memory::CALIBRATED_EPSILON {
+        if let Some(seconds) = over(e.bytes_max, e.links_max) {
+            return Err(HierarchicalError::Unbounded(format!(
+                "at --epsilon {:e} (below {:e}) refinement splits every face down to --min-element {m:e}: up to {} elements and {:.3e} links, an estimated {} and {}, over {limits}; raise --epsilon (to {:e} or more) or --min-element",
+                settings.epsilon,
+                memory::CALIBRATED_EPSILON,
+                e.elements_max,
+                e.links_max as f64,
+                crate::machine::human_bytes(e.bytes_max),
+                human_seconds(seconds),
+                memory::CALIBRATED_EPSILON
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A duration for people: `3.2 h`.
+fn human_seconds(s: f64) -> String {
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s if s < 2.0 * 86400.0 => format!("{:.1} h", s / 3600.0),
+        s if s < 3.0e9 => format!("{:.0} days", s / 86400.0),
+        s => format!("{:.1e} years", s / 3.156e7),
     }
 }
 
@@ -273,14 +333,19 @@ impl Solution {
         let mut per_link = vec![[0.0; 3]; self.elements.len()];
         let b = &self.b;
         self.links.gather_with(&mut per_link, |l| {
-            let (bs, bm) = (b.of(l.source), b.max_of(l.source));
+            let at = self.elements.items[l.receiver as usize].centroid;
+            let (bs, bm) = (
+                b.seen_from(l.source, at, &self.clusters),
+                b.max_of(l.source),
+            );
             [0, 1, 2].map(|c| oracle::transported_error(l.kind, l.f, l.df, 1.0, bs[c], bm[c]))
         });
         let dark = FaceData {
             rho: self.faces.rho.clone(),
             e: vec![[0.0; 3]; self.faces.e.len()],
+            normal: self.faces.normal.clone(),
         };
-        let op = Operator {
+        let op = GatherOperator {
             links: &self.links,
             elements: &self.elements,
             clusters: &self.clusters,

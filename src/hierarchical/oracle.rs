@@ -1,22 +1,23 @@
 //! The refinement oracle: a link's form factor, and how wrong the light it carries may be.
 //!
 //! A link from source `q` to receiver element `p` carries `ρ_p F_pq B_q`, spread uniformly
-//! over `p`. [`evaluate`] gives `F_pq` and a form factor error `δF`; the driver turns it into
-//! an error in transported radiosity with the source's current radiosity
-//! ([`transported_error`]) and refines the link while that exceeds `ε`.
+//! over `p`. [`Geometry::element_link`] and [`Geometry::cluster_link`] give `F_pq` and a
+//! form factor error `δF`; the driver turns it into an error in transported radiosity with
+//! the source's current radiosity ([`transported_error`]) and refines the link while that
+//! exceeds `ε`.
 //!
 //! **Element to element.** Faces are one-sided: a pair with either wholly behind the other's
 //! plane is culled (`F = 0` exactly). The unoccluded value `F⁰_pq` is the double contour
-//! integral ([`crate::geometry::contour`]). The error has three parts, added:
+//! integral ([`mod@crate::geometry::contour`]). The error has three parts, added:
 //! - receiver: the spread of the exact point value `F_dx→q` over `x` at `p`'s corners and
 //!   centroid (`p` gets one value where the true light varies that much);
 //! - source: `A_q/A_p` times the spread of `F_dy→p` over `q`'s corners and centroid (light
 //!   leaving different parts of `q` is not weighted alike);
-//! - visibility: zero when the shaft between the two pieces is empty ([`crate::formfactor::
-//!   shaft`], the faces they belong to excluded) — then `F = F⁰` exactly. Otherwise `n` rays
-//!   between stratified point pairs give the visible fraction `v`, each ray weighted by the
-//!   point-to-point kernel `cos θ cos θ' / r²` (a ratio estimator: visibility where the
-//!   kernel is large counts more), and `F = v F⁰`. A partly
+//! - visibility: zero when the shaft between the two pieces is empty
+//!   ([`crate::raytrace::shaft`], the faces they belong to excluded) — then `F = F⁰`
+//!   exactly. Otherwise `n` rays between stratified point pairs give the visible fraction
+//!   `v`, each ray weighted by the point-to-point kernel `cos θ cos θ' / r²` (a ratio
+//!   estimator: visibility where the kernel is large counts more), and `F = v F⁰`. A partly
 //!   visible link (`0 < v < 1`) gets `max(v, 1 − v) F⁰`, the most it can be off since
 //!   `0 ≤ F ≤ F⁰`, so it is refined, not averaged, and shadow boundaries get small elements.
 //!   A link whose `n` rays all agree gets `3 F⁰ / n` (the rule of three: a blocked or open
@@ -34,6 +35,8 @@
 //! clamped to `F↑`; the rays only improve the value, the bound does not rely on them. Since the cluster's faces may be
 //! unequally bright, its error uses the brightest face below it: `ρ max(F B̄, F↑ B_max − F B̄)`.
 //! Overlapping boxes give `d = 0` and an unbounded `F↑`: such a link is always refined.
+
+use std::cell::RefCell;
 
 use glam::{DVec3, Vec3};
 
@@ -70,6 +73,25 @@ pub struct Eval {
     pub rays: u32,
 }
 
+thread_local! {
+    /// A candidate link's corners in double precision, reused from link to link: the
+    /// refinement evaluates every candidate, and two fresh vectors each were its hot path's
+    /// only allocations.
+    static CORNERS: RefCell<[Vec<DVec3>; 2]> = const { RefCell::new([Vec::new(), Vec::new()]) };
+}
+
+/// The two ends of an element-to-element link: receiver `p` (index `ip`, normal `np`) and
+/// source `q`.
+#[derive(Clone, Copy)]
+struct LinkEnds<'e> {
+    ip: usize,
+    p: &'e Element,
+    np: Vec3,
+    iq: usize,
+    q: &'e Element,
+    nq: Vec3,
+}
+
 /// What the oracle needs from the scene.
 pub struct Geometry<'a> {
     pub scene: &'a Scene,
@@ -104,21 +126,47 @@ impl<'a> Geometry<'a> {
         if !in_front(p, np, q) || !in_front(q, nq, p) {
             return None;
         }
-        let cp: Vec<DVec3> = p.corners.iter().map(|v| v.as_dvec3()).collect();
-        let cq: Vec<DVec3> = q.corners.iter().map(|v| v.as_dvec3()).collect();
+        CORNERS.with_borrow_mut(|[cp, cq]| {
+            cp.clear();
+            cp.extend(p.corners.iter().map(|v| v.as_dvec3()));
+            cq.clear();
+            cq.extend(q.corners.iter().map(|v| v.as_dvec3()));
+            let ends = LinkEnds {
+                ip,
+                p,
+                np,
+                iq,
+                q,
+                nq,
+            };
+            self.facing_link(&ends, cp, cq)
+        })
+    }
+
+    /// [`Geometry::element_link`] of two elements facing each other, their corners `cp` and
+    /// `cq` in double precision.
+    fn facing_link(&self, e: &LinkEnds, cp: &[DVec3], cq: &[DVec3]) -> Option<Eval> {
+        let LinkEnds {
+            ip,
+            p,
+            np,
+            iq,
+            q,
+            nq,
+        } = *e;
         let (npd, nqd) = (np.as_dvec3(), nq.as_dvec3());
-        let (af, _) = area_times_form_factor(&cp, npd, &cq, nqd, 1e-7 * p.area);
+        let (af, _) = area_times_form_factor(cp, npd, cq, nqd, 1e-7 * p.area);
         let f0 = af / p.area;
         if f0 <= 0.0 {
             return None;
         }
-        let recv = spread(&cp, p.centroid, npd, &cq, nqd);
-        let src = q.area / p.area * spread(&cq, q.centroid, nqd, &cp, npd);
+        let recv = spread(cp, p.centroid, npd, cq, nqd);
+        let src = q.area / p.area * spread(cq, q.centroid, nqd, cp, npd);
         let (f, vis, kind, rays) = match self.tracer {
             Some(t)
                 if !self
                     .shafts
-                    .is_empty_between(&cp, &cq, [p.face as usize, q.face as usize]) =>
+                    .is_empty_between(cp, cq, [p.face as usize, q.face as usize]) =>
             {
                 let (v, n) = self.visible_fraction(t, ip, p, np, iq, q, nq);
                 let bound = if v > 0.0 && v < 1.0 {

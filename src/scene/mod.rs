@@ -1,11 +1,11 @@
 //! Scenes: OBJ + MTL (or View3D `.vs3`) input turned into patches, the unit of the radiosity system.
 //!
-//! [`load`] recognises the file's format ([`format`]: OBJ or View3D `.vs3`; others are refused
-//! by name), reads it with every error naming its file and line, checks every material and
-//! vertex, splits faces into [`Patch`]es (whole faces by default, smaller with `patch_size`)
-//! and collects the warnings a user should see. A scene far from the origin is moved to its
-//! centre before its corners become `f32` ([`Scene::origin`]). Everything downstream (ray tracing, form factors, solve,
-//! rendering) reads the [`Scene`] only.
+//! [`load`] recognises the file's format ([`mod@format`]: OBJ or View3D `.vs3`; others are
+//! refused by name), reads it with every error naming its file and line, checks every material
+//! and vertex, splits faces into [`Patch`]es (whole faces by default, smaller with
+//! `patch_size`) and collects the warnings a user should see. A scene far from the origin is
+//! moved to its centre before its corners become `f32` ([`Scene::origin`]). Everything
+//! downstream (ray tracing, form factors, solve, rendering) reads the [`Scene`] only.
 
 mod error;
 pub mod format;

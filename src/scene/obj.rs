@@ -224,7 +224,7 @@ fn cycle_key(v: &[Vec3]) -> Vec<[u32; 3]> {
     key
 }
 
-/// Object names as `tobj` gave them, and the material of each group.
+/// A group's object name: as written, else `object<index>` (as `tobj` names them).
 fn group_name(group: &Group, index: usize) -> String {
     if group.name.is_empty() {
         format!("object{index}")
@@ -233,6 +233,12 @@ fn group_name(group: &Group, index: usize) -> String {
     }
 }
 
+/// A face's planar convex polygon: its object, its face index, its surface and its line.
+type Polygon<'s> = (u32, u32, Vec<Vec3>, &'s Surface, usize);
+
+/// The scene of the parsed `obj`: its faces as polygons (moved to the scene's origin),
+/// checked against the patch limit, overlaps reported, a lossless closed scene refused, split
+/// into patches, then the scene's extent and emitters checked.
 fn build_scene(
     path: &Path,
     obj: &ObjText,
@@ -242,83 +248,16 @@ fn build_scene(
     mut warnings: Vec<Warning>,
 ) -> Result<Scene, SceneError> {
     let origin = choose_origin(obj);
-    let mut objects = Vec::with_capacity(obj.groups.len());
-    let mut polygons: Vec<(u32, u32, Vec<Vec3>, &Surface, usize)> = Vec::new();
     let grey = Surface {
         reflectance: DEFAULT_REFLECTANCE,
         emission: [0.0; 3],
     };
-    let mut unknown: Vec<(String, usize, String, usize)> = Vec::new();
-    let mut seen: HashMap<Vec<[u32; 3]>, (String, usize)> = HashMap::new();
-    for (object, group) in obj.groups.iter().enumerate() {
-        let name = group_name(group, object);
-        let surface = match &group.material {
-            Some((m, line)) => match surfaces.get(m) {
-                Some(s) => s,
-                None => {
-                    match unknown.iter_mut().find(|u| &u.0 == m) {
-                        Some(u) => u.3 += group.faces.len(),
-                        None => unknown.push((m.clone(), *line, name.clone(), group.faces.len())),
-                    }
-                    &grey
-                }
-            },
-            None => {
-                if !group.faces.is_empty() {
-                    warnings.push(Warning::NoMaterial {
-                        object: name.clone(),
-                        faces: group.faces.len(),
-                    });
-                }
-                &grey
-            }
-        };
-        for (face, f) in group.faces.iter().enumerate() {
-            let corners = face_corners(obj, &f.corners, origin);
-            if corners.len() >= 3 {
-                let key = cycle_key(&corners);
-                if let Some((first_object, first_line)) = seen.get(&key) {
-                    warnings.push(Warning::DuplicateFace {
-                        object: name.clone(),
-                        line: f.line,
-                        first_object: first_object.clone(),
-                        first_line: *first_line,
-                    });
-                    continue;
-                }
-                seen.insert(key, (name.clone(), f.line));
-            }
-            for poly in split_face(corners, &name, face, &mut warnings) {
-                polygons.push((object as u32, face as u32, poly, surface, f.line));
-            }
-        }
-        objects.push(name);
-    }
-    for (material, line, object, faces) in unknown {
-        warnings.push(Warning::UnknownMaterial {
-            material,
-            line,
-            object,
-            faces,
-            libraries: libraries.to_vec(),
-        });
-    }
+    let (objects, polygons) = polygons(obj, origin, surfaces, &grey, libraries, &mut warnings);
     if polygons.is_empty() {
         return Err(SceneError::Empty { path: path.into() });
     }
     if let Some(size) = options.patch_size {
-        // Checked: a tiny size makes counts beyond u64 (reported as "more than" the limit).
-        let count = polygons
-            .iter()
-            .try_fold(0u64, |sum, p| sum.checked_add(patch_count(&p.2, size)?))
-            .filter(|&c| c <= MAX_PATCHES);
-        if count.is_none() {
-            return Err(SceneError::TooManyPatches {
-                path: path.into(),
-                size,
-                limit: MAX_PATCHES,
-            });
-        }
+        check_patch_count(path, &polygons, size)?;
     }
     let pieces: Vec<(&[Vec3], u32, usize)> = polygons
         .iter()
@@ -326,19 +265,7 @@ fn build_scene(
         .collect();
     warnings.extend(super::overlap::report(&pieces, &objects));
     check_lossless(path, &polygons, &objects)?;
-    let mut patches = Vec::new();
-    for (object, face, poly, s, _) in polygons {
-        let pieces = match options.patch_size {
-            Some(size) => subdivide(&poly, size),
-            None => vec![poly],
-        };
-        for piece in pieces {
-            let id = patches.len() as u32;
-            if let Some(p) = Patch::new(id, object, face, piece, s.reflectance, s.emission) {
-                patches.push(p);
-            }
-        }
-    }
+    let patches = into_patches(polygons, options.patch_size);
     let mut scene = Scene {
         name: path.display().to_string(),
         objects,
@@ -367,11 +294,7 @@ fn build_scene(
 /// is open, or has one absorbing surface, has a solution (the solvers' residual shows how
 /// slowly a nearly lossless one converges). The closure test is on the faces as given: a closed
 /// room whose walls meet at T-junctions passes as open and is left to the solvers.
-fn check_lossless(
-    path: &Path,
-    polygons: &[(u32, u32, Vec<Vec3>, &Surface, usize)],
-    objects: &[String],
-) -> Result<(), SceneError> {
+fn check_lossless(path: &Path, polygons: &[Polygon], objects: &[String]) -> Result<(), SceneError> {
     let channels: Vec<usize> = (0..3)
         .filter(|&c| polygons.iter().all(|p| p.3.reflectance[c] >= 1.0))
         .collect();
@@ -404,6 +327,114 @@ fn check_lossless(
         channel: ["red", "green", "blue"][channel],
         surfaces: names,
     })
+}
+
+/// The objects' names and their faces as planar convex polygons in scene coordinates, with
+/// `grey` for faces without a material or with an unknown one (warned about, naming the
+/// material and the libraries searched, as every face that had to be fixed); exact duplicate
+/// faces are dropped with a warning naming both lines.
+fn polygons<'s>(
+    obj: &ObjText,
+    origin: DVec3,
+    surfaces: &'s HashMap<String, Surface>,
+    grey: &'s Surface,
+    libraries: &[String],
+    warnings: &mut Vec<Warning>,
+) -> (Vec<String>, Vec<Polygon<'s>>) {
+    let mut objects = Vec::with_capacity(obj.groups.len());
+    let mut polygons: Vec<Polygon<'s>> = Vec::new();
+    let mut unknown: Vec<(String, usize, String, usize)> = Vec::new();
+    let mut seen: HashMap<Vec<[u32; 3]>, (String, usize)> = HashMap::new();
+    for (object, group) in obj.groups.iter().enumerate() {
+        let name = group_name(group, object);
+        let surface = match &group.material {
+            Some((m, line)) => match surfaces.get(m) {
+                Some(s) => s,
+                None => {
+                    match unknown.iter_mut().find(|u| &u.0 == m) {
+                        Some(u) => u.3 += group.faces.len(),
+                        None => unknown.push((m.clone(), *line, name.clone(), group.faces.len())),
+                    }
+                    grey
+                }
+            },
+            None => {
+                if !group.faces.is_empty() {
+                    warnings.push(Warning::NoMaterial {
+                        object: name.clone(),
+                        faces: group.faces.len(),
+                    });
+                }
+                grey
+            }
+        };
+        for (face, f) in group.faces.iter().enumerate() {
+            let corners = face_corners(obj, &f.corners, origin);
+            if corners.len() >= 3 {
+                let key = cycle_key(&corners);
+                if let Some((first_object, first_line)) = seen.get(&key) {
+                    warnings.push(Warning::DuplicateFace {
+                        object: name.clone(),
+                        line: f.line,
+                        first_object: first_object.clone(),
+                        first_line: *first_line,
+                    });
+                    continue;
+                }
+                seen.insert(key, (name.clone(), f.line));
+            }
+            for poly in split_face(corners, &name, face, warnings) {
+                polygons.push((object as u32, face as u32, poly, surface, f.line));
+            }
+        }
+        objects.push(name);
+    }
+    for (material, line, object, faces) in unknown {
+        warnings.push(Warning::UnknownMaterial {
+            material,
+            line,
+            object,
+            faces,
+            libraries: libraries.to_vec(),
+        });
+    }
+    (objects, polygons)
+}
+
+/// Refuses a split at `size` into more than [`MAX_PATCHES`] patches before any is made.
+fn check_patch_count(path: &Path, polygons: &[Polygon], size: f32) -> Result<(), SceneError> {
+    // Checked: a tiny size makes counts beyond u64 (reported as "more than" the limit).
+    let count = polygons
+        .iter()
+        .try_fold(0u64, |sum, p| sum.checked_add(patch_count(&p.2, size)?))
+        .filter(|&c| c <= MAX_PATCHES);
+    match count {
+        Some(_) => Ok(()),
+        None => Err(SceneError::TooManyPatches {
+            path: path.into(),
+            size,
+            limit: MAX_PATCHES,
+        }),
+    }
+}
+
+/// The polygons as patches (split to `patch_size` if given), ids in order; degenerate
+/// pieces dropped.
+fn into_patches(polygons: Vec<Polygon>, patch_size: Option<f32>) -> Vec<Patch> {
+    let mut patches = Vec::new();
+    for (object, face, poly, s, _) in polygons {
+        let pieces = match patch_size {
+            Some(size) => subdivide(&poly, size),
+            None => vec![poly],
+        };
+        for piece in pieces {
+            let id = patches.len() as u32;
+            if let Some(p) = Patch::new(id, object, face, piece, s.reflectance, s.emission) {
+                patches.push(p);
+            }
+        }
+    }
+    patches
 }
 
 /// Relative tolerance for planarity and zero area, against the face's size.

@@ -365,7 +365,7 @@ fn parse_colour(path: &Path, line: usize, key: &str, rest: &str) -> Result<[f32;
         1 | 3.. => words
             .iter()
             .take(3)
-            .map(|w| w.parse::<f32>().map_err(|_| bad()))
+            .map(|w| single(path, line, key, w).ok_or_else(bad)?)
             .collect::<Result<_, _>>()?,
         _ => return Err(bad()),
     };
@@ -374,4 +374,22 @@ fn parse_colour(path: &Path, line: usize, key: &str, rest: &str) -> Result<[f32;
         [r, g, b] => [r, g, b],
         _ => return Err(bad()),
     })
+}
+
+/// One colour component as `f32`; `None` if it is not a number, an error quoting it as
+/// written if it is finite but beyond single precision (later checks would see only `inf`).
+fn single(path: &Path, line: usize, key: &str, word: &str) -> Option<Result<f32, SceneError>> {
+    let wide = word.parse::<f64>().ok()?;
+    let narrow = word.parse::<f32>().ok()?;
+    if wide.is_finite() && narrow.is_infinite() {
+        return Some(Err(syntax(
+            path,
+            line,
+            format!(
+                "{key} component {word} is beyond single precision (at most {:e})",
+                f32::MAX
+            ),
+        )));
+    }
+    Some(Ok(narrow))
 }
