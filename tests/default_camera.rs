@@ -110,6 +110,8 @@ fn bake_without_a_camera_draws_the_lit_box_and_says_which_view() {
         "32",
         "--height",
         "32",
+        "--patch-size",
+        "0.5",
     ];
     let o = run_cli(&[&args[..], &["--quiet"]].concat(), &[]);
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -133,6 +135,8 @@ fn bake_without_a_camera_draws_the_lit_box_and_says_which_view() {
         "16",
         "--height",
         "16",
+        "--patch-size",
+        "0.5",
     ];
     let o = run_cli(&[&args2[..], &behind[..], &["--quiet"]].concat(), &[]);
     let stderr = String::from_utf8_lossy(&o.stderr);
