@@ -21,6 +21,7 @@ mod golden;
 mod hemicube;
 mod hierarchical;
 mod hostile;
+mod interior;
 mod outputs;
 mod pathtrace;
 mod perf;

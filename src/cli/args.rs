@@ -316,6 +316,8 @@ pub enum GenerateKind {
     City,
     /// A closed room with boxes on the floor and a ceiling light.
     RoomClutter,
+    /// A high-albedo hall with columns, arcades, benches and crates, lit by a few small lamps.
+    Interior,
 }
 
 #[derive(Args)]

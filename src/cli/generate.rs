@@ -14,15 +14,20 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     let kind = match args.kind {
         GenerateKind::City => SceneKind::City,
         GenerateKind::RoomClutter => SceneKind::RoomClutter,
+        GenerateKind::Interior => SceneKind::Interior,
     };
     let scene = generate(kind, args.patches, args.seed);
-    let header = format!(
+    let camera = scene.camera.map(|c| c.as_options());
+    let mut header = format!(
         "radiosity generate {:?} --patches {} --seed {}: {} faces (one patch each)",
         kind,
         args.patches,
         args.seed,
         scene.face_count()
     );
+    if let Some(camera) = &camera {
+        header.push_str(&format!("; camera {camera}"));
+    }
     scene
         .write_obj(&args.out, &header)
         .with_context(|| format!("writing {}", args.out.display()))?;
@@ -31,5 +36,8 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         args.out.display(),
         scene.face_count()
     );
+    if let Some(camera) = &camera {
+        say!("camera       {camera}");
+    }
     Ok(())
 }

@@ -73,5 +73,6 @@ pub fn city(patches: u64, seed: u64) -> Generated {
             },
         ],
         objects,
+        camera: None,
     }
 }

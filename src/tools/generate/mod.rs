@@ -2,11 +2,14 @@
 //!
 //! `city` is an urban-like block of buildings over a ground plane under an emitting sky
 //! panel (the shape of the published urban view-factor benchmarks); `room-clutter` is a
-//! closed room with boxes on its floor and a ceiling light. Both are pure functions of
-//! (kind, patch count, seed). Faces are split to reach the requested patch count, and the
-//! file holds one face per patch, so other commands read it without `--patch-size`.
+//! closed room with boxes on its floor and a ceiling light; `interior` is a high-albedo hall
+//! with columns, arcades, benches and crates, lit by a few small lamps. All are pure
+//! functions of (kind, patch count, seed). Faces are split to reach the requested patch count
+//! (the one edge length for every face, the largest that reaches it), and the file holds one
+//! face per patch, so other commands read it without `--patch-size`.
 
 mod city;
+pub mod interior;
 mod room;
 
 use std::fmt::Write as _;
@@ -23,6 +26,7 @@ use crate::scene::{patch_count, subdivide};
 pub enum SceneKind {
     City,
     RoomClutter,
+    Interior,
 }
 
 /// A named diffuse material: reflectance ρ and emitted radiance `Ke`.
@@ -41,11 +45,34 @@ pub struct Object {
     pub faces: Vec<Vec<Vec3>>,
 }
 
+/// A camera that shows the scene from inside (look-at, vertical field of view in degrees).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraHint {
+    pub eye: Vec3,
+    pub target: Vec3,
+    pub fov_deg: f32,
+}
+
+impl CameraHint {
+    /// The camera as `bake` and `pathtrace` options.
+    pub fn as_options(&self) -> String {
+        let v = |p: Vec3| format!("{},{},{}", p.x, p.y, p.z);
+        format!(
+            "--eye {} --target {} --fov {}",
+            v(self.eye),
+            v(self.target),
+            self.fov_deg
+        )
+    }
+}
+
 /// A generated scene before splitting.
 #[derive(Clone, Debug, Default)]
 pub struct Generated {
     pub materials: Vec<Material>,
     pub objects: Vec<Object>,
+    /// A view from inside, for scenes that are seen from inside.
+    pub camera: Option<CameraHint>,
 }
 
 /// Generates `kind` with about `patches` patches (at least the unsplit face count).
@@ -53,6 +80,7 @@ pub fn generate(kind: SceneKind, patches: u64, seed: u64) -> Generated {
     let coarse = match kind {
         SceneKind::City => city::city(patches, seed),
         SceneKind::RoomClutter => room::room_clutter(patches, seed),
+        SceneKind::Interior => interior::interior(seed),
     };
     split_to(coarse, patches)
 }
@@ -99,6 +127,7 @@ fn split_to(g: Generated, target: u64) -> Generated {
     Generated {
         materials: g.materials,
         objects,
+        camera: g.camera,
     }
 }
 

@@ -92,5 +92,6 @@ pub fn room_clutter(patches: u64, seed: u64) -> Generated {
             },
         ],
         objects,
+        camera: None,
     }
 }
