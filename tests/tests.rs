@@ -23,6 +23,7 @@ mod golden;
 mod hemicube;
 mod hierarchical;
 mod hostile;
+mod interior;
 mod obj_cross_check;
 mod outputs;
 mod pathtrace;
