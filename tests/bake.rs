@@ -348,6 +348,36 @@ fn a_scene_bakes_through_the_library_without_the_command_line() {
     );
 }
 
+/// The library example (`examples/bake.rs`), compiled into this test as it is.
+#[allow(dead_code)]
+#[path = "../examples/bake.rs"]
+mod example;
+
+/// `radiosity bake SCENE --out X.exr` and the library example's three lines write the same
+/// EXR: size, channels, attributes and every sample bit for bit (the file's bytes differ only
+/// in the order of the header's attributes, which the EXR writer keeps in a hash map). No flag
+/// is given, so the method choice, the patch size from the bounds and every default are the
+/// library's on both sides.
+#[test]
+fn the_library_example_writes_the_exr_radiosity_bake_writes() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene = scene_path("parallel-squares");
+    let (lib, cli) = (dir.path().join("lib.exr"), dir.path().join("cli.exr"));
+    example::bake_scene(&scene, &lib).expect("library bake");
+    let out = run_cli(&["bake", s(&scene), "--out", s(&cli), "--quiet"], &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (lib, cli) = (exr::exr_content(&lib), exr::exr_content(&cli));
+    assert!(!lib.is_empty());
+    assert!(
+        lib == cli,
+        "the library example's EXR differs from the command line's"
+    );
+}
+
 /// The bake through the library's pipeline, with no command line: the closed unit box's total
 /// power obeys the conservation law `Σ A_i B_i = Σ A_i E_i / (1 − ρ)` (every row of `F` sums
 /// to 1 and `A_i F_ij = A_j F_ji` in a closed box with one reflectance), and the files it
@@ -356,13 +386,13 @@ fn a_scene_bakes_through_the_library_without_the_command_line() {
 /// the method's error and far below any mistake in the pipeline (one bounce missing is 50 %).
 #[test]
 fn a_library_bake_conserves_energy_and_writes_its_files() {
-    use radiosity::bake::{bake, write_outputs, BakeConfig, PatchSize};
+    use radiosity::bake::{bake, write_outputs, BakeConfig, BakeMethod, PatchSize};
     use radiosity::formfactor::{EstimatorSettings, Method};
 
     let dir = tempfile::tempdir().expect("temp dir");
     let mut config = BakeConfig::new(scene_path("unit-box"), dir.path().join("box.exr"));
     config.patch_size = PatchSize::Fixed(0.25);
-    config.method = Method::Analytic;
+    config.method = Some(BakeMethod::Matrix(Method::Analytic));
     config.estimator = EstimatorSettings::new(32, 0);
     config.solve.tol = 1e-12;
     config.layers.stderr = true;
@@ -380,7 +410,8 @@ fn a_library_bake_conserves_energy_and_writes_its_files() {
         ((power - expected) / expected).abs() < 1e-6,
         "Σ A B = {power}, conservation law {expected}"
     );
-    assert!(baked.residual() < 1e-10, "residual {}", baked.residual());
+    let residual = baked.residual().expect("a full-matrix bake");
+    assert!(residual < 1e-10, "residual {residual}");
     write_outputs(&config.outputs, &baked.files(&config)).expect("write");
     let summary = read_exr_summary(&config.outputs.exr).expect("EXR");
     assert_eq!((summary.width, summary.height), (16, 16));

@@ -10,9 +10,9 @@
 //! the matrix's time passes a minute and grows as N², while the hierarchy bakes the generated
 //! city within a few seconds at a fraction of a per cent from the full matrix.
 
-use super::config::{BakeConfig, BakeError};
+use super::config::BakeConfig;
 use crate::formfactor::Method;
-use crate::scene::{self, patch_count, LoadOptions};
+use crate::scene::{patch_count, Scene};
 
 /// Above this many patches `bake` without `--method` chooses the hierarchy.
 pub const AUTO_HIERARCHICAL_ABOVE: u64 = 4_000;
@@ -79,27 +79,23 @@ impl MethodChoice {
     }
 }
 
-/// The method for `config` when none is asked for: the scene's input faces are read once and
-/// split in count only (no patches are made) at the patch size the full matrix would use.
-///
-/// # Errors
-/// A scene that does not load.
-pub fn choose_method(config: &BakeConfig) -> Result<MethodChoice, BakeError> {
+/// The method for `config` when none is asked for, from `whole`, its scene's input faces
+/// (split in count only, no patches are made, at the patch size the full matrix would use).
+pub fn choose_method(config: &BakeConfig, whole: &Scene) -> MethodChoice {
     let (layers, solve) = (&config.layers, &config.solve);
     if solve.bounces.is_some() || layers.bounces || layers.stderr {
-        return Ok(MethodChoice::NeedsMatrix(Method::default()));
+        return MethodChoice::NeedsMatrix(Method::default());
     }
-    let whole = scene::load(&config.scene, &LoadOptions::default())?;
-    let size = config.patch_size.resolve(&whole);
+    let size = config.patch_size.resolve(whole);
     let patches = whole
         .patches
         .iter()
         .map(|p| patch_count(&p.vertices, size).unwrap_or(u64::MAX))
         .fold(0u64, u64::saturating_add);
-    Ok(MethodChoice::ByPatches {
+    MethodChoice::ByPatches {
         method: choose_bake_method(patches),
         patches,
-    })
+    }
 }
 
 /// Why `method` was chosen for `patches` patches, e.g. `auto-selected: 12,000 patches >

@@ -3,6 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use super::camera::CameraChoice;
+use super::choice::{BakeMethod, MethodChoice};
+use super::hierarchy::HierarchySettings;
 use super::limits::{PassLimits, PassTooLarge};
 use crate::formfactor::{EstimatorError, EstimatorSettings, Method, QuadratureOptions};
 use crate::matrix::diagnostics::Reciprocity;
@@ -179,16 +181,21 @@ impl OutputPaths {
     }
 }
 
-/// Everything a full-matrix bake needs.
+/// Everything a bake needs, whichever method it runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BakeConfig {
     /// The OBJ (or View3D) scene.
     pub scene: PathBuf,
     pub patch_size: PatchSize,
     pub limits: PassLimits,
-    pub method: Method,
-    /// Samples, seed, target error, quadrature and hemicube settings of the estimator.
+    /// The full matrix by one of its estimators, or the hierarchy; `None`: chosen by the
+    /// scene's patch count ([`super::choose_method`]).
+    pub method: Option<BakeMethod>,
+    /// Samples, seed, target error, quadrature and hemicube settings of the full matrix's
+    /// estimator.
     pub estimator: EstimatorSettings,
+    /// ε and the smallest element of the hierarchy (when it runs).
+    pub hierarchy: HierarchySettings,
     pub reciprocity: Reciprocity,
     pub solve: SolveSettings,
     pub layers: Layers,
@@ -202,19 +209,22 @@ pub struct BakeConfig {
 
 impl BakeConfig {
     /// The bake of `scene` into the EXR `exr` with every default of `radiosity bake`: the
-    /// `auto` estimator at [`DEFAULT_SAMPLES`] samples per pair and [`BAKE_QUADRATURE`], seed 0,
-    /// patches of [`DEFAULT_PATCH_FRACTION`] of the bounds, [`SolveSettings::default`], the
-    /// default limits and camera, 16 samples per pixel with smooth shading, no other output.
+    /// method chosen by the patch count; for the full matrix the `auto` estimator at
+    /// [`DEFAULT_SAMPLES`] samples per pair and [`BAKE_QUADRATURE`], for the hierarchy
+    /// [`HierarchySettings::default`]; seed 0, patches of [`DEFAULT_PATCH_FRACTION`] of the
+    /// bounds, [`SolveSettings::default`], the default limits and camera, 16 samples per pixel
+    /// with smooth shading, no other output.
     pub fn new(scene: impl Into<PathBuf>, exr: impl Into<PathBuf>) -> BakeConfig {
         BakeConfig {
             scene: scene.into(),
             patch_size: PatchSize::default(),
             limits: PassLimits::default(),
-            method: Method::default(),
+            method: None,
             estimator: EstimatorSettings {
                 quadrature: BAKE_QUADRATURE,
                 ..EstimatorSettings::new(DEFAULT_SAMPLES, 0)
             },
+            hierarchy: HierarchySettings::default(),
             reciprocity: Reciprocity::default(),
             solve: SolveSettings::default(),
             layers: Layers::default(),
@@ -239,6 +249,15 @@ impl BakeConfig {
         self.estimator.hemicube.seed = seed;
         self.render.seed = seed;
         self
+    }
+
+    /// The full matrix's estimator: the one asked for, else the default the automatic
+    /// choice uses.
+    pub fn estimator_method(&self) -> Method {
+        match self.method {
+            Some(BakeMethod::Matrix(m)) => m,
+            _ => Method::default(),
+        }
     }
 }
 
@@ -273,6 +292,12 @@ pub enum SettingError {
     HierarchyStderrLayer,
     #[error("the hierarchical bake cannot limit the bounces")]
     HierarchyBounceLimit,
+    #[error("the final gather needs the full-matrix bake, not the hierarchical method")]
+    HierarchyGather,
+    #[error("the leaf elements' results need the hierarchical method: {0} makes the full matrix, which has no leaf elements")]
+    LeavesNeedHierarchy(Method),
+    #[error("the leaf elements' results need the hierarchical method: the method chosen is the full matrix, which has no leaf elements")]
+    LeavesNeedHierarchyChosen(MethodChoice),
 }
 
 /// Which side of the image a [`SettingError::ImageSize`] is about.
@@ -331,40 +356,76 @@ fn setting(message: String) -> BakeError {
 }
 
 impl BakeConfig {
-    /// Checks every setting and every output before any work, so a bad value writes nothing.
+    /// Checks every setting and every output before any work, so a bad value writes nothing:
+    /// what the method asked for cannot make, the outputs, then the settings and camera.
     ///
     /// # Errors
     /// The first setting, camera or output that cannot give a meaningful result.
     pub fn validate(&self) -> Result<(), BakeError> {
-        if self.outputs.leaves.is_some() {
-            return Err(setting(format!(
-                "--leaves-out needs --method hierarchical: --method {} makes the full matrix, which has no leaf elements",
-                self.method
-            )));
-        }
+        self.check_method()?;
         self.outputs.check(&self.scene)?;
         self.validate_settings()
     }
 
-    /// [`BakeConfig::validate`] without the outputs: the settings and the camera, which
-    /// touch no file.
+    /// [`BakeConfig::validate`] without the method and the outputs: the settings and the
+    /// camera, which touch no file.
     ///
     /// # Errors
     /// The first setting or camera setting that cannot give a meaningful result.
     pub fn validate_settings(&self) -> Result<(), BakeError> {
-        self.check_settings()?;
+        self.solve.check()?;
+        if self.method != Some(BakeMethod::Hierarchical) {
+            let bounces = self.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
+            if self.layers.bounces && bounces > MAX_BOUNCE_LAYERS {
+                return Err(SettingError::TooManyBounceLayers { bounces }.into());
+            }
+            crate::formfactor::check_settings(self.estimator_method(), &self.estimator)?;
+        }
         self.camera.check()?;
         Ok(())
     }
 
-    fn check_settings(&self) -> Result<(), BakeError> {
-        self.solve.check()?;
-        let bounces = self.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
-        if self.layers.bounces && bounces > MAX_BOUNCE_LAYERS {
-            return Err(SettingError::TooManyBounceLayers { bounces }.into());
+    /// What only the other method makes: leaf results from the full matrix; bounce and
+    /// error-bar layers, a bounce limit or the final gather from the hierarchy.
+    fn check_method(&self) -> Result<(), SettingError> {
+        match self.method {
+            Some(BakeMethod::Matrix(m)) if self.outputs.leaves.is_some() => {
+                Err(SettingError::LeavesNeedHierarchy(m))
+            }
+            Some(BakeMethod::Hierarchical) => self.check_hierarchy(),
+            _ => Ok(()),
         }
-        crate::formfactor::check_settings(self.method, &self.estimator)?;
+    }
+
+    fn check_hierarchy(&self) -> Result<(), SettingError> {
+        if self.gather.is_some() {
+            return Err(SettingError::HierarchyGather);
+        }
+        if self.layers.bounces {
+            return Err(SettingError::HierarchyBounceLayers);
+        }
+        if self.layers.stderr {
+            return Err(SettingError::HierarchyStderrLayer);
+        }
+        if self.solve.bounces.is_some() {
+            return Err(SettingError::HierarchyBounceLimit);
+        }
         Ok(())
+    }
+
+    /// [`BakeConfig::check_method`] once the method is chosen for a configuration that named
+    /// none.
+    ///
+    /// # Errors
+    /// An output or setting the chosen method cannot make.
+    pub fn check_choice(&self, choice: MethodChoice) -> Result<(), SettingError> {
+        match choice.method() {
+            BakeMethod::Matrix(_) if self.outputs.leaves.is_some() => {
+                Err(SettingError::LeavesNeedHierarchyChosen(choice))
+            }
+            BakeMethod::Matrix(_) => Ok(()),
+            BakeMethod::Hierarchical => self.check_hierarchy(),
+        }
     }
 }
 

@@ -8,18 +8,17 @@
 
 use std::time::Instant;
 
+use super::baked::{Baked, HierarchyRun, MethodRun};
 use super::camera::choose_camera;
-use super::config::{BakeConfig, BakeError, PatchSize, SettingError};
+use super::config::{BakeConfig, BakeError, PatchSize};
 use super::limits::default_max_memory;
-use super::outputs::BakeFiles;
 use super::run::{run_attributes, Observer};
 use crate::hierarchical::{
-    check_memory_estimate, default_min_element, solve_scene, HierarchicalError, MemoryEstimate,
-    Settings, Solution,
+    check_memory_estimate, default_min_element, solve_scene, HierarchicalError, Settings,
 };
 use crate::raytrace::Tracer;
-use crate::render::{self, Camera, Frame, Shading};
-use crate::scene::{self, LoadOptions, Scene};
+use crate::render;
+use crate::scene::Scene;
 
 /// What the hierarchy needs beyond the [`BakeConfig`] (whose seed, tolerances, iteration
 /// limit and memory limit it shares).
@@ -41,88 +40,24 @@ impl Default for HierarchySettings {
     }
 }
 
-/// A finished hierarchical bake: everything the outputs and the summary need.
-pub struct BakedHierarchy {
-    /// The input faces (the trees' roots).
-    pub scene: Scene,
-    /// The leaf elements as a scene, and their radiosity.
-    pub leaves: Scene,
-    pub leaf_b: Vec<[f64; 3]>,
-    /// Radiosity per input face: the area-weighted average of its leaves.
-    pub face_b: Vec<[f64; 3]>,
-    pub camera: Camera,
-    pub frame: Frame,
-    /// The EXR header's `radiosity/*` attributes (also the glTF's extras).
-    pub attributes: Vec<(String, String)>,
-    /// The hierarchy's settings as run.
-    pub settings: Settings,
-    pub solution: Solution,
-    /// The memory estimated before refinement.
-    pub estimate: MemoryEstimate,
-    /// Seconds to load the scene, build its Embree scene and choose the camera.
-    pub load_seconds: f64,
-    pub render_seconds: f64,
-}
-
-impl BakedHierarchy {
-    /// The files of this bake of `config`, for [`super::write_outputs`]: the glTF holds the
-    /// leaf elements, shaded as the image is.
-    pub fn files<'a>(&'a self, config: &BakeConfig) -> BakeFiles<'a> {
-        BakeFiles {
-            frame: &self.frame,
-            attributes: &self.attributes,
-            camera: &self.camera,
-            per_face: (&self.scene, &self.face_b, &[]),
-            leaves: Some((&self.leaves, &self.leaf_b)),
-            mesh: (&self.leaves, &self.leaf_b),
-            patch_layer: config.layers.patch,
-            smooth: config.render.shading == Shading::Smooth,
-        }
-    }
-}
-
-impl BakeConfig {
-    /// [`BakeConfig::validate`] for the hierarchy: the outputs, the solve's settings and the
-    /// camera, and no layer or bounce limit the hierarchy cannot make.
-    ///
-    /// # Errors
-    /// The first output or setting that cannot give a meaningful result.
-    pub fn validate_hierarchy(&self) -> Result<(), BakeError> {
-        self.outputs.check(&self.scene)?;
-        self.camera.check()?;
-        if self.layers.bounces {
-            return Err(SettingError::HierarchyBounceLayers.into());
-        }
-        if self.layers.stderr {
-            return Err(SettingError::HierarchyStderrLayer.into());
-        }
-        if self.solve.bounces.is_some() {
-            return Err(SettingError::HierarchyBounceLimit.into());
-        }
-        self.solve.check()?;
-        Ok(())
-    }
-}
-
-/// Runs the hierarchical bake of `config` with `h`: validation, the scene, refinement and
-/// solve, the leaves' render (no file is written: see [`super::write_outputs`]).
+/// The hierarchy's stages on a validated configuration and `whole`, its scene loaded with
+/// whole faces from `load_start` on: refinement and solve, the leaves' render (no file is written: see
+/// [`super::write_outputs`]).
 ///
 /// # Errors
-/// The configuration's own ([`BakeConfig::validate_hierarchy`]), a scene that does not load,
-/// a run over the memory limit, and a solve that does not converge.
-pub fn bake_hierarchy(
+/// A run over the memory limit, a solve that does not converge.
+pub(super) fn bake_hierarchy(
     config: &BakeConfig,
-    h: &HierarchySettings,
+    whole: Scene,
+    load_start: Instant,
     observer: &dyn Observer,
-) -> Result<BakedHierarchy, BakeError> {
-    config.validate_hierarchy()?;
-    let load_start = Instant::now();
-    let patch_size = match config.patch_size {
-        PatchSize::Fixed(l) => Some(l),
-        PatchSize::FractionOfBounds(_) => None,
+) -> Result<Baked, BakeError> {
+    let scene = match config.patch_size {
+        PatchSize::Fixed(l) => whole.split(&config.scene, l)?,
+        PatchSize::FractionOfBounds(_) => whole,
     };
-    let scene = scene::load(&config.scene, &LoadOptions { patch_size })?;
     observer.scene_loaded(&scene);
+    let h = &config.hierarchy;
     let settings = Settings {
         epsilon: h.epsilon,
         min_element: h.min_element.unwrap_or_else(|| default_min_element(&scene)),
@@ -154,6 +89,7 @@ pub fn bake_hierarchy(
     );
     let render_seconds = render_start.elapsed().as_secs_f64();
     drop(leaf_tracer);
+    let b = solution.face_radiosity();
     let attributes = run_attributes(
         &scene,
         &[
@@ -165,19 +101,22 @@ pub fn bake_hierarchy(
         ],
         &camera,
     );
-    Ok(BakedHierarchy {
-        face_b: solution.face_radiosity(),
+    Ok(Baked {
         scene,
-        leaves,
-        leaf_b,
         camera,
         frame,
         attributes,
-        settings,
-        solution,
-        estimate,
-        load_seconds,
+        b,
         render_seconds,
+        choice: None,
+        run: MethodRun::Hierarchy(HierarchyRun {
+            leaves,
+            leaf_b,
+            settings,
+            solution,
+            estimate,
+            load_seconds,
+        }),
     })
 }
 

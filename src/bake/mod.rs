@@ -3,24 +3,26 @@
 //! A [`BakeConfig`] says everything a bake needs, and [`BakeConfig::new`] gives the defaults
 //! of `radiosity bake`; [`BakeConfig::validate`] checks it once, before any work (settings,
 //! camera, outputs against inputs and each other), with typed [`SettingError`]s that name
-//! settings, not flags. [`choose_method`] picks the full matrix or the hierarchy when none
-//! is asked for. [`bake`] runs the full matrix's stages and returns a [`Baked`]: the image,
-//! the radiosity per patch with its error bar, and what every stage did;
-//! [`bake_hierarchy`] runs the hierarchy on the same configuration and returns a
-//! [`BakedHierarchy`]. [`write_outputs`] writes the EXR and every other output asked for,
-//! all together or none. The command line only builds the configuration from its arguments,
-//! names the flags in errors and prints the summary.
+//! settings, not flags. [`bake`] is the one orchestrator: it reads the scene once, picks the
+//! full matrix or the hierarchy when none is asked for ([`choose_method`]), runs that method's
+//! stages and returns a [`Baked`] for either: the image and the radiosity per patch, with what
+//! the method did ([`MethodRun`]). [`write_outputs`] writes the EXR and every other output
+//! asked for, all together or none. The command line only builds the configuration from its
+//! arguments, names the flags in errors and prints the summary.
 //!
 //! May use: every pipeline folder (scene, formfactor, matrix, solve, render, output).
 
+mod baked;
 mod camera;
 mod choice;
 mod config;
 mod hierarchy;
 pub mod limits;
 mod outputs;
+mod pipeline;
 mod run;
 
+pub use baked::{Baked, HierarchyRun, MatrixRun, MethodRun};
 pub use camera::{choose_camera, describe_camera, CameraChoice};
 pub use choice::{
     choose_bake_method, choose_method, describe_choice, BakeMethod, MethodChoice,
@@ -31,10 +33,11 @@ pub use config::{
     SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS, DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES,
     MAX_BOUNCE_LAYERS,
 };
-pub use hierarchy::{bake_hierarchy, BakedHierarchy, HierarchySettings};
+pub use hierarchy::HierarchySettings;
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles};
+pub use pipeline::bake;
 pub use run::{
-    add_error_bar, bake, finish, light, load_scene, max_residual, prepare, uncover, wants_stderr,
-    Baked, Covered, Lit, Observer, Prepared, StageSeconds,
+    add_error_bar, finish, light, load_whole, matrix_patches, max_residual, prepare,
+    prepare_patches, uncover, wants_stderr, Covered, Found, Lit, Observer, Prepared, StageSeconds,
 };

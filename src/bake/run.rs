@@ -3,14 +3,15 @@
 
 use std::time::Instant;
 
+use super::baked::{Baked, MatrixRun, MethodRun};
 use super::camera::{choose_camera, describe_camera};
-use super::config::{BakeConfig, BakeError, PatchSize, DEFAULT_BOUNCE_LAYERS};
+use super::choice::MethodChoice;
+use super::config::{BakeConfig, BakeError, DEFAULT_BOUNCE_LAYERS};
 use super::limits::check_pass;
-use super::outputs::BakeFiles;
 use crate::formfactor::{run_pass, FormFactorStats, Method, Pass, PassOptions};
 use crate::matrix::FormFactorMatrix;
 use crate::raytrace::Tracer;
-use crate::render::{self, Camera, Frame};
+use crate::render::{self, Camera};
 use crate::scene::{self, LoadOptions, Scene};
 use crate::solve::{
     bounce_terms, row_sum_violations, solve_rgb, truncated, uncertainty_on, ChannelSolve,
@@ -19,6 +20,8 @@ use crate::solve::{
 
 /// What a caller hears while a bake runs (all no-ops by default).
 pub trait Observer: Sync {
+    /// The method is chosen for a configuration that names none (before any heavy work).
+    fn method_chosen(&self, _choice: &MethodChoice) {}
     /// The scene is loaded and split (its warnings are worth showing now).
     fn scene_loaded(&self, _scene: &Scene) {}
     /// The form factor pass starts over `rows` rows.
@@ -46,7 +49,6 @@ pub struct StageSeconds {
     pub solve: f64,
     /// The error bar of `B` from the form factors' replicates.
     pub stderr: f64,
-    pub render: f64,
 }
 
 /// The patches found partly inside other geometry, whose rows were divided by their open
@@ -93,77 +95,30 @@ pub fn uncover(
     c
 }
 
-/// A finished bake: everything the outputs and the summary need.
-pub struct Baked {
-    pub scene: Scene,
-    pub camera: Camera,
-    pub frame: Frame,
-    /// The EXR header's `radiosity/*` attributes (also the glTF's extras).
-    pub attributes: Vec<(String, String)>,
-    pub form_factors: FormFactorStats,
-    /// Rows of `F` summing above 1 by more than 4 error bars.
-    pub row_sum_violations: Vec<RowSumViolation>,
-    pub solution: RgbSolution,
-    /// Radiosity per patch: the solution, or its first `bounces + 1` terms.
-    pub b: Vec<[f64; 3]>,
-    /// The error bar of `b` per patch, when a layer or file needs it.
-    pub stderr: Option<Vec<[f64; 3]>>,
-    /// Whether that error bar comes from the entries' replicates (else from entries taken as
-    /// independent: the hemicube has no replicates).
-    pub stderr_from_replicates: bool,
-    pub seconds: StageSeconds,
-    /// What [`uncover`] found.
-    pub covered: Covered,
-}
-
-impl Baked {
-    /// The largest true residual of the channels solved.
-    pub fn residual(&self) -> f64 {
-        max_residual(&self.solution)
-    }
-
-    /// The files of this bake of `config`, for [`super::write_outputs`].
-    pub fn files<'a>(&'a self, config: &BakeConfig) -> BakeFiles<'a> {
-        BakeFiles {
-            frame: &self.frame,
-            attributes: &self.attributes,
-            camera: &self.camera,
-            per_face: (
-                &self.scene,
-                &self.b,
-                self.stderr.as_deref().unwrap_or_default(),
-            ),
-            leaves: None,
-            mesh: (&self.scene, &self.b),
-            patch_layer: config.layers.patch,
-            smooth: config.render.shading == render::Shading::Smooth,
-        }
-    }
-}
-
-/// Loads the scene and splits it into patches of the configured size, refusing a pass that
-/// would not fit the limits.
+/// Loads the scene with whole faces (one read of the file, whatever the method and the patch
+/// size need from it).
 ///
 /// # Errors
-/// A scene that does not load, or a pass over the limits.
-pub fn load_scene(config: &BakeConfig) -> Result<Scene, BakeError> {
-    let patch_size = match config.patch_size {
-        PatchSize::Fixed(l) => l,
-        size => size.resolve(&scene::load(&config.scene, &LoadOptions::default())?),
-    };
-    let loaded = scene::load(
-        &config.scene,
-        &LoadOptions {
-            patch_size: Some(patch_size),
-        },
-    )?;
+/// A scene that does not load.
+pub fn load_whole(config: &BakeConfig) -> Result<Scene, BakeError> {
+    Ok(scene::load(&config.scene, &LoadOptions::default())?)
+}
+
+/// The full matrix's patches: `whole` (from [`load_whole`]) split at the configured size,
+/// refusing a pass that would not fit the limits.
+///
+/// # Errors
+/// A patch size that is not a positive length, or a pass over the limits.
+pub fn matrix_patches(config: &BakeConfig, whole: &Scene) -> Result<Scene, BakeError> {
+    let patch_size = config.patch_size.resolve(whole);
+    let scene = whole.split(&config.scene, patch_size)?;
     check_pass(
         &config.limits,
         &config.scene,
-        loaded.patches.len(),
+        scene.patches.len(),
         Some(patch_size),
     )?;
-    Ok(loaded)
+    Ok(scene)
 }
 
 /// The scene split into patches, its Embree scene and the camera: what every stage needs.
@@ -173,14 +128,27 @@ pub struct Prepared {
     pub camera: Camera,
 }
 
-/// Checks the configuration, loads the scene, builds its Embree scene and chooses the camera.
+/// Checks the configuration, loads the scene, splits it into the full matrix's patches,
+/// builds its Embree scene and chooses the camera.
 ///
 /// # Errors
 /// The configuration's own ([`BakeConfig::validate`]), a scene that does not load or is too
 /// large, a camera that does not fit the scene.
 pub fn prepare(config: &BakeConfig, observer: &dyn Observer) -> Result<Prepared, BakeError> {
     config.validate()?;
-    let scene = load_scene(config)?;
+    let scene = matrix_patches(config, &load_whole(config)?)?;
+    prepare_patches(config, scene, observer)
+}
+
+/// [`prepare`] for the patches already made ([`matrix_patches`]).
+///
+/// # Errors
+/// A scene Embree refuses, a camera that does not fit the scene.
+pub fn prepare_patches(
+    config: &BakeConfig,
+    scene: Scene,
+    observer: &dyn Observer,
+) -> Result<Prepared, BakeError> {
     observer.scene_loaded(&scene);
     let tracer = Tracer::new(&scene)?;
     let camera = choose_camera(&config.camera, &config.scene, &scene)?;
@@ -196,14 +164,17 @@ pub fn wants_stderr(config: &BakeConfig) -> bool {
     config.layers.stderr || config.outputs.patches.is_some()
 }
 
-/// Runs a validated configuration: form factors, solve and render (no file is written:
-/// see [`super::write_outputs`]).
+/// The full matrix's stages on a validated configuration and its patches: form factors,
+/// solve and render (no file is written: see [`super::write_outputs`]).
 ///
 /// # Errors
-/// The configuration's own ([`BakeConfig::validate`]), a scene that does not load or is too
-/// large, and a solve that does not converge.
-pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeError> {
-    let prepared = prepare(config, observer)?;
+/// A scene Embree refuses, a camera that does not fit, a solve that does not converge.
+pub(super) fn bake_matrix(
+    config: &BakeConfig,
+    scene: Scene,
+    observer: &dyn Observer,
+) -> Result<Baked, BakeError> {
+    let prepared = prepare_patches(config, scene, observer)?;
     let want_stderr = wants_stderr(config);
     let mut pass = form_factors(
         config,
@@ -225,9 +196,12 @@ pub fn bake(config: &BakeConfig, observer: &dyn Observer) -> Result<Baked, BakeE
         );
     }
     remove_direct(config, &prepared.scene, &pass.matrix, &mut lit);
-    let mut baked = finish(config, prepared, pass.stats, violations, lit);
-    baked.covered = covered;
-    Ok(baked)
+    let found = Found {
+        form_factors: pass.stats,
+        row_sum_violations: violations,
+        covered,
+    };
+    Ok(finish(config, prepared, found, lit))
 }
 
 /// For the final gather (`config.gather`): replaces the `rgb` layer by `E + ρ·H_indirect`,
@@ -337,14 +311,16 @@ pub fn light<K: RowOperator + ?Sized>(
     })
 }
 
+/// What the form factor pass found: its counts, the rows of `F` summing above 1 by more
+/// than 4 error bars, the covered patches.
+pub struct Found {
+    pub form_factors: FormFactorStats,
+    pub row_sum_violations: Vec<RowSumViolation>,
+    pub covered: Covered,
+}
+
 /// Renders the layers of `lit` and describes the run: the finished bake.
-pub fn finish(
-    config: &BakeConfig,
-    prepared: Prepared,
-    form_factors: FormFactorStats,
-    row_sum_violations: Vec<RowSumViolation>,
-    mut lit: Lit,
-) -> Baked {
+pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -> Baked {
     let Prepared {
         scene,
         tracer,
@@ -372,24 +348,10 @@ pub fn finish(
         }
         None => render::render(&scene, &tracer, &camera, &config.render, &refs),
     };
-    lit.seconds.render = render_start.elapsed().as_secs_f64();
-    let mut baked = Baked {
-        attributes: Vec::new(),
-        stderr_from_replicates: lit.stderr_from_replicates,
-        scene,
-        camera,
-        frame,
-        form_factors,
-        row_sum_violations,
-        solution: lit.solution,
-        b: lit.b,
-        stderr: lit.stderr,
-        seconds: lit.seconds,
-        covered: Covered::default(),
-    };
-    baked.attributes = attributes(config, &baked);
+    let render_seconds = render_start.elapsed().as_secs_f64();
+    let mut attributes = attributes(config, &scene, &camera, &lit.solution);
     if let Some(gather) = gather {
-        baked.attributes.push((
+        attributes.push((
             "radiosity/gather".to_string(),
             format!(
                 "direct, {} shadow rays per emitter and camera sample",
@@ -399,7 +361,24 @@ pub fn finish(
             ),
         ));
     }
-    baked
+    Baked {
+        scene,
+        camera,
+        frame,
+        attributes,
+        b: lit.b,
+        render_seconds,
+        choice: None,
+        run: MethodRun::Matrix(MatrixRun {
+            form_factors: found.form_factors,
+            row_sum_violations: found.row_sum_violations,
+            solution: lit.solution,
+            stderr: lit.stderr,
+            stderr_from_replicates: lit.stderr_from_replicates,
+            seconds: lit.seconds,
+            covered: found.covered,
+        }),
+    }
 }
 
 /// The form factor pass of `config` over `scene`. Rows of black patches are not needed to
@@ -420,13 +399,13 @@ fn form_factors(
     let options = PassOptions {
         reciprocity: config.reciprocity,
         skip: Some(&black),
-        keep_deviations: want_stderr && config.method != Method::Hemicube,
+        keep_deviations: want_stderr && config.estimator_method() != Method::Hemicube,
     };
     observer.rows_start(scene.patches.len() as u64);
     let pass = run_pass(
         scene,
         Some(tracer),
-        config.method,
+        config.estimator_method(),
         &config.estimator,
         options,
         &|| observer.row_done(),
@@ -469,24 +448,30 @@ fn solve<K: RowOperator + ?Sized>(
 }
 
 /// The EXR header's description of a full-matrix run.
-fn attributes(config: &BakeConfig, baked: &Baked) -> Vec<(String, String)> {
+fn attributes(
+    config: &BakeConfig,
+    scene: &Scene,
+    camera: &Camera,
+    solution: &RgbSolution,
+) -> Vec<(String, String)> {
     let est = &config.estimator;
+    let method = config.estimator_method();
     let mut a = run_attributes(
-        &baked.scene,
+        scene,
         &[
-            ("method", config.method.to_string()),
+            ("method", method.to_string()),
             ("samples", est.budget.samples.to_string()),
             ("seed", est.seed.to_string()),
             ("solver", config.solve.solver.to_string()),
-            ("residual", format!("{:.6e}", baked.residual())),
+            ("residual", format!("{:.6e}", max_residual(solution))),
             (
                 "bounces",
                 config.solve.bounces.map_or("all".into(), |k| k.to_string()),
             ),
         ],
-        &baked.camera,
+        camera,
     );
-    if config.method == Method::Hemicube {
+    if method == Method::Hemicube {
         a.push((
             "radiosity/hemicube".to_string(),
             config.estimator.hemicube.describe(),

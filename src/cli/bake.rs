@@ -1,70 +1,51 @@
-//! `radiosity bake`: the arguments made into a [`BakeConfig`], the library's pipeline run,
-//! and its summary printed.
+//! `radiosity bake`: the arguments made into a [`BakeConfig`], the library's [`bake::bake`]
+//! run (which chooses the method when `--method` is not given), its errors named by their
+//! flags, and its summary printed (the hierarchy's in [`super::bake_hierarchical`]).
 
 use std::sync::Mutex;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use indicatif::ProgressBar;
 
 use radiosity::bake::limits::{LimitNames, PassTooLarge};
 use radiosity::bake::{
-    self, BakeConfig, BakeError, Baked, CameraChoice, ImageDimension, Layers, Observer,
+    self, describe_choice, BakeConfig, BakeError, BakeMethod, Baked, CameraChoice,
+    HierarchySettings, ImageDimension, Layers, MatrixRun, MethodChoice, MethodRun, Observer,
     OutputPaths, PatchSize, SettingError, MAX_BOUNCE_LAYERS,
 };
 use radiosity::formfactor::Method;
 use radiosity::render::GatherOptions;
 use radiosity::scene::Scene;
-use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, SolverKind};
+use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, RowSumViolation, SolverKind};
 
-use super::args::{BakeArgs, BakeMethod, CameraArgs, GatherArg, Layer};
+use super::args::{BakeArgs, CameraArgs, GatherArg, Layer};
 use super::{hemicube, progress};
 
 pub fn run(args: &BakeArgs) -> Result<()> {
     // Started by mpirun in a build with MPI: one rank of the distributed bake.
     #[cfg(feature = "mpi")]
     if radiosity::distributed::launched_by_mpirun() {
-        gather_on_one_matrix(args, "an MPI bake")?;
+        gather_on_one_process(args)?;
         return super::bake_mpi::run(args);
     }
     super::out::keep_stdout_for(&output_paths(args).all());
-    let hierarchical = |args| {
-        gather_on_one_matrix(args, "the hierarchical method")?;
-        super::bake_hierarchical::run(args)
-    };
-    let method = match args.estimator.method {
-        Some(BakeMethod::Hierarchical) => return hierarchical(args),
-        Some(BakeMethod::Matrix(m)) => m,
-        None => {
-            // Every setting is checked before the choice is made and printed (the leaf file
-            // is checked once the method is known).
-            let mut early = config(args, Method::default(), SolverKind::GaussSeidel)?;
-            early.outputs.leaves = None;
-            early.validate().map_err(in_flags)?;
-            let (choice, why) = super::bake_choice::choose(args)?;
-            if let (BakeMethod::Matrix(_), Some(_)) = (choice, &args.leaves_out) {
-                bail!("--leaves-out needs --method hierarchical: this bake uses the full matrix ({why}), which has no leaf elements");
-            }
-            if !args.quiet {
-                say!("method       {why}");
-            }
-            match choice {
-                BakeMethod::Hierarchical => return hierarchical(args),
-                BakeMethod::Matrix(m) => m,
-            }
-        }
-    };
-    let config = config(args, method, SolverKind::GaussSeidel)?;
+    let config = config(args, SolverKind::GaussSeidel)?;
     let baked = bake::bake(&config, &Progress::new(args.quiet)).map_err(in_flags)?;
     super::view::report_camera(&baked.camera);
-    warn_row_sums(&baked);
+    if let Some(m) = baked.matrix() {
+        warn_row_sums(&m.row_sum_violations);
+    }
     bake::write_outputs(&config.outputs, &baked.files(&config))?;
-    print_summary(&config, &baked);
+    match &baked.run {
+        MethodRun::Matrix(m) => print_summary(&config, &baked, m),
+        MethodRun::Hierarchy(h) => super::bake_hierarchical::print_summary(&config, &baked, h),
+    }
     Ok(())
 }
 
 /// Warns of the rows of F summing above 1 + 4 error bars (the first five, then the count).
-pub(super) fn warn_row_sums(baked: &Baked) {
-    for v in baked.row_sum_violations.iter().take(5) {
+pub(super) fn warn_row_sums(violations: &[RowSumViolation]) {
+    for v in violations.iter().take(5) {
         eprintln!(
             "warning: patch {} row of F sums to {:.6} (> 1 by {:.1} error bars): the matrix overestimates it",
             v.row,
@@ -72,19 +53,20 @@ pub(super) fn warn_row_sums(baked: &Baked) {
             (v.sum - 1.0) / v.stderr.max(f64::MIN_POSITIVE)
         );
     }
-    if baked.row_sum_violations.len() > 5 {
+    if violations.len() > 5 {
         eprintln!(
             "warning: {} rows of F sum above 1 + 4 error bars in all",
-            baked.row_sum_violations.len()
+            violations.len()
         );
     }
 }
 
 /// `--gather direct` is for the full-matrix bake on one process only.
-fn gather_on_one_matrix(args: &BakeArgs, what: &str) -> Result<()> {
+#[cfg(feature = "mpi")]
+fn gather_on_one_process(args: &BakeArgs) -> Result<()> {
     if args.gather == GatherArg::Direct {
         anyhow::bail!(
-            "--gather direct needs the full-matrix bake on one process, not {what} (choose --method auto, analytic, area, … or leave out --gather)"
+            "--gather direct needs the full-matrix bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
         );
     }
     Ok(())
@@ -92,20 +74,24 @@ fn gather_on_one_matrix(args: &BakeArgs, what: &str) -> Result<()> {
 
 /// The bake's configuration: [`BakeConfig::new`] with what the arguments set (checked by the
 /// library before any work), and `solver` where `--solver` is not given.
-pub(super) fn config(args: &BakeArgs, method: Method, solver: SolverKind) -> Result<BakeConfig> {
+pub(super) fn config(args: &BakeArgs, solver: SolverKind) -> Result<BakeConfig> {
     let est = &args.estimator;
     let mut config = BakeConfig::new(&args.scene.scene, &args.out).with_seed(est.seed);
+    config.method = est.method;
     config.estimator.budget =
         super::accuracy::settings(est.samples, est.seed, &est.accuracy).budget;
-    if method == Method::Hemicube {
+    if est.method == Some(BakeMethod::Matrix(Method::Hemicube)) {
         config.estimator.hemicube = hemicube::options(&args.hemicube, est.seed)?;
     }
+    config.hierarchy = HierarchySettings {
+        epsilon: est.epsilon,
+        min_element: est.min_element,
+    };
     if let Some(l) = args.scene.patch_size {
         config.patch_size = PatchSize::Fixed(l);
     }
     config.limits.max_patches = args.scene.max_patches;
     config.limits.max_memory = args.scene.max_memory;
-    config.method = method;
     config.reciprocity = est.accuracy.reciprocity;
     let s = &mut config.solve;
     s.solver = args.solver.unwrap_or(solver);
@@ -188,6 +174,14 @@ pub(super) fn setting_in_flags(s: &SettingError) -> String {
         SettingError::HierarchyBounceLimit => {
             "--bounces is not available with --method hierarchical".into()
         }
+        SettingError::HierarchyGather => "--gather direct needs the full-matrix bake on one process, not the hierarchical method (choose --method auto, analytic, area, … or leave out --gather)".into(),
+        SettingError::LeavesNeedHierarchy(m) => format!(
+            "--leaves-out needs --method hierarchical: --method {m} makes the full matrix, which has no leaf elements"
+        ),
+        SettingError::LeavesNeedHierarchyChosen(choice) => format!(
+            "--leaves-out needs --method hierarchical: this bake uses the full matrix ({}), which has no leaf elements",
+            why(choice)
+        ),
     }
 }
 
@@ -233,7 +227,32 @@ impl Progress {
     }
 }
 
+/// The method chosen for a bake without `--method`, why, and the flag that overrides it.
+fn why(choice: MethodChoice) -> String {
+    let method = choice.method();
+    match choice {
+        MethodChoice::NeedsMatrix(_) => {
+            format!("{method} (--bounces and --layers bounces|stderr need the full matrix)")
+        }
+        MethodChoice::ByPatches { patches, .. } => {
+            let other = match method {
+                BakeMethod::Hierarchical => "auto",
+                BakeMethod::Matrix(_) => "hierarchical",
+            };
+            format!(
+                "{method} ({}; --method {other} to override)",
+                describe_choice(method, patches)
+            )
+        }
+    }
+}
+
 impl Observer for Progress {
+    fn method_chosen(&self, choice: &MethodChoice) {
+        if !self.quiet {
+            say!("method       {}", why(*choice));
+        }
+    }
     fn scene_loaded(&self, scene: &Scene) {
         for w in &scene.warnings {
             eprintln!("warning: {}: {w}", scene.name);
@@ -282,22 +301,22 @@ impl Observer for Progress {
     }
 }
 
-pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
+pub(super) fn print_summary(config: &BakeConfig, baked: &Baked, run: &MatrixRun) {
     let scene = &baked.scene;
-    let ff = &baked.form_factors;
+    let ff = &run.form_factors;
     say!(
         "scene        {} ({} patches, {} warnings)",
         scene.name,
         scene.patches.len(),
         scene.warnings.len()
     );
-    let detail = match config.method {
+    let method = config.estimator_method();
+    let detail = match method {
         Method::Hemicube => config.estimator.hemicube.describe(),
         _ => format!("{} samples/pair", config.estimator.budget.samples),
     };
     say!(
-        "form factors {} ({detail}): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
-        config.method,
+        "form factors {method} ({detail}): {:.2} s, {} rays ({:.2} Mrays/s), {} nonzero, {} pairs culled",
         ff.seconds,
         ff.rays,
         ff.rays_per_second() / 1e6,
@@ -308,7 +327,7 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
         "             {} unoccluded pairs solved without rays, {} far pairs by area sampling, {} rows skipped (black)",
         ff.unoccluded_without_rays, ff.area_sampled, ff.rows_skipped
     );
-    let cov = &baked.covered;
+    let cov = &run.covered;
     if cov.patches + cov.whole > 0 {
         say!(
             "covered      {} patches partly inside other geometry ({:.3} of {:.3} area units covered), rows divided by their open fraction; {} wholly covered: {:.2} s",
@@ -324,17 +343,17 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
             cov.seconds
         );
     }
-    print_solve(config, &baked.solution, baked.seconds.solve);
-    if baked.stderr.is_some() {
+    print_solve(config, &run.solution, run.seconds.solve);
+    if run.stderr.is_some() {
         say!(
             "error bars   B from the form factors' {} replicates{}: {:.3} s",
             radiosity::matrix::REPLICATES,
-            if baked.stderr_from_replicates {
+            if run.stderr_from_replicates {
                 ""
             } else {
                 " (not kept: entries taken as independent)"
             },
-            baked.seconds.stderr
+            run.seconds.stderr
         );
     }
     if ff.unresolved > 0 {
@@ -354,7 +373,7 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked) {
             .iter()
             .find(|(k, _)| k == "radiosity/gather")
             .map_or(String::new(), |(_, v)| format!(", final gather ({v})")),
-        baked.seconds.render
+        baked.render_seconds
     );
     for p in config.outputs.all() {
         say!("wrote        {}", p.display());
@@ -406,7 +425,7 @@ mod tests {
         let Command::Bake(args) = cli.command else {
             panic!("not a bake")
         };
-        let config = config(&args, Method::default(), SolverKind::GaussSeidel).expect("config");
+        let config = config(&args, SolverKind::GaussSeidel).expect("config");
         assert_eq!(config, BakeConfig::new("s.obj", "s.exr"));
     }
 }

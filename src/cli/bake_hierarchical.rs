@@ -1,30 +1,13 @@
-//! `radiosity bake --method hierarchical`: the arguments made into the library's
-//! [`radiosity::bake::bake_hierarchy`] (hierarchical radiosity with clustering instead of the
-//! full form factor matrix, then the same render and outputs as every bake), and its summary
-//! printed.
+//! The summary of a hierarchical bake (`radiosity bake --method hierarchical`, or the
+//! method chosen for a large scene): elements, links, rays, error, memory and times.
 
-use anyhow::Result;
-
-use radiosity::bake::{bake_hierarchy, write_outputs, BakedHierarchy, HierarchySettings};
-use radiosity::formfactor::Method;
+use radiosity::bake::{BakeConfig, Baked, HierarchyRun};
 use radiosity::machine::{human_bytes, peak_memory_bytes};
-use radiosity::solve::SolverKind;
 
-use super::args::BakeArgs;
-use super::bake::{config, in_flags, Progress};
-
-pub fn run(args: &BakeArgs) -> Result<()> {
-    let config = config(args, Method::default(), SolverKind::GaussSeidel)?;
-    let hierarchy = HierarchySettings {
-        epsilon: args.estimator.epsilon,
-        min_element: args.estimator.min_element,
-    };
-    let baked =
-        bake_hierarchy(&config, &hierarchy, &Progress::new(args.quiet)).map_err(in_flags)?;
-    write_outputs(&config.outputs, &baked.files(&config))?;
-    super::view::report_camera(&baked.camera);
-    print_summary(&baked);
-    let error = baked.solution.error_estimate();
+/// Prints what the hierarchy did and the files written.
+pub(super) fn print_summary(config: &BakeConfig, baked: &Baked, run: &HierarchyRun) {
+    print_hierarchy(baked, run);
+    let error = run.solution.error_estimate();
     say!(
         "error        links may carry {:.2e} (area mean) / {:.2e} (worst leaf) of max E per bounce; all bounces <= {:.2e}",
         error.mean, error.max, error.all_bounces
@@ -35,10 +18,10 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         baked.camera.height,
         config.render.spp,
         config.render.shading,
-        baked.leaves.patches.len(),
+        run.leaves.patches.len(),
         baked.render_seconds
     );
-    let estimate = &baked.estimate;
+    let estimate = &run.estimate;
     let peak = peak_memory_bytes().map_or("unknown (no /proc/self/status)".into(), human_bytes);
     say!(
         "memory       peak {peak}; estimated before refinement {} with no face split ({} links), {} with every face split to the minimum ({} elements, {} links)",
@@ -48,24 +31,14 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         estimate.elements_max,
         estimate.links_max
     );
-    say!("wrote        {}", args.out.display());
-    for p in [
-        &args.preview,
-        &args.patches_out,
-        &args.leaves_out,
-        &args.gltf,
-    ]
-    .into_iter()
-    .flatten()
-    {
+    for p in config.outputs.all() {
         say!("wrote        {}", p.display());
     }
-    Ok(())
 }
 
-fn print_summary(baked: &BakedHierarchy) {
-    let (scene, settings, sol) = (&baked.scene, &baked.settings, &baked.solution);
-    let (load_seconds, render_seconds) = (baked.load_seconds, baked.render_seconds);
+fn print_hierarchy(baked: &Baked, run: &HierarchyRun) {
+    let (scene, settings, sol) = (&baked.scene, &run.settings, &run.solution);
+    let (load_seconds, render_seconds) = (run.load_seconds, baked.render_seconds);
     let s = &sol.stats;
     let leaves = sol.leaves().len();
     say!(

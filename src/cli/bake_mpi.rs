@@ -4,13 +4,13 @@
 
 use anyhow::{bail, Result};
 
-use radiosity::bake;
+use radiosity::bake::{self, BakeMethod};
 use radiosity::distributed::bake::RankBake;
 use radiosity::distributed::World;
 use radiosity::formfactor::Method;
 use radiosity::solve::SolverKind;
 
-use super::args::{BakeArgs, BakeMethod};
+use super::args::BakeArgs;
 use super::bake::{config, print_summary, warn_row_sums, Progress};
 use super::formfactors_mpi::{check_same_scene, collective};
 
@@ -28,7 +28,8 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
     check_same_scene(world, &args.scene.scene, &inputs, |f| f == camera)?;
     let method = radiosity::distributed::agree(world, method(args))?;
     // Settings out of range named by their flags, as a single process names them.
-    let config = config(args, method, SolverKind::Jacobi).and_then(|c| {
+    let config = config(args, SolverKind::Jacobi).and_then(|mut c| {
+        c.method = Some(BakeMethod::Matrix(method));
         c.validate_settings().map_err(super::bake::in_flags)?;
         Ok(c)
     });
@@ -40,14 +41,16 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
     let done = radiosity::distributed::bake::bake(world, &config, observer.as_ref())?;
     let written = match &done.baked {
         Some(baked) => {
-            warn_row_sums(baked);
+            if let Some(m) = baked.matrix() {
+                warn_row_sums(&m.row_sum_violations);
+            }
             bake::write_outputs(&config.outputs, &baked.files(&config)).map_err(anyhow::Error::from)
         }
         None => Ok(()),
     };
     radiosity::distributed::agree(world, written)?;
-    if let Some(baked) = &done.baked {
-        print_summary(&config, baked);
+    if let Some((baked, run)) = done.baked.as_ref().and_then(|b| Some((b, b.matrix()?))) {
+        print_summary(&config, baked, run);
         print_ranks(&done);
     }
     Ok(())

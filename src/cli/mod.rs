@@ -12,7 +12,6 @@ macro_rules! say {
 mod accuracy;
 mod args;
 mod bake;
-mod bake_choice;
 mod bake_hierarchical;
 #[cfg(feature = "mpi")]
 mod bake_mpi;

@@ -15,7 +15,7 @@ use super::operator::{MpiSplit, ShardOperator, Traffic};
 use super::pass::run_rank_pass;
 use super::{agree, DistributedError, World};
 use crate::bake::{
-    add_error_bar, finish, light, prepare, wants_stderr, BakeConfig, Baked, Observer,
+    add_error_bar, finish, light, prepare, wants_stderr, BakeConfig, Baked, Found, Observer,
 };
 use crate::formfactor::PassOptions;
 use crate::matrix::diagnostics::Reciprocity;
@@ -76,7 +76,8 @@ pub fn bake(
     agree(world, check_distributable(config))?;
     let prepared = agree(world, prepare(config, observer))?;
     let scene = &prepared.scene;
-    let want_stderr = wants_stderr(config) && config.method != crate::formfactor::Method::Hemicube;
+    let want_stderr =
+        wants_stderr(config) && config.estimator_method() != crate::formfactor::Method::Hemicube;
     let black: Vec<bool> = scene
         .patches
         .iter()
@@ -87,7 +88,7 @@ pub fn bake(
         world,
         scene,
         Some(&prepared.tracer),
-        config.method,
+        config.estimator_method(),
         &config.estimator,
         PassOptions {
             skip: Some(&black),
@@ -121,9 +122,12 @@ pub fn bake(
         exchanged_bytes: exchanged_bytes.load(std::sync::atomic::Ordering::Relaxed),
     };
     if world.rank() == 0 {
-        let mut baked = finish(config, prepared, pass.stats, violations, lit);
-        baked.covered = covered;
-        out.baked = Some(baked);
+        let found = Found {
+            form_factors: pass.stats,
+            row_sum_violations: violations,
+            covered,
+        };
+        out.baked = Some(finish(config, prepared, found, lit));
     }
     Ok(out)
 }

@@ -13,6 +13,7 @@ mod obj;
 mod obj_text;
 mod overlap;
 mod patch;
+mod split;
 mod subdivide;
 pub mod vs3;
 

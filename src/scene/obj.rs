@@ -17,6 +17,7 @@ use glam::{DVec3, Vec3};
 use super::error::{SceneError, Warning};
 use super::obj_text::{self, Group, MtlEntry, ObjText};
 use super::patch::{polygon_frame, Patch};
+use super::split::MAX_PATCHES;
 use super::subdivide::{patch_count, subdivide};
 use super::Scene;
 
@@ -27,10 +28,6 @@ pub struct LoadOptions {
     /// face whole.
     pub patch_size: Option<f32>,
 }
-
-/// Most patches a load may make (about 8·10¹² form factor pairs): a guard against a typo in
-/// `--patch-size`.
-const MAX_PATCHES: u64 = 4_000_000;
 
 /// Smallest and largest bounding-box diagonal a scene may have. Corners are `f32` and the
 /// samplers form squared distances and areas in `f32`: below about 10⁻¹³ these underflow and

@@ -21,6 +21,7 @@ use glam::{DVec3, Vec3};
 
 use super::error::{SceneError, Warning};
 use super::patch::{polygon_frame, Patch};
+use super::split::MAX_PATCHES;
 use super::subdivide::{patch_count, subdivide};
 use super::{LoadOptions, Scene};
 
@@ -118,9 +119,6 @@ fn syntax(path: &Path, line: usize, message: impl Into<String>) -> SceneError {
         message: message.into(),
     }
 }
-
-/// Most patches a load may make, as for OBJ scenes: a guard against a typo in `--patch-size`.
-const MAX_PATCHES: u64 = 4_000_000;
 
 /// Relative tolerance for planarity and containment, against a surface's size.
 const TOLERANCE: f64 = 1e-4;
