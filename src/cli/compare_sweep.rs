@@ -21,9 +21,10 @@ use radiosity::tools::compare::entry_pairs;
 use radiosity::tools::report::plot::{write_chart, Chart, Series};
 
 use super::args::CompareArgs;
-use super::compare::{causes, hemicube_args, prepare_out_dir, solve};
+use super::compare::{hemicube_args, prepare_out_dir};
 use super::formfactors::load_scene;
 use super::{hemicube, progress};
+use radiosity::tools::compare::{causes, solve};
 
 /// The stem of the plot files.
 const PLOT: &str = "causes-vs-resolution";
@@ -73,7 +74,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let bar = progress::bar("monte carlo", scene.patches.len() as u64, args.quiet);
     let (mc, _) = compute(&scene, estimator.as_ref(), &|| bar.inc(1));
     bar.finish_and_clear();
-    let b_mc = solve(&scene, &mc).context("solving with the Monte Carlo form factors")?;
+    let b_mc = solve(&scene, &mc, "Monte Carlo")?;
 
     let mut points = Vec::new();
     for options in &runs {

@@ -1,8 +1,9 @@
 //! Comparing two form factor matrices of the same patches: a method against a reference.
 //!
-//! Built for `radiosity compare` (hemicube against Monte Carlo), but pure: given the two
-//! matrices, the patch areas and (for radiosity) two solutions, it computes the error
-//! statistics. The reference's error bars decide whether a difference is real or noise: an
+//! Built for `radiosity compare` (hemicube against Monte Carlo), whose run is [`compare`]
+//! ([`CompareConfig::new`] has the command's defaults); the statistics themselves are pure:
+//! given the two matrices, the patch areas and (for radiosity) two solutions, they compute
+//! the errors. The reference's error bars decide whether a difference is real or noise: an
 //! entry counts as *exceeding* when `|F_test − F_ref| > k σ_ref`.
 //!
 //! Definitions (the entries considered are those nonzero in either matrix):
@@ -15,6 +16,12 @@
 
 pub mod causes;
 pub mod heatmap;
+mod run;
+
+pub use run::{
+    causes, compare, solve, write_outputs, CompareConfig, CompareError, Compared, HeatMapInfo,
+    HeatMapSettings, HeatMaps, MatrixRun, PatchErrors, Summary, K, OUT_FILES,
+};
 
 use std::io::{self, Write};
 
