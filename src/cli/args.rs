@@ -483,7 +483,7 @@ pub struct ReportArgs {
     #[arg(
         long,
         value_name = "SECONDS",
-        default_value_t = 60.0,
+        default_value_t = radiosity::tools::report::DEFAULT_BUDGET,
         allow_negative_numbers = true
     )]
     pub budget: f64,
@@ -491,7 +491,7 @@ pub struct ReportArgs {
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
     /// Samples per pair of the computed reference (auto), where no exact one is shipped.
-    #[arg(long, value_name = "N", default_value_t = 1 << 14)]
+    #[arg(long, value_name = "N", default_value_t = radiosity::tools::report::DEFAULT_REFERENCE_SAMPLES)]
     pub reference_samples: u32,
     /// No progress lines.
     #[arg(long)]

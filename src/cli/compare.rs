@@ -178,3 +178,23 @@ fn print_summary(s: &Summary, render_seconds: f64) {
     }
     say!("render       {render_seconds:.2} s");
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::super::args::{Cli, Command};
+    use super::*;
+
+    /// `radiosity compare` with no flags is [`CompareConfig::new`]: the defaults live in the
+    /// library and the command line repeats none of them differently.
+    #[test]
+    fn a_compare_without_flags_is_the_librarys_default_comparison() {
+        let cli = Cli::try_parse_from(["radiosity", "compare", "s.obj"]).expect("parses");
+        let Command::Compare(args) = cli.command else {
+            panic!("not a compare")
+        };
+        let config = config(&args).expect("config");
+        assert_eq!(config, CompareConfig::new("s.obj", "compare-out"));
+    }
+}

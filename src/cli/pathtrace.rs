@@ -40,17 +40,14 @@ pub struct PathtraceArgs {
 }
 
 pub fn run(args: &PathtraceArgs) -> Result<()> {
-    let config = PathTraceConfig {
-        scene: args.scene.clone(),
-        camera: super::bake::camera_choice(&args.camera),
-        trace: TraceOptions {
-            spp: args.spp,
-            seed: args.seed,
-            max_depth: args.max_depth,
-        },
-        out: args.out.clone(),
-        preview: args.preview.clone(),
+    let mut config = PathTraceConfig::new(&args.scene, &args.out);
+    config.camera = super::bake::camera_choice(&args.camera);
+    config.trace = TraceOptions {
+        spp: args.spp,
+        seed: args.seed,
+        max_depth: args.max_depth,
     };
+    config.preview.clone_from(&args.preview);
     let bar = std::sync::Mutex::new(None);
     let run = pathtrace::run_observed(
         &config,

@@ -10,13 +10,11 @@ use radiosity::tools::report::{self, ReportOptions};
 use super::args::ReportArgs;
 
 pub fn run(args: &ReportArgs) -> Result<()> {
-    let options = ReportOptions {
-        budget: args.budget,
-        patch_size: args.scene.patch_size,
-        seed: args.seed,
-        reference_samples: args.reference_samples,
-        fallback_dir: args.out.clone(),
-    };
+    let mut options = ReportOptions::new(&args.out);
+    options.budget = args.budget;
+    options.patch_size = args.scene.patch_size;
+    options.seed = args.seed;
+    options.reference_samples = args.reference_samples;
     options.validate()?;
     check_outputs(
         &scene_files(&args.scene.scene),

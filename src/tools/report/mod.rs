@@ -75,7 +75,26 @@ pub struct ReportOptions {
     pub fallback_dir: PathBuf,
 }
 
+/// Seconds a report's sweep spends on form factor passes unless told otherwise.
+pub const DEFAULT_BUDGET: f64 = 60.0;
+
+/// Samples per pair of the computed reference unless told otherwise.
+pub const DEFAULT_REFERENCE_SAMPLES: u32 = 1 << 14;
+
 impl ReportOptions {
+    /// The defaults of `radiosity report`: a [`DEFAULT_BUDGET`] sweep over whole faces,
+    /// seed 0, a reference at [`DEFAULT_REFERENCE_SAMPLES`] samples per pair cached beside
+    /// the scene (or in `fallback_dir`).
+    pub fn new(fallback_dir: impl Into<PathBuf>) -> ReportOptions {
+        ReportOptions {
+            budget: DEFAULT_BUDGET,
+            patch_size: None,
+            seed: 0,
+            reference_samples: DEFAULT_REFERENCE_SAMPLES,
+            fallback_dir: fallback_dir.into(),
+        }
+    }
+
     /// Checks the settings before any work.
     ///
     /// # Errors
