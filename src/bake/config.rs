@@ -151,28 +151,29 @@ impl OutputPaths {
         }
         for (path, exts) in typed {
             if !exts.iter().any(|e| extension(path).as_deref() == Some(*e)) {
-                return Err(setting(format!(
-                    "{}: output must end in .{}",
-                    path.display(),
-                    exts.join(" or .")
-                )));
+                return Err(OutputCheck::Extension {
+                    path: path.clone(),
+                    expected: exts,
+                }
+                .into());
             }
         }
         let all = self.all();
         for path in &all {
             check_writable(path)?;
         }
-        for (p, flag) in [
-            (&self.patches, "--patches-out"),
-            (&self.leaves, "--leaves-out"),
+        for (p, table) in [
+            (&self.patches, ResultTable::Patches),
+            (&self.leaves, ResultTable::Leaves),
         ] {
             if let Some(p) = p {
                 let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
                 if ext != "json" && ext != "csv" {
-                    return Err(setting(format!(
-                        "{}: {flag} must end in .json or .csv",
-                        p.display()
-                    )));
+                    return Err(OutputCheck::TableExtension {
+                        path: p.clone(),
+                        table,
+                    }
+                    .into());
                 }
             }
         }
@@ -316,12 +317,54 @@ impl std::fmt::Display for ImageDimension {
     }
 }
 
+/// An output path that cannot be written, found before any work.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputCheck {
+    #[error("{}: output must end in .{}", path.display(), expected.join(" or ."))]
+    Extension {
+        path: PathBuf,
+        expected: &'static [&'static str],
+    },
+    #[error("{}: the {table} must end in .json or .csv", path.display())]
+    TableExtension { path: PathBuf, table: ResultTable },
+    #[error("{}: {} is not a directory", path.display(), dir.display())]
+    NotADirectory { path: PathBuf, dir: PathBuf },
+    #[error("{}: directory {} does not exist", path.display(), dir.display())]
+    NoDirectory { path: PathBuf, dir: PathBuf },
+    #[error("{}: cannot write in {}: {source}", path.display(), dir.display())]
+    CannotWrite {
+        path: PathBuf,
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: is a directory", path.display())]
+    IsDirectory { path: PathBuf },
+}
+
+/// Which per-patch results file an [`OutputCheck::TableExtension`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResultTable {
+    /// Radiosity per patch ([`OutputPaths::patches`]).
+    Patches,
+    /// Radiosity per leaf element ([`OutputPaths::leaves`]).
+    Leaves,
+}
+
+impl std::fmt::Display for ResultTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ResultTable::Patches => "per-patch results file",
+            ResultTable::Leaves => "per-leaf results file",
+        })
+    }
+}
+
 /// Why a bake did not run or did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum BakeError {
-    /// An output that cannot be written or would overwrite an input or another output.
-    #[error("{0}")]
-    Setting(String),
+    /// An output that cannot be written.
+    #[error(transparent)]
+    OutputPath(#[from] OutputCheck),
     #[error(transparent)]
     Invalid(#[from] SettingError),
     #[error(transparent)]
@@ -349,10 +392,6 @@ pub enum BakeError {
     Output(#[from] OutputError),
     #[error("writing {}", path.display())]
     Write { path: PathBuf, source: OutputError },
-}
-
-fn setting(message: String) -> BakeError {
-    BakeError::Setting(message)
 }
 
 impl BakeConfig {
@@ -462,7 +501,7 @@ fn extension(path: &Path) -> Option<String> {
 
 /// The directory of `path` exists and takes a new file now, not after the form factors,
 /// solve and render; `path` is not a directory.
-fn check_writable(path: &Path) -> Result<(), BakeError> {
+fn check_writable(path: &Path) -> Result<(), OutputCheck> {
     // A device or FIFO is written in place: its directory (`/dev`) takes no new file.
     if crate::output::is_special(path) {
         return Ok(());
@@ -471,35 +510,22 @@ fn check_writable(path: &Path) -> Result<(), BakeError> {
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    let (path, dir) = (path.to_path_buf(), dir.to_path_buf());
     if dir.exists() && !dir.is_dir() {
-        return Err(setting(format!(
-            "{}: {} is not a directory",
-            path.display(),
-            dir.display()
-        )));
+        return Err(OutputCheck::NotADirectory { path, dir });
     }
     if !dir.is_dir() {
-        return Err(setting(format!(
-            "{}: directory {} does not exist",
-            path.display(),
-            dir.display()
-        )));
+        return Err(OutputCheck::NoDirectory { path, dir });
     }
     let probe = dir.join(format!(".radiosity-write-test-{}", std::process::id()));
     match std::fs::File::create_new(&probe) {
         Ok(_) => {
             let _ = std::fs::remove_file(&probe);
         }
-        Err(e) => {
-            return Err(setting(format!(
-                "{}: cannot write in {}: {e}",
-                path.display(),
-                dir.display()
-            )))
-        }
+        Err(source) => return Err(OutputCheck::CannotWrite { path, dir, source }),
     }
     if path.is_dir() {
-        return Err(setting(format!("{}: is a directory", path.display())));
+        return Err(OutputCheck::IsDirectory { path });
     }
     Ok(())
 }

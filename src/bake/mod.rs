@@ -29,9 +29,9 @@ pub use choice::{
     AUTO_HIERARCHICAL_ABOVE,
 };
 pub use config::{
-    BakeConfig, BakeError, ImageDimension, Layers, OutputPaths, PatchSize, SettingError,
-    SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS, DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES,
-    MAX_BOUNCE_LAYERS,
+    BakeConfig, BakeError, ImageDimension, Layers, OutputCheck, OutputPaths, PatchSize,
+    ResultTable, SettingError, SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS,
+    DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES, MAX_BOUNCE_LAYERS,
 };
 pub use hierarchy::HierarchySettings;
 pub use limits::PassLimits;

@@ -11,11 +11,11 @@ use radiosity::bake::limits::{LimitNames, PassTooLarge};
 use radiosity::bake::{
     self, describe_choice, BakeConfig, BakeError, BakeMethod, Baked, CameraChoice,
     HierarchySettings, ImageDimension, Layers, MatrixRun, MethodChoice, MethodRun, Observer,
-    OutputPaths, PatchSize, SettingError, MAX_BOUNCE_LAYERS,
+    OutputCheck, OutputPaths, PatchSize, ResultTable, SettingError, MAX_BOUNCE_LAYERS,
 };
 use radiosity::formfactor::Method;
 use radiosity::render::GatherOptions;
-use radiosity::scene::Scene;
+use radiosity::scene::{Scene, SceneError};
 use radiosity::solve::{ChannelSolve, IterationRecord, RgbSolution, RowSumViolation, SolverKind};
 
 use super::args::{BakeArgs, CameraArgs, GatherArg, Layer};
@@ -120,6 +120,25 @@ pub(super) fn in_flags(e: BakeError) -> anyhow::Error {
         BakeError::Invalid(s) => anyhow::anyhow!(setting_in_flags(&s)),
         BakeError::Estimator(e) => super::accuracy::estimator_in_flags(e),
         BakeError::TooLarge(e) => too_large_in_flags(&e),
+        BakeError::Scene(e) => scene_in_flags(e),
+        BakeError::OutputPath(OutputCheck::TableExtension { path, table }) => {
+            let flag = match table {
+                ResultTable::Patches => "--patches-out",
+                ResultTable::Leaves => "--leaves-out",
+            };
+            anyhow::anyhow!("{}: {flag} must end in .json or .csv", path.display())
+        }
+        other => other.into(),
+    }
+}
+
+/// A scene that did not load; a patch size that splits it too finely is named by its flag.
+pub(super) fn scene_in_flags(e: SceneError) -> anyhow::Error {
+    match e {
+        SceneError::TooManyPatches { path, size, limit } => anyhow::anyhow!(
+            "{}: splitting faces to patch size {size} would make more than {limit} patches: use a larger --patch-size",
+            path.display()
+        ),
         other => other.into(),
     }
 }

@@ -29,14 +29,19 @@ pub fn load_scene_sized(args: &SceneArgs, size: Option<PatchSize>) -> Result<Sce
     Ok(scene)
 }
 
+/// [`scene::load`], a patch size that splits too finely named by its flag.
+fn load(path: &std::path::Path, options: &LoadOptions) -> Result<Scene> {
+    scene::load(path, options).map_err(super::bake::scene_in_flags)
+}
+
 /// The scene and the patch size it was split with.
 fn load_with_size(args: &SceneArgs, size: Option<PatchSize>) -> Result<(Scene, Option<f32>)> {
     let patch_size = match size {
         None => None,
         Some(PatchSize::Fixed(l)) => Some(l),
-        Some(size) => Some(size.resolve(&scene::load(&args.scene, &LoadOptions::default())?)),
+        Some(size) => Some(size.resolve(&load(&args.scene, &LoadOptions::default())?)),
     };
-    let scene = scene::load(&args.scene, &LoadOptions { patch_size })?;
+    let scene = load(&args.scene, &LoadOptions { patch_size })?;
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", args.scene.display());
     }

@@ -68,7 +68,7 @@ pub enum SceneError {
     #[error("{path}: patch size must be a positive finite length, got {value}")]
     PatchSize { path: PathBuf, value: f32 },
     #[error(
-        "{path}: splitting faces to patch size {size} would make more than {limit} patches: use a larger --patch-size"
+        "{path}: splitting faces to patch size {size} would make more than {limit} patches: use a larger patch size"
     )]
     TooManyPatches {
         path: PathBuf,
