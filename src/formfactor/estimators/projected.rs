@@ -302,21 +302,34 @@ impl<'a> Projected<'a> {
     }
 }
 
-impl Estimator for Projected<'_> {
-    fn name(&self) -> &'static str {
-        "projected"
-    }
+/// What the replicated sampling of one pair saw.
+struct Sampling {
+    estimate: Estimate,
+    /// Some ray got through.
+    any_visible: bool,
+    /// Some sample was blocked (by the ray or before it).
+    any_blocked: bool,
+    samples: u64,
+}
 
-    fn estimate(&self, i: usize, j: usize) -> Estimate {
-        let control = self.control.map(|q| {
+impl Projected<'_> {
+    /// The control variate of pair `(i, j)`: its unoccluded form factor `F⁰` and the floor
+    /// of its error, when the estimator has one.
+    fn control(&self, i: usize, j: usize) -> Option<(f64, f64)> {
+        self.control.map(|q| {
             let (pi, pj) = (&self.scene.patches[i], &self.scene.patches[j]);
             unoccluded_form_factor(pi, pj, &q)
-        });
+        })
+    }
+
+    /// The replicated estimate of pair `(i, j)`: the plain one, or with `control` every
+    /// sample's `F⁰ − Fx` added to the unblocked rays' `Fx`.
+    fn sample_pair(&self, i: usize, j: usize, control: Option<(f64, f64)>) -> Sampling {
         let (f0, floor) = control.unwrap_or((0.0, 0.0));
         let src = self.source(i, j);
         let any_visible = std::cell::Cell::new(false);
         let (mut any_blocked, mut samples) = (false, 0u64);
-        let e = replicated(
+        let estimate = replicated(
             &self.budget,
             &self.cells,
             floor,
@@ -352,15 +365,24 @@ impl Estimator for Projected<'_> {
                 (value, rays)
             },
         );
-        let any_visible = any_visible.get();
-        if control.is_none() {
-            return e;
+        Sampling {
+            estimate,
+            any_visible: any_visible.get(),
+            any_blocked,
+            samples,
         }
+    }
+
+    /// The control-variate estimate of pair `(i, j)` (unoccluded value `f0`) made honest
+    /// where the samples cannot see their own error: all blocked, all through an occupied
+    /// shaft, or below 0.
+    fn bound_unseen(&self, i: usize, j: usize, f0: f64, sampling: &Sampling) -> Estimate {
+        let e = sampling.estimate;
         // With none of n samples blocked (or none through), the blocked (or visible) share of
         // F⁰ is below 5.9/n at 99.7 % (the rule of three at 3σ): the bar is at least a third
         // of that bound, since the replicates' spread cannot see what no sample met.
-        let unseen = f0 * 5.9 / (3.0 * samples.max(1) as f64);
-        if !any_visible {
+        let unseen = f0 * 5.9 / (3.0 * sampling.samples.max(1) as f64);
+        if !sampling.any_visible {
             self.recount(e, 0.0, unseen);
             // Every ray was blocked: the plain estimate, exactly 0. The control variate's
             // F⁰ − mean(Fx) is 0 only on average, and would leak light through a closed
@@ -373,7 +395,7 @@ impl Estimator for Projected<'_> {
             };
         }
         let occupied = || self.shafts.as_ref().is_none_or(|s| !s.is_empty(i, j));
-        if !any_blocked && occupied() {
+        if !sampling.any_blocked && occupied() {
             // Every ray got through: the value is F⁰ exactly and the spread 0, but the shaft
             // holds geometry, which may block a share of the pair no sample fell on.
             self.recount(e, e.value, e.stderr.max(unseen));
@@ -392,6 +414,21 @@ impl Estimator for Projected<'_> {
             return Estimate { value: 0.0, ..e };
         }
         e
+    }
+}
+
+impl Estimator for Projected<'_> {
+    fn name(&self) -> &'static str {
+        "projected"
+    }
+
+    fn estimate(&self, i: usize, j: usize) -> Estimate {
+        let control = self.control(i, j);
+        let sampling = self.sample_pair(i, j, control);
+        match control {
+            None => sampling.estimate,
+            Some((f0, _)) => self.bound_unseen(i, j, f0, &sampling),
+        }
     }
 
     fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) -> bool {
