@@ -452,7 +452,7 @@ impl BakeConfig {
         Ok(())
     }
 
-    /// [`BakeConfig::check_method`] once the method is chosen for a configuration that named
+    /// The method's own check of [`BakeConfig::validate`] once the method is chosen for a configuration that named
     /// none.
     ///
     /// # Errors

@@ -2,10 +2,10 @@
 //! limits (the patch count and the matrix's memory) that refuse a pass too large to finish.
 //!
 //! Every method computes all `n(n − 1)` ordered pairs, so time and memory grow as `n²`:
-//! - memory: at most [`BYTES_PER_PAIR`] per pair (a row's entries, then the same entries in
+//! - memory: at most `BYTES_PER_PAIR` per pair (a row's entries, then the same entries in
 //!   the compressed matrix while the rows are still held), an upper bound reached when no
 //!   pair is culled;
-//! - time: [`CPU_SECONDS_PER_PAIR`] per pair, shared by the worker threads (the measured cost
+//! - time: `CPU_SECONDS_PER_PAIR` per pair, shared by the worker threads (the measured cost
 //!   of `auto` on a 22k-patch scene: 600 s for 4.8·10⁸ pairs on 2 cores), a rough figure
 //!   that only says whether a pass takes seconds or days.
 

@@ -269,14 +269,14 @@ pub struct Lit {
     /// Whether that error bar comes from the entries' replicates.
     pub stderr_from_replicates: bool,
     pub seconds: StageSeconds,
-    /// Whether the `rgb` layer is without its direct part ([`remove_direct`]): the render
+    /// Whether the `rgb` layer is without its direct part (`remove_direct`): the render
     /// then adds the direct light per point (the final gather).
     pub direct_removed: bool,
 }
 
 /// Solves the three channels on the operator `k` (the matrix, or this process's rows of it
 /// under MPI) and derives the radiosity and layers the configuration asks for; no error bar
-/// (that needs the matrix itself: see [`bake`]).
+/// (that needs the matrix itself: see [`super::bake`]).
 ///
 /// # Errors
 /// A solve that does not converge, or a solver that cannot run on `k`.

@@ -3,7 +3,7 @@
 //!
 //! The Monte Carlo reference is computed once; for every hemicube count `S` (always 1, the
 //! centroid, then each `S > 1` asked for) and every resolution `R`, the hemicube pass runs,
-//! its entries are sorted by cause ([`radiosity::tools::compare::causes`]) and each cause's
+//! its entries are sorted by cause ([`mod@radiosity::tools::compare::causes`]) and each cause's
 //! area-weighted `|ΔF|` and radiosity error are recorded. Files in `--out DIR`, written
 //! together: `causes-vs-resolution.csv` (one row per S, R and cause) and
 //! `causes-vs-resolution.png` / `.svg` (area-weighted `|ΔF|` per cause against R, log–log,

@@ -177,7 +177,7 @@ pub struct Summary {
     pub entries: EntryErrors,
     pub row_sums: RowSumErrors,
     pub radiosity: RadiosityErrors,
-    /// Per cause (see [`super::causes`]): count, area-weighted |dF|, radiosity.
+    /// Per cause (see [`mod@super::causes`]): count, area-weighted |dF|, radiosity.
     pub causes: Vec<CauseTotal>,
     /// The cause with the largest share of the radiosity error.
     pub dominant_cause: Option<String>,
