@@ -3,6 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use super::camera::CameraChoice;
+use super::choice::{BakeMethod, MethodChoice};
+use super::hierarchy::HierarchySettings;
 use super::limits::{PassLimits, PassTooLarge};
 use crate::formfactor::{EstimatorError, EstimatorSettings, Method, QuadratureOptions};
 use crate::matrix::diagnostics::Reciprocity;
@@ -149,28 +151,29 @@ impl OutputPaths {
         }
         for (path, exts) in typed {
             if !exts.iter().any(|e| extension(path).as_deref() == Some(*e)) {
-                return Err(setting(format!(
-                    "{}: output must end in .{}",
-                    path.display(),
-                    exts.join(" or .")
-                )));
+                return Err(OutputCheck::Extension {
+                    path: path.clone(),
+                    expected: exts,
+                }
+                .into());
             }
         }
         let all = self.all();
         for path in &all {
             check_writable(path)?;
         }
-        for (p, flag) in [
-            (&self.patches, "--patches-out"),
-            (&self.leaves, "--leaves-out"),
+        for (p, table) in [
+            (&self.patches, ResultTable::Patches),
+            (&self.leaves, ResultTable::Leaves),
         ] {
             if let Some(p) = p {
                 let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
                 if ext != "json" && ext != "csv" {
-                    return Err(setting(format!(
-                        "{}: {flag} must end in .json or .csv",
-                        p.display()
-                    )));
+                    return Err(OutputCheck::TableExtension {
+                        path: p.clone(),
+                        table,
+                    }
+                    .into());
                 }
             }
         }
@@ -179,16 +182,21 @@ impl OutputPaths {
     }
 }
 
-/// Everything a full-matrix bake needs.
+/// Everything a bake needs, whichever method it runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BakeConfig {
     /// The OBJ (or View3D) scene.
     pub scene: PathBuf,
     pub patch_size: PatchSize,
     pub limits: PassLimits,
-    pub method: Method,
-    /// Samples, seed, target error, quadrature and hemicube settings of the estimator.
+    /// The full matrix by one of its estimators, or the hierarchy; `None`: chosen by the
+    /// scene's patch count ([`super::choose_method`]).
+    pub method: Option<BakeMethod>,
+    /// Samples, seed, target error, quadrature and hemicube settings of the full matrix's
+    /// estimator.
     pub estimator: EstimatorSettings,
+    /// ε and the smallest element of the hierarchy (when it runs).
+    pub hierarchy: HierarchySettings,
     pub reciprocity: Reciprocity,
     pub solve: SolveSettings,
     pub layers: Layers,
@@ -202,19 +210,22 @@ pub struct BakeConfig {
 
 impl BakeConfig {
     /// The bake of `scene` into the EXR `exr` with every default of `radiosity bake`: the
-    /// `auto` estimator at [`DEFAULT_SAMPLES`] samples per pair and [`BAKE_QUADRATURE`], seed 0,
-    /// patches of [`DEFAULT_PATCH_FRACTION`] of the bounds, [`SolveSettings::default`], the
-    /// default limits and camera, 16 samples per pixel with smooth shading, no other output.
+    /// method chosen by the patch count; for the full matrix the `auto` estimator at
+    /// [`DEFAULT_SAMPLES`] samples per pair and [`BAKE_QUADRATURE`], for the hierarchy
+    /// [`HierarchySettings::default`]; seed 0, patches of [`DEFAULT_PATCH_FRACTION`] of the
+    /// bounds, [`SolveSettings::default`], the default limits and camera, 16 samples per pixel
+    /// with smooth shading, no other output.
     pub fn new(scene: impl Into<PathBuf>, exr: impl Into<PathBuf>) -> BakeConfig {
         BakeConfig {
             scene: scene.into(),
             patch_size: PatchSize::default(),
             limits: PassLimits::default(),
-            method: Method::default(),
+            method: None,
             estimator: EstimatorSettings {
                 quadrature: BAKE_QUADRATURE,
                 ..EstimatorSettings::new(DEFAULT_SAMPLES, 0)
             },
+            hierarchy: HierarchySettings::default(),
             reciprocity: Reciprocity::default(),
             solve: SolveSettings::default(),
             layers: Layers::default(),
@@ -239,6 +250,15 @@ impl BakeConfig {
         self.estimator.hemicube.seed = seed;
         self.render.seed = seed;
         self
+    }
+
+    /// The full matrix's estimator: the one asked for, else the default the automatic
+    /// choice uses.
+    pub fn estimator_method(&self) -> Method {
+        match self.method {
+            Some(BakeMethod::Matrix(m)) => m,
+            _ => Method::default(),
+        }
     }
 }
 
@@ -273,6 +293,12 @@ pub enum SettingError {
     HierarchyStderrLayer,
     #[error("the hierarchical bake cannot limit the bounces")]
     HierarchyBounceLimit,
+    #[error("the final gather needs the full-matrix bake, not the hierarchical method")]
+    HierarchyGather,
+    #[error("the leaf elements' results need the hierarchical method: {0} makes the full matrix, which has no leaf elements")]
+    LeavesNeedHierarchy(Method),
+    #[error("the leaf elements' results need the hierarchical method: the method chosen is the full matrix, which has no leaf elements")]
+    LeavesNeedHierarchyChosen(MethodChoice),
 }
 
 /// Which side of the image a [`SettingError::ImageSize`] is about.
@@ -291,12 +317,54 @@ impl std::fmt::Display for ImageDimension {
     }
 }
 
+/// An output path that cannot be written, found before any work.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputCheck {
+    #[error("{}: output must end in .{}", path.display(), expected.join(" or ."))]
+    Extension {
+        path: PathBuf,
+        expected: &'static [&'static str],
+    },
+    #[error("{}: the {table} must end in .json or .csv", path.display())]
+    TableExtension { path: PathBuf, table: ResultTable },
+    #[error("{}: {} is not a directory", path.display(), dir.display())]
+    NotADirectory { path: PathBuf, dir: PathBuf },
+    #[error("{}: directory {} does not exist", path.display(), dir.display())]
+    NoDirectory { path: PathBuf, dir: PathBuf },
+    #[error("{}: cannot write in {}: {source}", path.display(), dir.display())]
+    CannotWrite {
+        path: PathBuf,
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: is a directory", path.display())]
+    IsDirectory { path: PathBuf },
+}
+
+/// Which per-patch results file an [`OutputCheck::TableExtension`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResultTable {
+    /// Radiosity per patch ([`OutputPaths::patches`]).
+    Patches,
+    /// Radiosity per leaf element ([`OutputPaths::leaves`]).
+    Leaves,
+}
+
+impl std::fmt::Display for ResultTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ResultTable::Patches => "per-patch results file",
+            ResultTable::Leaves => "per-leaf results file",
+        })
+    }
+}
+
 /// Why a bake did not run or did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum BakeError {
-    /// An output that cannot be written or would overwrite an input or another output.
-    #[error("{0}")]
-    Setting(String),
+    /// An output that cannot be written.
+    #[error(transparent)]
+    OutputPath(#[from] OutputCheck),
     #[error(transparent)]
     Invalid(#[from] SettingError),
     #[error(transparent)]
@@ -326,45 +394,77 @@ pub enum BakeError {
     Write { path: PathBuf, source: OutputError },
 }
 
-fn setting(message: String) -> BakeError {
-    BakeError::Setting(message)
-}
-
 impl BakeConfig {
-    /// Checks every setting and every output before any work, so a bad value writes nothing.
+    /// Checks every setting and every output before any work, so a bad value writes nothing:
+    /// what the method asked for cannot make, the outputs, then the settings and camera.
     ///
     /// # Errors
     /// The first setting, camera or output that cannot give a meaningful result.
     pub fn validate(&self) -> Result<(), BakeError> {
-        if self.outputs.leaves.is_some() {
-            return Err(setting(format!(
-                "--leaves-out needs --method hierarchical: --method {} makes the full matrix, which has no leaf elements",
-                self.method
-            )));
-        }
+        self.check_method()?;
         self.outputs.check(&self.scene)?;
         self.validate_settings()
     }
 
-    /// [`BakeConfig::validate`] without the outputs: the settings and the camera, which
-    /// touch no file.
+    /// [`BakeConfig::validate`] without the method and the outputs: the settings and the
+    /// camera, which touch no file.
     ///
     /// # Errors
     /// The first setting or camera setting that cannot give a meaningful result.
     pub fn validate_settings(&self) -> Result<(), BakeError> {
-        self.check_settings()?;
+        self.solve.check()?;
+        if self.method != Some(BakeMethod::Hierarchical) {
+            let bounces = self.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
+            if self.layers.bounces && bounces > MAX_BOUNCE_LAYERS {
+                return Err(SettingError::TooManyBounceLayers { bounces }.into());
+            }
+            crate::formfactor::check_settings(self.estimator_method(), &self.estimator)?;
+        }
         self.camera.check()?;
         Ok(())
     }
 
-    fn check_settings(&self) -> Result<(), BakeError> {
-        self.solve.check()?;
-        let bounces = self.solve.bounces.unwrap_or(DEFAULT_BOUNCE_LAYERS);
-        if self.layers.bounces && bounces > MAX_BOUNCE_LAYERS {
-            return Err(SettingError::TooManyBounceLayers { bounces }.into());
+    /// What only the other method makes: leaf results from the full matrix; bounce and
+    /// error-bar layers, a bounce limit or the final gather from the hierarchy.
+    fn check_method(&self) -> Result<(), SettingError> {
+        match self.method {
+            Some(BakeMethod::Matrix(m)) if self.outputs.leaves.is_some() => {
+                Err(SettingError::LeavesNeedHierarchy(m))
+            }
+            Some(BakeMethod::Hierarchical) => self.check_hierarchy(),
+            _ => Ok(()),
         }
-        crate::formfactor::check_settings(self.method, &self.estimator)?;
+    }
+
+    fn check_hierarchy(&self) -> Result<(), SettingError> {
+        if self.gather.is_some() {
+            return Err(SettingError::HierarchyGather);
+        }
+        if self.layers.bounces {
+            return Err(SettingError::HierarchyBounceLayers);
+        }
+        if self.layers.stderr {
+            return Err(SettingError::HierarchyStderrLayer);
+        }
+        if self.solve.bounces.is_some() {
+            return Err(SettingError::HierarchyBounceLimit);
+        }
         Ok(())
+    }
+
+    /// The method's own check of [`BakeConfig::validate`] once the method is chosen for a configuration that named
+    /// none.
+    ///
+    /// # Errors
+    /// An output or setting the chosen method cannot make.
+    pub fn check_choice(&self, choice: MethodChoice) -> Result<(), SettingError> {
+        match choice.method() {
+            BakeMethod::Matrix(_) if self.outputs.leaves.is_some() => {
+                Err(SettingError::LeavesNeedHierarchyChosen(choice))
+            }
+            BakeMethod::Matrix(_) => Ok(()),
+            BakeMethod::Hierarchical => self.check_hierarchy(),
+        }
     }
 }
 
@@ -401,7 +501,7 @@ fn extension(path: &Path) -> Option<String> {
 
 /// The directory of `path` exists and takes a new file now, not after the form factors,
 /// solve and render; `path` is not a directory.
-fn check_writable(path: &Path) -> Result<(), BakeError> {
+fn check_writable(path: &Path) -> Result<(), OutputCheck> {
     // A device or FIFO is written in place: its directory (`/dev`) takes no new file.
     if crate::output::is_special(path) {
         return Ok(());
@@ -410,35 +510,22 @@ fn check_writable(path: &Path) -> Result<(), BakeError> {
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    let (path, dir) = (path.to_path_buf(), dir.to_path_buf());
     if dir.exists() && !dir.is_dir() {
-        return Err(setting(format!(
-            "{}: {} is not a directory",
-            path.display(),
-            dir.display()
-        )));
+        return Err(OutputCheck::NotADirectory { path, dir });
     }
     if !dir.is_dir() {
-        return Err(setting(format!(
-            "{}: directory {} does not exist",
-            path.display(),
-            dir.display()
-        )));
+        return Err(OutputCheck::NoDirectory { path, dir });
     }
     let probe = dir.join(format!(".radiosity-write-test-{}", std::process::id()));
     match std::fs::File::create_new(&probe) {
         Ok(_) => {
             let _ = std::fs::remove_file(&probe);
         }
-        Err(e) => {
-            return Err(setting(format!(
-                "{}: cannot write in {}: {e}",
-                path.display(),
-                dir.display()
-            )))
-        }
+        Err(source) => return Err(OutputCheck::CannotWrite { path, dir, source }),
     }
     if path.is_dir() {
-        return Err(setting(format!("{}: is a directory", path.display())));
+        return Err(OutputCheck::IsDirectory { path });
     }
     Ok(())
 }
