@@ -26,8 +26,8 @@ pub use counters::Counters;
 pub use estimators::hemicube::{self, compute_hemicube, HemicubeOptions};
 pub use estimators::{all_shafts_empty, Analytic, AreaSampling, Auto, Projected, SolidAngle};
 pub use pass::{
-    compute, compute_rows, compute_rows_keeping, cull, unresolved_bound, FormFactorStats, PairCull,
-    DEFAULT_SAMPLES,
+    compute, compute_rows, compute_rows_keeping, cull, estimate_pair, unresolved_bound,
+    FormFactorStats, PairCull, DEFAULT_SAMPLES,
 };
 pub use run::{run_pass, Pass, PassOptions};
 // The pass's output and its settings live with the matrix and the geometry; named here too.

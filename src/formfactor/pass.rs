@@ -258,13 +258,26 @@ fn compute_row(
             culled += 1;
             continue;
         }
-        let e = bounded(scene, i, j, estimator.estimate(i, j));
-        rays += e.rays;
-        if e.value > 0.0 || (e.value == 0.0 && e.stderr > 0.0) {
-            row.push((stored_entry(j, e.value, e.stderr), e.replicates));
-        }
+        let (entry, pair_rays) = estimate_pair(scene, estimator, i, j);
+        rays += pair_rays;
+        row.extend(entry);
     }
     (row, culled, rays)
+}
+
+/// Pair (i, j) as the pass stores it (none when it is 0 with no error bar), and the rays it
+/// cast; the pair must pass [`cull`]. Public for `bench`, which times it on its own.
+#[inline]
+pub fn estimate_pair(
+    scene: &Scene,
+    estimator: &dyn Estimator,
+    i: usize,
+    j: usize,
+) -> (Option<(Entry, Option<Deviations>)>, u64) {
+    let e = bounded(scene, i, j, estimator.estimate(i, j));
+    let kept = e.value > 0.0 || (e.value == 0.0 && e.stderr > 0.0);
+    let entry = kept.then(|| (stored_entry(j, e.value, e.stderr), e.replicates));
+    (entry, e.rays)
 }
 
 /// Pairs `(i, j)` of row `i` that [`cull`] rejects.

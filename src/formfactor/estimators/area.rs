@@ -21,7 +21,7 @@
 use glam::Vec3;
 
 use crate::formfactor::adaptive::REPLICATES;
-use crate::formfactor::point_sets::{PointSets, Role, CACHE_BYTES};
+use crate::formfactor::point_sets::{PointSets, Role, SurfacePoint, CACHE_BYTES};
 use crate::formfactor::{Estimate, Estimator};
 use crate::matrix::T_FACTOR;
 use crate::raytrace::{Segment, Tracer, VisibilityBatch};
@@ -85,25 +85,36 @@ impl<'a> AreaSampling<'a> {
     /// Calls `cast(replicate, origin, dir, kernel)` for every point pair of (i, j) whose
     /// points face each other, in order: the occlusion segment `origin + t·dir`, `0 < t < 1`,
     /// with both ends pushed off their surfaces as [`Tracer::segment`] does, and the kernel
-    /// `cos θ_x cos θ_y / r²` (the `1/π` is applied to the sums).
+    /// `cos θ_x cos θ_y / r²` (the `1/π` is applied to the sums). Public for `bench`, which
+    /// times this loop on its own.
     #[inline(always)]
-    fn for_each_ray(&self, i: usize, j: usize, mut cast: impl FnMut(usize, Vec3, Vec3, f64)) {
+    pub fn for_each_ray(&self, i: usize, j: usize, mut cast: impl FnMut(usize, Vec3, Vec3, f64)) {
         let (ni, nj) = (self.scene.patches[i].normal, self.scene.patches[j].normal);
         let (mut xs, mut ys) = (Vec::new(), Vec::new());
         let xs = self.points.get(i, Role::Source, &mut xs);
         let ys = self.points.get(j, Role::Target, &mut ys);
         let m = self.per_replicate as usize;
         for (r, (xr, yr)) in xs.chunks_exact(m).zip(ys.chunks_exact(m)).enumerate() {
-            for (x, y) in xr.iter().zip(yr) {
-                let d = y.p - x.p;
-                let cx = d.dot(ni);
-                let cy = -d.dot(nj);
-                let r2 = d.length_squared();
-                if cx > 0.0 && cy > 0.0 && r2 > 0.0 {
-                    let g = (cx as f64 * cy as f64) / (r2 as f64 * r2 as f64);
-                    let o = x.p + ni * x.offset.min(0.25 * cx);
-                    let t = y.p + nj * y.offset.min(0.25 * cy);
-                    cast(r, o, t - o, g);
+            // A few lanes computed first, without a branch between them, then the facing ones
+            // cast in order: the same rays in the same order as one at a time, in a shorter
+            // chain per ray (docs/performance.md).
+            let (xb, yb) = (xr.chunks_exact(LANES), yr.chunks_exact(LANES));
+            let (xt, yt) = (xb.remainder(), yb.remainder());
+            for (xb, yb) in xb.zip(yb) {
+                let mut lanes = [Lane::default(); LANES];
+                for ((lane, x), y) in lanes.iter_mut().zip(xb).zip(yb) {
+                    *lane = Lane::new(x, y, ni, nj);
+                }
+                for lane in &lanes {
+                    if lane.faces {
+                        cast(r, lane.origin, lane.dir, lane.kernel);
+                    }
+                }
+            }
+            for (x, y) in xt.iter().zip(yt) {
+                let lane = Lane::new(x, y, ni, nj);
+                if lane.faces {
+                    cast(r, lane.origin, lane.dir, lane.kernel);
                 }
             }
         }
@@ -150,6 +161,51 @@ impl Estimator for AreaSampling<'_> {
     fn segments(&self, i: usize, j: usize, out: &mut Vec<Segment>) -> bool {
         AreaSampling::segments(self, i, j, out);
         true
+    }
+}
+
+/// Point pairs whose kernels are computed together in [`AreaSampling::for_each_ray`].
+const LANES: usize = 8;
+
+/// One point pair's ray: whether its points face each other, the segment, the kernel.
+#[derive(Clone, Copy, Default)]
+struct Lane {
+    faces: bool,
+    origin: Vec3,
+    dir: Vec3,
+    kernel: f64,
+}
+
+impl Lane {
+    /// The ray between `x` on a patch of normal `ni` and `y` on one of normal `nj` (the
+    /// segment and kernel are only meaningful when `faces`).
+    #[inline(always)]
+    fn new(x: &SurfacePoint, y: &SurfacePoint, ni: Vec3, nj: Vec3) -> Lane {
+        let d = y.p - x.p;
+        let cx = d.dot(ni);
+        let cy = -d.dot(nj);
+        let r2 = d.length_squared();
+        let kernel = (cx as f64 * cy as f64) / (r2 as f64 * r2 as f64);
+        let o = x.p + ni * lesser(x.offset, 0.25 * cx);
+        let t = y.p + nj * lesser(y.offset, 0.25 * cy);
+        Lane {
+            faces: cx > 0.0 && cy > 0.0 && r2 > 0.0,
+            origin: o,
+            dir: t - o,
+            kernel,
+        }
+    }
+}
+
+/// The lesser of two numbers neither of which is NaN (a point's offset and a quarter of a
+/// positive height): what `f32::min` gives them, in one instruction instead of `min`'s
+/// NaN handling.
+#[inline(always)]
+fn lesser(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
     }
 }
 

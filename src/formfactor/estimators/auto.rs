@@ -29,6 +29,18 @@ use crate::geometry::QuadratureOptions;
 use crate::raytrace::shaft::Shafts;
 use crate::scene::{Patch, Scene};
 
+/// Which estimator `auto` gives a pair that passes culling (see [`Auto::route`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Route {
+    /// Empty shaft: the exact value by the double contour integral, no rays.
+    EmptyShaft,
+    /// Geometry in the shaft, far apart for their size: area sampling.
+    Area,
+    /// Geometry in the shaft, close: projected sampling (or assumed unoccluded without a
+    /// tracer).
+    Projected,
+}
+
 /// Analytic for empty shafts, [`Projected`] for the rest.
 pub struct Auto<'a> {
     scene: &'a Scene,
@@ -93,6 +105,18 @@ impl<'a> Auto<'a> {
         self.area
             .as_ref()
             .filter(|_| well_separated(pi, self.radii[i], pj, self.radii[j]))
+    }
+
+    /// The estimator [`Estimator::estimate`] gives pair (i, j), which must pass [`cull`]
+    /// (for `bench`, which times each route on its own).
+    pub fn route(&self, i: usize, j: usize) -> Route {
+        if self.shafts.is_empty(i, j) {
+            Route::EmptyShaft
+        } else if self.area_for(i, j).is_some() {
+            Route::Area
+        } else {
+            Route::Projected
+        }
     }
 
     /// `auto` with no tracer, for scenes where [`all_shafts_empty`] holds. A pair whose shaft

@@ -12,6 +12,6 @@ pub(crate) mod solid_angle;
 
 pub use analytic::Analytic;
 pub use area::AreaSampling;
-pub use auto::{all_shafts_empty, Auto};
+pub use auto::{all_shafts_empty, Auto, Route};
 pub use projected::Projected;
 pub use solid_angle::SolidAngle;
