@@ -160,8 +160,11 @@ fn area_split(
     args: &BenchArgs,
     engine: &Engine,
 ) {
-    let (points, area) =
-        split::cpu_timed(|| AreaSampling::new(scene, tracer, args.samples, args.seed));
+    // One thread, a few milliseconds: wall time (a running thread's CPU time is only
+    // brought up to date at the scheduler's tick).
+    let t = Instant::now();
+    let area = AreaSampling::new(scene, tracer, args.samples, args.seed);
+    let points = t.elapsed().as_secs_f64();
     let s = split::area_stages(scene, &area, estimator);
     let rays = engine.stats.rays;
     if s.rays != rays {

@@ -20,7 +20,9 @@
 //!
 //! Times are CPU time (the sum over the process's threads from `/proc/self/task/*/schedstat`,
 //! in nanoseconds), not wall time: on a shared machine a thread waiting for a core is not
-//! charged, so ratios within one run hold under load.
+//! charged, so ratios within one run hold under load. A running thread's figure is brought
+//! up to date at the scheduler's tick (a few milliseconds), which is why a stage is summed
+//! over many blocks of a second or less each rather than read once per pair.
 
 use std::hint::black_box;
 
