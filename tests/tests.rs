@@ -12,6 +12,7 @@ mod calibration;
 mod cli;
 mod compare;
 mod covered;
+mod exact_visibility;
 mod formfactors;
 mod fuzz_input;
 mod gather;

@@ -18,7 +18,7 @@ use super::progress;
 #[derive(Args, Clone, Debug)]
 pub struct AccuracyArgs {
     /// Refine each pair until its error bar meets E (absolute on F, or E% relative);
-    /// solid-angle, projected and auto only.
+    /// solid-angle, projected, auto and exact-visibility only.
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
     pub target_error: Option<TargetError>,
     /// With --target-error: samples per pair to start from.
@@ -44,7 +44,7 @@ pub fn estimator_in_flags(e: EstimatorError) -> anyhow::Error {
         ),
         EstimatorError::NoMinSamples => anyhow::anyhow!("--min-samples must be at least 1"),
         EstimatorError::NoTarget(m) => anyhow::anyhow!(
-            "--target-error needs --method solid-angle, projected or auto (not {m})"
+            "--target-error needs --method solid-angle, projected, auto or exact-visibility (not {m})"
         ),
         other => other.into(),
     }

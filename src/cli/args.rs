@@ -65,7 +65,8 @@ pub struct SceneArgs {
 /// How form factors are estimated.
 #[derive(Args, Clone)]
 pub struct EstimatorArgs {
-    /// Form factor method: area, solid-angle, projected, analytic or auto.
+    /// Form factor method: area, solid-angle, projected, analytic, auto, hemicube or
+    /// exact-visibility.
     #[arg(long, default_value_t = Method::default())]
     pub method: Method,
     /// Point pairs per patch pair.

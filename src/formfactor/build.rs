@@ -2,7 +2,9 @@
 
 use super::adaptive::SampleBudget;
 use super::estimators::hemicube::{HemicubeError, HemicubeEstimator, HemicubeOptions};
-use super::estimators::{all_shafts_empty, Analytic, AreaSampling, Auto, Projected, SolidAngle};
+use super::estimators::{
+    all_shafts_empty, Analytic, AreaSampling, Auto, ExactVisibility, Projected, SolidAngle,
+};
 use super::{Estimator, Method, QuadratureOptions};
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -46,7 +48,7 @@ pub enum EstimatorError {
     MaxTooLarge(u32),
     #[error("the fewest samples per pair of a target error must be at least 1")]
     NoMinSamples,
-    #[error("a target error needs the solid-angle, projected or auto method (not {0})")]
+    #[error("a target error needs the solid-angle, projected, auto or exact-visibility method (not {0})")]
     NoTarget(Method),
     #[error("method {0} casts rays and needs an Embree scene")]
     NeedsTracer(Method),
@@ -75,6 +77,7 @@ pub fn build_estimator<'a>(
         }
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
+        Method::ExactVisibility => Box::new(exact_visibility(scene, s)),
         Method::Auto => Box::new(Auto::new(
             scene,
             s.quadrature,
@@ -87,6 +90,11 @@ pub fn build_estimator<'a>(
                 .then(|| AreaSampling::new(scene, tracer, b.samples, s.seed)),
         )),
     })
+}
+
+/// The exact-visibility estimator with the settings' quadrature and target error.
+fn exact_visibility<'a>(scene: &'a Scene, s: &EstimatorSettings) -> ExactVisibility<'a> {
+    ExactVisibility::new(scene, s.quadrature, s.budget.target)
 }
 
 /// The hemicube with the settings' seed.
@@ -136,7 +144,7 @@ pub fn check_settings(method: Method, s: &EstimatorSettings) -> Result<(), Estim
 /// hemicube (its own rasteriser).
 pub fn needs_tracer(method: Method, scene: &Scene) -> bool {
     match method {
-        Method::Analytic | Method::Hemicube => false,
+        Method::Analytic | Method::Hemicube | Method::ExactVisibility => false,
         Method::Auto => !all_shafts_empty(scene),
         _ => true,
     }
@@ -156,6 +164,7 @@ pub fn build_estimator_without_tracer<'a>(
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Auto => Box::new(Auto::without_rays(scene, s.quadrature)),
         Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
+        Method::ExactVisibility => Box::new(exact_visibility(scene, s)),
         other => return Err(EstimatorError::NeedsTracer(other)),
     })
 }
@@ -177,10 +186,11 @@ pub fn build_estimator_for<'a>(
 }
 
 /// Point pairs (or points) per patch pair `method` actually uses for `samples` asked
-/// (rounded up to whole replicates; 0 for `analytic`, which samples nothing).
+/// (rounded up to whole replicates; 0 for `analytic` and `exact-visibility`, which sample
+/// nothing).
 pub fn samples_per_pair(method: Method, samples: u32) -> u32 {
     match method {
-        Method::Analytic => 0,
+        Method::Analytic | Method::ExactVisibility => 0,
         Method::Area => {
             let samples = samples.max(1);
             let r = super::adaptive::REPLICATES.min(samples);

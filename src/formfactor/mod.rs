@@ -24,7 +24,9 @@ pub use build::{
 };
 pub use counters::Counters;
 pub use estimators::hemicube::{self, compute_hemicube, HemicubeOptions};
-pub use estimators::{all_shafts_empty, Analytic, AreaSampling, Auto, Projected, SolidAngle};
+pub use estimators::{
+    all_shafts_empty, Analytic, AreaSampling, Auto, ExactVisibility, Projected, SolidAngle,
+};
 pub use pass::{
     compute, compute_rows, compute_rows_keeping, cull, unresolved_bound, FormFactorStats, PairCull,
     DEFAULT_SAMPLES,
@@ -118,6 +120,9 @@ pub enum Method {
     Auto,
     /// Hemicubes at sample points of each patch, rasterised on the CPU (§3 estimator 4).
     Hemicube,
+    /// Occluders' shadows subtracted exactly at each point of i (contour formula), adaptive
+    /// cubature over i: a quadrature error bar, no rays.
+    ExactVisibility,
 }
 
 impl FromStr for Method {
@@ -130,8 +135,9 @@ impl FromStr for Method {
             "projected" => Ok(Method::Projected),
             "analytic" => Ok(Method::Analytic),
             "auto" => Ok(Method::Auto),
+            "exact-visibility" => Ok(Method::ExactVisibility),
             other => Err(format!(
-                "unknown form factor method '{other}' (known: area, solid-angle, projected, analytic, auto, hemicube)"
+                "unknown form factor method '{other}' (known: area, solid-angle, projected, analytic, auto, hemicube, exact-visibility)"
             )),
         }
     }
@@ -146,6 +152,7 @@ impl fmt::Display for Method {
             Method::Analytic => "analytic",
             Method::Auto => "auto",
             Method::Hemicube => "hemicube",
+            Method::ExactVisibility => "exact-visibility",
         })
     }
 }

@@ -54,6 +54,29 @@ impl<'a> Shafts<'a> {
         })
     }
 
+    /// Appends to `out` every patch other than `i` and `j` that may intersect the shaft
+    /// between them (the same conservative test as [`Shafts::is_empty`], without its early
+    /// exit), in ascending order: the occluders an exact visibility computation must
+    /// project.
+    pub fn occupants(&self, i: usize, j: usize, out: &mut Vec<usize>) {
+        SCRATCH.with(|s| {
+            let (faces, stack) = &mut *s.borrow_mut();
+            let start = out.len();
+            self.visit_with(
+                &self.corners[i],
+                &self.corners[j],
+                [i, j],
+                faces,
+                stack,
+                &mut |k| {
+                    out.push(k);
+                    false
+                },
+            );
+            out[start..].sort_unstable();
+        })
+    }
+
     /// True if no patch other than those in `skip` can intersect the shaft between the convex
     /// polygons `a` and `b` (pieces of patches, e.g. hierarchical elements, whose own patches
     /// are the ones skipped).
@@ -71,16 +94,30 @@ impl<'a> Shafts<'a> {
         &self,
         ci: &[DVec3],
         cj: &[DVec3],
+        skip: [usize; 2],
+        faces: &mut Vec<Face>,
+        stack: &mut Vec<usize>,
+    ) -> bool {
+        !self.visit_with(ci, cj, skip, faces, stack, &mut |_| true)
+    }
+
+    /// Calls `found` with each patch other than `i` and `j` that may block the shaft between
+    /// `ci` and `cj`, until it returns true; returns whether it did.
+    fn visit_with(
+        &self,
+        ci: &[DVec3],
+        cj: &[DVec3],
         [i, j]: [usize; 2],
         faces: &mut Vec<Face>,
         stack: &mut Vec<usize>,
+        found: &mut dyn FnMut(usize) -> bool,
     ) -> bool {
         let tol = 1e-6 * size(ci, cj);
         hull_faces(ci, cj, tol, faces);
         let faces = &faces[..];
         let hull = Aabb::of(ci).union(&Aabb::of(cj));
         let scene = self.scene;
-        let blocked = self.bvh.any(
+        self.bvh.any(
             stack,
             &|b: &Aabb| b.overlaps(&hull, tol) && !box_outside_any(b, faces, tol),
             &mut |k: usize| {
@@ -94,9 +131,9 @@ impl<'a> Shafts<'a> {
                         faces,
                         tol,
                     )
+                    && found(k)
             },
-        );
-        !blocked
+        )
     }
 }
 

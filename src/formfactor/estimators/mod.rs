@@ -1,11 +1,13 @@
 //! The form factor estimators, one file each, all behind [`super::Estimator`]:
 //! `area` (point pairs), `solid-angle` and `projected` (directions from points of `i`),
-//! `analytic` (Lambert's formula, no rays), `auto` (analytic where the shaft is empty), and
+//! `analytic` (Lambert's formula, no rays), `auto` (analytic where the shaft is empty),
+//! `exact-visibility` (occluders' shadows subtracted exactly at each point, no rays), and
 //! the `hemicube` (a z-buffer per point, a whole row at a time).
 
 pub(crate) mod analytic;
 pub(crate) mod area;
 pub(crate) mod auto;
+pub(crate) mod exact_visibility;
 pub mod hemicube;
 pub(crate) mod projected;
 pub(crate) mod solid_angle;
@@ -13,5 +15,6 @@ pub(crate) mod solid_angle;
 pub use analytic::Analytic;
 pub use area::AreaSampling;
 pub use auto::{all_shafts_empty, Auto};
+pub use exact_visibility::ExactVisibility;
 pub use projected::Projected;
 pub use solid_angle::SolidAngle;
