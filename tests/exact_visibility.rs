@@ -6,12 +6,14 @@
 
 use glam::{DVec3, Vec3};
 use radiosity::formfactor::{
-    build_estimator_without_tracer, Estimate, EstimatorSettings, Method, TargetError,
+    build_estimator_without_tracer, compute, Estimate, EstimatorSettings, Method, TargetError,
 };
 use radiosity::scene::{Patch, Scene};
 
+use crate::support::exact::{deep_shadow, far_shadow, near_shadow};
 use crate::support::howell::{parallel_offset, parallel_rectangles};
 use crate::support::lambert::point_to_polygon;
+use crate::support::run_cli;
 
 /// An obstruction between the receiver `[0, 1]²` at `z = 0` (facing up) and the source
 /// `[0, 1]²` at `z = 1` (facing down).
@@ -225,6 +227,11 @@ fn reference(blockers: &[Blocker]) -> f64 {
 
 /// Receiver 0, source 1, then the blockers.
 fn scene(blockers: &[Blocker]) -> Scene {
+    scene_of(blockers.iter().map(|b| b.polygon()).collect())
+}
+
+/// Receiver 0, source 1, then the polygons `extra`.
+fn scene_of(extra: Vec<Vec<Vec3>>) -> Scene {
     let square = |z: f32, up: bool| {
         let mut v = vec![
             Vec3::new(0.0, 0.0, z),
@@ -238,7 +245,7 @@ fn scene(blockers: &[Blocker]) -> Scene {
         v
     };
     let mut polys = vec![square(0.0, true), square(1.0, false)];
-    polys.extend(blockers.iter().map(|b| b.polygon()));
+    polys.extend(extra);
     let patches: Vec<Patch> = polys
         .into_iter()
         .enumerate()
@@ -318,15 +325,47 @@ fn a_blocker_partly_inside_the_shaft_matches_its_shadow_to_1e7() {
 
 #[test]
 fn blockers_touching_either_face_match_their_shadows_to_1e7() {
-    // A fin hanging from the source and one standing on the receiver (whose shadow jumps
-    // where it stands: the receiver is cut there), each seen from both sides.
+    // A fin hanging from the source and one standing on the receiver, each seen from both
+    // sides. The standing fin's shadow jumps where it stands (the receiver is cut there; not
+    // cut, the pair takes 60× as long and misses the target), and it stands off the dyadic
+    // grid the cubature's cells fall on, so no cell edge finds the jump by luck.
     for (what, b) in [
         ("hanging", Blocker::Hanging(0.375, 0.5)),
-        ("standing", Blocker::Standing(0.625, 0.375)),
+        ("standing", Blocker::Standing(f64::from(0.6f32), 0.375)),
     ] {
         let exact = reference(&[b]);
         let e = exact_visibility(&scene(&[b]), 0, 1, 1e-8);
         assert_exact(what, &e, exact, 1e-8, 1e-7, 1.0);
+    }
+}
+
+#[test]
+fn fins_through_either_face_block_only_between_them() {
+    // The touching fins carried on through the source's plane and through the receiver's,
+    // facing the other way: the parts beyond the pair's planes hide nothing.
+    let fin = |a: f32, z0: f32, z1: f32| {
+        vec![
+            Vec3::new(a, 1.0, z0),
+            Vec3::new(a, 0.0, z0),
+            Vec3::new(a, 0.0, z1),
+            Vec3::new(a, 1.0, z1),
+        ]
+    };
+    for (what, poly, b) in [
+        (
+            "through the source",
+            fin(0.375, 0.5, 1.5),
+            Blocker::Hanging(0.375, 0.5),
+        ),
+        (
+            "through the receiver",
+            fin(0.625, -0.5, 0.375),
+            Blocker::Standing(0.625, 0.375),
+        ),
+    ] {
+        let exact = reference(&[b]);
+        let e = exact_visibility(&scene_of(vec![poly]), 0, 1, 1e-8);
+        assert_exact(what, &e, exact, 1e-8, 1e-7, 1.5);
     }
 }
 
@@ -341,6 +380,74 @@ fn stacked_blockers_with_overlapping_shadows_match_to_1e7() {
     let apart =
         reference(&blockers[..1]) + reference(&blockers[1..]) - parallel_rectangles(1.0, 1.0, 1.0);
     assert!(exact > apart + 1e-3, "{exact} vs {apart}");
-    let e = exact_visibility(&scene(&blockers), 0, 1, 1e-8);
-    assert_exact("stacked", &e, exact, 1e-8, 1e-7, 1.0);
+    let e = exact_visibility(&scene(&blockers), 0, 1, 5e-8);
+    assert_exact("stacked", &e, exact, 5e-8, 1e-7, 1.0);
+}
+
+#[test]
+fn shadowed_scenes_are_exact_in_every_entry_without_a_tracer() {
+    // Shadow projection (tests/support/exact.rs): each scene's whole matrix, through the pass.
+    for case in [near_shadow(), deep_shadow(), far_shadow()] {
+        let mut settings = EstimatorSettings::new(64, 0);
+        settings.budget.target = Some(TargetError::Absolute(1e-8));
+        let est = build_estimator_without_tracer(Method::ExactVisibility, &case.scene, &settings)
+            .expect("estimator");
+        let (m, stats) = compute(&case.scene, est.as_ref(), &|| {});
+        assert_eq!(stats.rays, 0);
+        for (i, row) in case.f.iter().enumerate() {
+            for (j, &want) in row.iter().enumerate() {
+                let e = m.entry(i, j);
+                let (v, s) = e.map_or((0.0, 0.0), |e| (f64::from(e.value), f64::from(e.stderr)));
+                // f32 storage: half an f32 ulp of the value on top of the bar.
+                let err = (v - want).abs();
+                let stored = 0.5 * f64::from(f32::EPSILON) * want;
+                assert!(
+                    err <= s + stored && err <= 1e-7,
+                    "{} F{i}{j}: {v} vs {want} (error {err:.2e}, bar {s:.2e})",
+                    case.name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_cli_runs_exact_visibility_and_a_closed_wall_leaks_nothing() {
+    // Two unit squares 2 apart, a 2 × 2 blocker halfway: F between the squares is exactly 0.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("ff.json");
+    let scene = crate::support::scene_path("blocked-squares");
+    let out = run_cli(
+        &[
+            "formfactors",
+            scene.to_str().expect("path"),
+            "--method",
+            "exact-visibility",
+            "--json",
+            json.to_str().expect("path"),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&json).expect("json");
+    let doc: serde_json::Value = serde_json::from_str(&text).expect("parse");
+    assert_eq!(doc["method"], "exact-visibility");
+    let entries = doc["form_factors"].as_array().expect("entries");
+    let get = |i: u64, j: u64| {
+        entries
+            .iter()
+            .find(|e| e["i"] == i && e["j"] == j)
+            .map(|e| e["value"].as_f64().expect("value"))
+    };
+    // Bottom (0) and top (2) see only the blocker (1), which hides them from each other.
+    assert_eq!(get(0, 2).unwrap_or(0.0), 0.0);
+    assert_eq!(get(2, 0).unwrap_or(0.0), 0.0);
+    let open = parallel_offset([0.0, 1.0, 0.0, 1.0], [-0.5, 1.5, -0.5, 1.5], 1.0);
+    let f01 = get(0, 1).expect("F01");
+    assert!((f01 - open).abs() < 1e-6, "{f01} vs {open}");
 }

@@ -29,6 +29,10 @@ use super::lambert::contour;
 /// extent of `J`) are dropped: their form factor is below the rounding of the sum.
 const SLIVER: f64 = 1e-14;
 
+/// What is left of `F_dx→J` after the shadows, relative to it, below which it is rounding
+/// (a few ulps per contour term).
+const ROUNDING: f64 = 64.0 * f64::EPSILON;
+
 /// Reusable buffers for [`visible_form_factor`] (one per thread, to keep allocation out of
 /// the quadrature's inner loop).
 #[derive(Default)]
@@ -61,7 +65,14 @@ pub fn visible_form_factor(
         }
         let whole = contour(x, nx, seen);
         let shadowed = shadow_form_factor(x, nx, seen, nj, h, occluders, scratch);
-        (whole - shadowed).clamp(0.0, whole)
+        let left = whole - shadowed;
+        // A difference at the rounding of its terms is a point that sees nothing: 0, so a
+        // closed wall does not leak light at 1e-17.
+        if left <= ROUNDING * whole {
+            0.0
+        } else {
+            left.min(whole)
+        }
     })
 }
 
