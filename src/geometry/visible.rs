@@ -7,27 +7,32 @@
 //! when it crosses `x`'s tangent plane or `j`'s plane. That part is projected centrally from
 //! `x` onto `j`'s plane, `y = x + (p − x) h / (h − d(p))` (`h`, `d(p)` the heights of `x`
 //! and `p` above `j`'s plane), which keeps it convex and inside `J`. The shadows are merged
-//! into disjoint convex pieces (each new shadow minus every piece so far, split edge by edge:
-//! overlapping shadows are not subtracted twice), and
+//! into their union, and
 //!
-//! `F_dx→visible = F_dx→J − Σ_pieces F_dx→piece`,
+//! `F_dx→visible = F_dx→J − F_dx→∪shadows`,
 //!
-//! every term by Lambert's contour formula ([`super::lambert::contour`]), exact for convex
-//! polygons. No term is sampled: the only error is rounding.
+//! both by Lambert's contour formula ([`super::lambert::contour`]), exact for polygons: the
+//! union's by its boundary, every shadow's edges less the parts inside other shadows
+//! ([`union_boundary_sum`]), so overlapping shadows are not subtracted twice. No term is
+//! sampled: the only error is rounding.
 //!
-//! All inputs are convex, so a difference of convex polygons needs no general polygon
-//! boolean: `C ∖ Q` is the parts of `C` outside each edge line of `Q` in turn, every one
-//! a Sutherland–Hodgman clip ([`super::clip::clip_polygon`]) in f64 with no snapping of
-//! coordinates to a grid.
+//! All shadows are convex, so the union needs no general polygon boolean: each edge loses
+//! at most one interval to each other shadow (Cyrus–Beck), in f64 with no snapping of
+//! coordinates to a grid, and no pieces are made (the convex pieces of an arrangement of
+//! many overlapping shadows grow with the square of their edges).
 
 use glam::DVec3;
 
 use super::clip::{clip_polygon, with_clipped};
 use super::lambert::contour;
 
-/// Pieces thinner than this fraction of the source's area (twice the area over the squared
+/// Shadows thinner than this fraction of the source's area (twice the area over the squared
 /// extent of `J`) are dropped: their form factor is below the rounding of the sum.
 const SLIVER: f64 = 1e-14;
+
+/// Distance, relative to the extent of `J`, within which a shadow's edge lies along another's
+/// (the shadows of patches that share an edge: the same points, rounded differently).
+const COLLINEAR: f64 = 1e-12;
 
 /// What is left of `F_dx→J` after the shadows, relative to it, below which it is rounding
 /// (a few ulps per contour term).
@@ -37,9 +42,8 @@ const ROUNDING: f64 = 64.0 * f64::EPSILON;
 /// the quadrature's inner loop).
 #[derive(Default)]
 pub struct VisibleScratch {
-    pieces: Vec<Vec<DVec3>>,
-    frags: Vec<Vec<DVec3>>,
-    next: Vec<Vec<DVec3>>,
+    shadows: Vec<Vec<DVec3>>,
+    spans: Vec<(f64, f64)>,
     a: Vec<DVec3>,
     b: Vec<DVec3>,
 }
@@ -76,8 +80,9 @@ pub fn visible_form_factor(
     })
 }
 
-/// `Σ F_dx→piece` over the disjoint convex pieces of the union of the occluders' shadows on
-/// `seen` (the source clipped to `x`'s hemisphere, at height `h` below `x`).
+/// `F_dx→∪shadows`: the occluders' shadows on `seen` (the source clipped to `x`'s
+/// hemisphere, at height `h` below `x`), their union's form factor by Lambert's formula on
+/// its boundary ([`union_boundary_sum`]).
 fn shadow_form_factor(
     x: DVec3,
     nx: DVec3,
@@ -89,7 +94,7 @@ fn shadow_form_factor(
 ) -> f64 {
     let extent = extent2(seen);
     let min_area2 = SLIVER * extent;
-    s.pieces.clear();
+    s.shadows.clear();
     for occ in occluders {
         if !pyramid_clip(x, seen, nj, occ, &mut s.a, &mut s.b) {
             continue;
@@ -98,21 +103,138 @@ fn shadow_form_factor(
             continue;
         }
         orient(&mut s.a, nj);
-        s.frags.clear();
-        s.frags.push(s.a.clone());
-        for q in &s.pieces {
-            s.next.clear();
-            for f in &s.frags {
-                subtract(f, q, nj, min_area2, &mut s.next, &mut s.b);
+        s.shadows.push(s.a.clone());
+    }
+    match s.shadows.len() {
+        0 => 0.0,
+        1 => contour(x, nx, &s.shadows[0]),
+        _ => union_boundary_sum(
+            x,
+            nx,
+            nj,
+            &s.shadows,
+            COLLINEAR * extent.sqrt(),
+            &mut s.spans,
+        ),
+    }
+}
+
+/// Lambert's sum over the boundary of the union of the convex polygons `shadows` (each
+/// counter-clockwise about `n`, in one plane), divided by 2π: its form factor from `x`.
+///
+/// Lambert's formula is a line integral over the boundary, one term per straight segment,
+/// so the boundary need not be chained into contours: it is every edge of every shadow
+/// with the parts inside any other shadow removed (each convex shadow removes one interval
+/// of a segment, found by Cyrus–Beck clipping). Holes come out clockwise by themselves. An
+/// edge lying along another shadow's edge (shadows of patches sharing an edge) is kept when
+/// the two run opposite ways (the shadows lie on either side, and the two terms cancel) and
+/// kept once, by the lower index, when they run the same way. No fragment is made, so many
+/// overlapping shadows cost the number of edge pairs, not the pieces of their arrangement.
+fn union_boundary_sum(
+    x: DVec3,
+    nx: DVec3,
+    n: DVec3,
+    shadows: &[Vec<DVec3>],
+    tol: f64,
+    spans: &mut Vec<(f64, f64)>,
+) -> f64 {
+    let boxes: Vec<(DVec3, DVec3)> = shadows.iter().map(|p| bounds(p)).collect();
+    let mut sum = 0.0;
+    for (k, p) in shadows.iter().enumerate() {
+        let m = p.len();
+        for e in 0..m {
+            let (a, b) = (p[e], p[(e + 1) % m]);
+            let (lo, hi) = (a.min(b), a.max(b));
+            spans.clear();
+            spans.push((0.0, 1.0));
+            for (l, q) in shadows.iter().enumerate() {
+                let (qlo, qhi) = boxes[l];
+                if l == k || (lo - qhi).max_element() > tol || (qlo - hi).max_element() > tol {
+                    continue;
+                }
+                if let Some((t0, t1)) = inside_interval(a, b, q, n, l < k, tol) {
+                    remove_interval(spans, t0, t1);
+                    if spans.is_empty() {
+                        break;
+                    }
+                }
             }
-            std::mem::swap(&mut s.frags, &mut s.next);
-            if s.frags.is_empty() {
-                break;
+            for &(t0, t1) in spans.iter() {
+                let (u, v) = (a + (b - a) * t0 - x, a + (b - a) * t1 - x);
+                let c = u.cross(v);
+                let len = c.length();
+                if len > 0.0 {
+                    sum += libm::atan2(len, u.dot(v)) * nx.dot(c) / len;
+                }
             }
         }
-        s.pieces.append(&mut s.frags);
     }
-    s.pieces.iter().map(|p| contour(x, nx, p)).sum()
+    (sum / (2.0 * std::f64::consts::PI)).abs()
+}
+
+/// The parameter interval of the segment `a → b` inside the convex polygon `q`
+/// (counter-clockwise about `n`): its open interior, and along an edge of `q` running the
+/// same way when `q` comes first (`first`). `None` if empty.
+fn inside_interval(
+    a: DVec3,
+    b: DVec3,
+    q: &[DVec3],
+    n: DVec3,
+    first: bool,
+    tol: f64,
+) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    let m = q.len();
+    for k in 0..m {
+        let (q0, q1) = (q[k], q[(k + 1) % m]);
+        let inward = n.cross(q1 - q0).normalize_or_zero();
+        let (da, db) = ((a - q0).dot(inward), (b - q0).dot(inward));
+        if da.abs() <= tol && db.abs() <= tol {
+            if first && (b - a).dot(q1 - q0) > 0.0 {
+                continue;
+            }
+            return None;
+        }
+        if da <= tol && db <= tol {
+            return None;
+        }
+        let t = da / (da - db);
+        if da < db {
+            t0 = t0.max(t);
+        } else {
+            t1 = t1.min(t);
+        }
+        if t1 <= t0 {
+            return None;
+        }
+    }
+    Some((t0, t1))
+}
+
+/// Removes `(t0, t1)` from the sorted, disjoint intervals `spans`.
+fn remove_interval(spans: &mut Vec<(f64, f64)>, t0: f64, t1: f64) {
+    let mut out = Vec::with_capacity(spans.len() + 1);
+    for &(s0, s1) in spans.iter() {
+        if t1 <= s0 || t0 >= s1 {
+            out.push((s0, s1));
+            continue;
+        }
+        if s0 < t0 {
+            out.push((s0, t0));
+        }
+        if t1 < s1 {
+            out.push((t1, s1));
+        }
+    }
+    *spans = out;
+}
+
+/// The corners' componentwise minimum and maximum.
+fn bounds(p: &[DVec3]) -> (DVec3, DVec3) {
+    p.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+    )
 }
 
 /// Clips `occ` to the pyramid of apex `x` over `seen` (base on the source's plane), into
@@ -199,51 +321,6 @@ fn orient(poly: &mut [DVec3], n: DVec3) {
     }
 }
 
-/// Appends to `out` the convex pieces of `c ∖ q` (both convex, counter-clockwise about `n`,
-/// in one plane): the part of `c` outside the first edge line of `q`, then of what is left
-/// the part outside the second, and so on; what is left at the end lies in `q`. Pieces of
-/// twice-area `min_area2` or less are dropped.
-fn subtract(
-    c: &[DVec3],
-    q: &[DVec3],
-    n: DVec3,
-    min_area2: f64,
-    out: &mut Vec<Vec<DVec3>>,
-    tmp: &mut Vec<DVec3>,
-) {
-    if !boxes_overlap(c, q) {
-        out.push(c.to_vec());
-        return;
-    }
-    let mut rest = c.to_vec();
-    let m = q.len();
-    for k in 0..m {
-        let a = q[k];
-        let inward = n.cross(q[(k + 1) % m] - a);
-        let mut outside = Vec::with_capacity(rest.len() + 1);
-        clip_polygon(&rest, |v| -(v - a).dot(inward), &mut |v| outside.push(v));
-        if area2(&outside, n) > min_area2 {
-            out.push(outside);
-        }
-        clip_into(&mut rest, tmp, |v| (v - a).dot(inward));
-        if area2(&rest, n) <= min_area2 {
-            return;
-        }
-    }
-}
-
-/// Whether the bounding boxes of two polygons overlap.
-fn boxes_overlap(a: &[DVec3], b: &[DVec3]) -> bool {
-    let bounds = |p: &[DVec3]| {
-        p.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), v| (lo.min(*v), hi.max(*v)),
-        )
-    };
-    let ((alo, ahi), (blo, bhi)) = (bounds(a), bounds(b));
-    alo.cmple(bhi).all() && blo.cmple(ahi).all()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,6 +384,28 @@ mod tests {
         let want = point_to_polygon(x, n, &source)
             - point_to_polygon(x, n, &rect(0.1, 0.7, 0.1, 0.7, 1.0));
         assert!((one - want).abs() < 1e-15, "{one} vs {want}");
+    }
+
+    #[test]
+    fn a_frame_of_touching_and_overlapping_blockers_leaves_its_hole_lit() {
+        // Four blockers at z = ½ making the frame [0.3, 0.7]² minus [0.4, 0.6]² (bottom shares
+        // its side edges with left and right, top overlaps both): from (½, ½, 0) the shadow is
+        // [0.1, 0.9]² with the hole [0.3, 0.7]².
+        let (x, n) = (DVec3::new(0.5, 0.5, 0.0), DVec3::Z);
+        let mut source = rect(0.0, 1.0, 0.0, 1.0, 1.0);
+        source.reverse();
+        let mut frame = vec![
+            rect(0.3, 0.4, 0.3, 0.7, 0.5),
+            rect(0.6, 0.7, 0.3, 0.7, 0.5),
+            rect(0.4, 0.6, 0.3, 0.4, 0.5),
+            rect(0.35, 0.65, 0.6, 0.7, 0.5),
+        ];
+        frame[1].reverse(); // facing down: blocks all the same
+        let got = visible_form_factor(x, n, &source, -DVec3::Z, &frame, &mut Default::default());
+        let want = point_to_polygon(x, n, &source)
+            - point_to_polygon(x, n, &rect(0.1, 0.9, 0.1, 0.9, 1.0))
+            + point_to_polygon(x, n, &rect(0.3, 0.7, 0.3, 0.7, 1.0));
+        assert!((got - want).abs() < 1e-15, "{got} vs {want}");
     }
 
     #[test]

@@ -123,7 +123,7 @@ fn receiver_pieces(front: &[DVec3], n: DVec3, occ: &[Vec<DVec3>]) -> Vec<Vec<DVe
                     (l.min(d(*v)), h.max(d(*v)))
                 });
             let t = tol * across.length();
-            if lo >= -t || hi <= t {
+            if lo >= -t || hi <= t || !segment_meets(a, b, &p, n, tol) {
                 next.push(p);
                 continue;
             }
@@ -175,6 +175,35 @@ fn trace_on_plane(poly: &[DVec3], o: DVec3, n: DVec3, tol: f64) -> Option<(DVec3
         }
     }
     best
+}
+
+/// Whether the segment `a → b` passes through the interior of the convex polygon `p` (in
+/// the plane of normal `n`): only then does it cut `p` (a wall standing elsewhere on a
+/// large receiver does not).
+fn segment_meets(a: DVec3, b: DVec3, p: &[DVec3], n: DVec3, tol: f64) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    let ccw = p
+        .windows(3)
+        .next()
+        .map_or(1.0, |w| (w[1] - w[0]).cross(w[2] - w[1]).dot(n).signum());
+    let m = p.len();
+    for k in 0..m {
+        let (q0, q1) = (p[k], p[(k + 1) % m]);
+        let inward = (n.cross(q1 - q0) * ccw).normalize_or_zero();
+        let (da, db) = ((a - q0).dot(inward), (b - q0).dot(inward));
+        if da <= tol && db <= tol {
+            return false;
+        }
+        if da < 0.0 || db < 0.0 {
+            let t = da / (da - db);
+            if da < db {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    t1 - t0 > tol / a.distance(b).max(f64::MIN_POSITIVE)
 }
 
 /// Bounding-box diagonal of a polygon.
