@@ -13,6 +13,7 @@ mod cli;
 mod compare;
 mod covered;
 mod default_camera;
+mod exact_visibility;
 mod far_coordinates;
 mod formfactors;
 mod fuzz_input;
