@@ -118,7 +118,7 @@ pub fn print_accuracy_of(
     acc: &AccuracyArgs,
 ) {
     if !s.embree_scene {
-        say!("embree       no scene built: no pair that passes culling can be occluded");
+        say!("embree       no scene built: no occlusion rays (shafts and contours only)");
     }
     say!(
         "shafts       {} unoccluded pairs solved without rays",

@@ -96,6 +96,11 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     if est.method != Method::Hemicube {
         print_accuracy(&pass, &est.accuracy);
     }
+    if est.method == Method::ExactVisibility {
+        say!(
+            "warning      exact-visibility: error bars hold on isolated obstructed pairs; among many occluders (a city) some are too narrow (docs/estimators.md, known limit)"
+        );
+    }
     let run = RunInfo {
         scene: &scene.name,
         method: &est.method.to_string(),
