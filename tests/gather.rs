@@ -181,31 +181,89 @@ fn pixels_in_the_umbra_get_no_direct_light() {
     assert!(umbra > 20, "only {umbra} umbra pixels");
 }
 
-/// The gather is for the full-matrix bake: the hierarchical method refuses it by its flag.
+/// The hierarchical bake gathers too: with the floor one element (nothing to interreflect),
+/// each floor pixel is `ρ L_e F_{x→e}` over its points (the emitter wholly visible: exact,
+/// no noise), while the same bake without the gather is the element's constant, far off.
 #[test]
-fn the_hierarchical_bake_refuses_the_gather() {
+fn the_hierarchical_bake_gathers_the_closed_form_too() {
+    use radiosity::bake::{bake_hierarchy, HierarchySettings};
     let dir = tempfile::tempdir().expect("temp dir");
     let scene = write_scene(dir.path(), false);
-    let out = crate::support::run_cli(
-        &[
-            "bake",
-            scene.to_str().expect("utf-8 path"),
-            "--out",
-            dir.path().join("h.exr").to_str().expect("utf-8 path"),
-            "--method",
-            "hierarchical",
-            "--gather",
-            "direct",
-            "--quiet",
-        ],
-        &[],
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
+    let run = |gather: bool| {
+        let mut config = BakeConfig::new(scene.clone(), dir.path().join("h.exr"));
+        config.camera.eye = Some(Vec3::new(0.0, 0.2, 1.1));
+        config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
+        config.camera.fov = Some(70.0);
+        (config.camera.width, config.camera.height) = (Some(64), Some(48));
+        config.gather = gather.then_some(GatherOptions { rays: 8 });
+        let h = HierarchySettings {
+            min_element: Some(10.0),
+            ..HierarchySettings::default()
+        };
+        bake_hierarchy(&config, &h, &()).expect("hierarchical bake")
+    };
+    let (with, without) = (run(true), run(false));
+    let floor = with
+        .leaves
+        .patches
+        .iter()
+        .find(|p| p.normal.y > 0.5 && p.reflectance[0] > 0.0)
+        .expect("floor")
+        .id;
+    let rgb = with.frame.layer("rgb").expect("rgb");
+    let flat = without.frame.layer("rgb").expect("rgb");
+    let (mut checked, mut far_off) = (0, 0);
+    for py in 0..with.frame.height {
+        for px in 0..with.frame.width {
+            let k = (py * with.frame.width + px) as usize;
+            if with.frame.patch_id[k] != floor {
+                continue;
+            }
+            let mut points = Vec::new();
+            for i in 0..3 {
+                for j in 0..3 {
+                    let (o, d) = with
+                        .camera
+                        .ray(px as f32 + i as f32 / 2.0, py as f32 + j as f32 / 2.0);
+                    let (o, d) = (o.as_dvec3(), d.as_dvec3());
+                    let p = o + d * (-o.y / d.y);
+                    points.push((p.x, p.z));
+                }
+            }
+            if d_outside(&points) {
+                continue;
+            }
+            let want: Vec<f64> = points
+                .iter()
+                .map(|&(x, z)| RHO * LE * exact_f(x, z))
+                .collect();
+            let lo = want.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = want.iter().copied().fold(0.0, f64::max);
+            let got = f64::from(rgb[k][0]);
+            let tol = 1e-3 * (hi - lo) + 1e-5 * hi + 1e-7;
+            assert!(
+                got >= lo - tol && got <= hi + tol,
+                "pixel ({px}, {py}): {got} outside [{lo}, {hi}] ± {tol}"
+            );
+            checked += 1;
+            let mid = 0.5 * (lo + hi);
+            if (f64::from(flat[k][0]) - mid).abs() > 0.3 * mid {
+                far_off += 1;
+            }
+        }
+    }
+    assert!(checked > 200, "only {checked} floor pixels checked");
     assert!(
-        !out.status.success() && err.contains("--gather direct"),
-        "{err}"
+        far_off > 20,
+        "without the gather only {far_off} pixels off by 30 %"
     );
-    assert!(!dir.path().join("h.exr").exists());
+}
+
+/// Some point off the floor (or not below the camera).
+fn d_outside(points: &[(f64, f64)]) -> bool {
+    points
+        .iter()
+        .any(|&(x, z)| !(x.abs() <= 0.99 && z.abs() <= 0.99))
 }
 
 /// The gather's random streams are keyed by pixel, sample and emitter: one thread and two

@@ -89,7 +89,6 @@ fn furnace_gives_e_over_one_minus_rho() {
     let objects = (0..6).map(|k| format!("f{k}")).collect();
     let scene = Scene::from_patches("furnace", objects, patches);
     let tracer = Tracer::new(&scene).expect("embree");
-    let mut last = f64::INFINITY;
     for eps in [1e-2, 1e-3] {
         let sol = solve_scene(&scene, Some(&tracer), &settings(&scene, eps, 0.13)).expect("runs");
         let est = sol.error_estimate();
@@ -109,11 +108,9 @@ fn furnace_gives_e_over_one_minus_rho() {
             "eps {eps}: {worst_leaf} > {est:?}"
         );
         assert!(worst_face < 2.0 * eps, "eps {eps}: face error {worst_face}");
-        assert!(
-            worst_leaf < last,
-            "eps {eps}: {worst_leaf} not below {last}"
-        );
-        last = worst_leaf;
+        // The box is closed: every leaf's links sum to 1 (the closure of each receiver's
+        // links), so the radiosity is exact to the solve's tolerance at every ε.
+        assert!(worst_leaf < 1e-6, "eps {eps}: {worst_leaf}");
         assert!(sol.stats.cluster_links == 0 || sol.links.len() > 6);
         // The last solve met the rule every solver shares: the true residual of the final
         // radiosity under its own operator, over elements and channels, within the tolerance.
@@ -182,13 +179,12 @@ fn cornell_box_approaches_the_full_matrix_as_epsilon_shrinks() {
         assert_eq!(sol.elements.len(), scene.patches.len(), "no face is split");
         errors.push(relative_error(&scene, &sol.face_radiosity(), &full));
     }
-    // Measured: 19 %, 7.4 %, 0.35 %. What is left at small ε is the two estimators'
-    // sampling of visibility (64 rays per occluded link here, 256 point pairs for auto).
-    assert!(
-        errors[0] > errors[1] && errors[1] > 5.0 * errors[2],
-        "{errors:?}"
-    );
-    assert!(errors[2] < 0.01, "{errors:?}");
+    // Measured: 0.60 %, 0.36 %, 0.29 % (ε relative to each receiver's light; with ε a
+    // fraction of the brightest emission they were 19 %, 7.4 %, 0.35 %). What is left at
+    // small ε is the two estimators' sampling of visibility (64 rays per occluded link here,
+    // 256 point pairs for auto).
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "{errors:?}");
+    assert!(errors[0] < 0.02 && errors[2] < 0.005, "{errors:?}");
 }
 
 fn path_str(p: &std::path::Path) -> &str {
@@ -305,7 +301,7 @@ fn results_do_not_depend_on_the_thread_count() {
     )
     .expect("loads");
     let tracer = Tracer::new(&scene).expect("embree");
-    let s = settings(&scene, 1e-3, 40.0);
+    let s = settings(&scene, 0.1, 40.0);
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

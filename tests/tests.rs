@@ -20,6 +20,7 @@ mod gltf;
 mod golden;
 mod hemicube;
 mod hierarchical;
+mod hierarchical_energy;
 mod hostile;
 mod outputs;
 mod pathtrace;

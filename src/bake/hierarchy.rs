@@ -25,17 +25,19 @@ use crate::scene::{self, LoadOptions, Scene};
 /// limit and memory limit it shares).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HierarchySettings {
-    /// Largest error a link may carry, as a fraction of the largest emitted radiosity.
+    /// Largest error a link may carry, as a fraction of what its receiver gets
+    /// ([`crate::hierarchical::Settings::epsilon`]).
     pub epsilon: f64,
     /// Elements are not split below this size (`None`: [`default_min_element`]).
     pub min_element: Option<f32>,
 }
 
 impl Default for HierarchySettings {
-    /// `ε = 0.01`, elements down to the default size.
+    /// `ε = 0.3` (see [`crate::hierarchical::Settings::epsilon`]), elements down to the
+    /// default size.
     fn default() -> Self {
         HierarchySettings {
-            epsilon: 0.01,
+            epsilon: 0.3,
             min_element: None,
         }
     }
@@ -145,16 +147,41 @@ pub fn bake_hierarchy(
     let render_start = Instant::now();
     let (leaves, leaf_b) = solution.leaf_scene(&scene);
     let leaf_tracer = Tracer::new(&leaves).map_err(BakeError::EmbreeLeaves)?;
-    let frame = render::render(
-        &leaves,
-        &leaf_tracer,
-        &camera,
-        &config.render,
-        &[("rgb", &leaf_b)],
-    );
+    let frame = match &config.gather {
+        Some(gather) => {
+            let order = solution.leaves();
+            let direct = solution.direct_radiosity();
+            let indirect: Vec<[f64; 3]> = leaf_b
+                .iter()
+                .zip(&order)
+                .map(|(b, &e)| [0, 1, 2].map(|c| b[c] - direct[e][c]))
+                .collect();
+            let owner = order
+                .iter()
+                .map(|&e| solution.elements.items[e].face)
+                .collect();
+            render::direct::render_gathered_by(
+                &leaves,
+                &leaf_tracer,
+                &camera,
+                &config.render,
+                &[("rgb", &indirect)],
+                &scene,
+                owner,
+                gather,
+            )
+        }
+        None => render::render(
+            &leaves,
+            &leaf_tracer,
+            &camera,
+            &config.render,
+            &[("rgb", &leaf_b)],
+        ),
+    };
     let render_seconds = render_start.elapsed().as_secs_f64();
     drop(leaf_tracer);
-    let attributes = run_attributes(
+    let mut attributes = run_attributes(
         &scene,
         &[
             ("elements", leaves.patches.len().to_string()),
@@ -165,6 +192,17 @@ pub fn bake_hierarchy(
         ],
         &camera,
     );
+    if let Some(gather) = &config.gather {
+        attributes.push((
+            "radiosity/gather".to_string(),
+            format!(
+                "direct, {} shadow rays per emitter and camera sample",
+                gather
+                    .rays
+                    .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS)
+            ),
+        ));
+    }
     Ok(BakedHierarchy {
         face_b: solution.face_radiosity(),
         scene,

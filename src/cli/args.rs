@@ -285,11 +285,11 @@ pub struct BakeEstimatorArgs {
     #[arg(long)]
     pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
-    /// more than E times the largest emitted radiosity (π L_e).
+    /// more than E times its receiver's radiosity (at least a tenth of the scene's mean).
     #[arg(
         long,
         value_name = "E",
-        default_value_t = 0.01,
+        default_value_t = 0.3,
         allow_negative_numbers = true
     )]
     pub epsilon: f64,

@@ -27,10 +27,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         return super::bake_mpi::run(args);
     }
     super::out::keep_stdout_for(&output_paths(args).all());
-    let hierarchical = |args| {
-        gather_on_one_matrix(args, "the hierarchical method")?;
-        super::bake_hierarchical::run(args)
-    };
+    let hierarchical = |args| super::bake_hierarchical::run(args);
     let method = match args.estimator.method {
         Some(BakeMethod::Hierarchical) => return hierarchical(args),
         Some(BakeMethod::Matrix(m)) => m,
@@ -79,11 +76,12 @@ pub(super) fn warn_row_sums(baked: &Baked) {
     }
 }
 
-/// `--gather direct` is for the full-matrix bake on one process only.
+/// `--gather direct` is for bakes on one process only.
+#[cfg(feature = "mpi")]
 fn gather_on_one_matrix(args: &BakeArgs, what: &str) -> Result<()> {
     if args.gather == GatherArg::Direct {
         anyhow::bail!(
-            "--gather direct needs the full-matrix bake on one process, not {what} (choose --method auto, analytic, area, … or leave out --gather)"
+            "--gather direct needs a bake on one process, not {what} (leave out --gather)"
         );
     }
     Ok(())

@@ -74,9 +74,9 @@ fn print_summary(baked: &BakedHierarchy) {
         scene.warnings.len()
     );
     say!(
-        "hierarchical epsilon {} of max E ({:.3e} W/m^2), min element {}",
+        "hierarchical epsilon {} of each receiver's radiosity (max E {:.3e} W/m^2), min element {}",
         settings.epsilon,
-        settings.epsilon * sol.e_max,
+        sol.e_max,
         settings.min_element
     );
     say!(

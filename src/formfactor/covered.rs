@@ -75,6 +75,13 @@ fn open_fraction(scene: &Scene, tracer: &Tracer, p: &Patch, seed: u64) -> f64 {
     1.0 - covered as f64 / f64::from(POINTS)
 }
 
+/// Whether the point `x` of patch `p` is covered (inside other geometry, by the test the
+/// open fraction counts with).
+pub fn point_covered(scene: &Scene, tracer: &Tracer, p: &Patch, x: Vec3) -> bool {
+    let origin = x + p.normal * tracer.offset(x);
+    is_covered(scene, tracer, origin, &directions(p))
+}
+
 /// At least [`INSIDE_RAYS`] of the rays from `origin` meet cover (see the module docs); stops
 /// as soon as the answer is known.
 fn is_covered(scene: &Scene, tracer: &Tracer, origin: Vec3, dirs: &[Vec3; 8]) -> bool {

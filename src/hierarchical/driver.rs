@@ -23,6 +23,7 @@ use super::links::{Link, LinkSet, Radiosity};
 use super::node::{Node, NodeId, MAX_NODES};
 use super::oracle::{transported_error, Geometry};
 use super::{HierarchicalError, Settings, Solution, Stats};
+use crate::formfactor::covered;
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
 
@@ -42,9 +43,16 @@ struct State<'a> {
     elements: Elements,
     clusters: Clusters,
     min_element: f32,
-    /// ε in radiosity units.
+    /// ε, a fraction of what the receiver gets.
     epsilon: f64,
+    /// The receiver radiosity below which ε is taken of this instead: the absolute floor
+    /// ([`super::FLOOR_FRACTION`] of the scene's mean radiosity, updated each pass).
+    floor: f64,
     max_memory: Option<u64>,
+    /// Per face: partly inside other geometry, so its pieces are tested when split.
+    partly_covered: Vec<bool>,
+    /// Per face: closed, its links' total form factor set to 1 ([`super::closure`]).
+    closed: Vec<bool>,
 }
 
 /// Runs the method on `scene` (see the module docs).
@@ -79,9 +87,17 @@ fn refine_and_solve(
         elements: Elements::roots(scene),
         clusters: Clusters::build(scene),
         min_element: settings.min_element,
-        epsilon: settings.epsilon * scale,
+        epsilon: settings.epsilon,
+        floor: 0.0,
         max_memory: settings.max_memory,
+        partly_covered: Vec::new(),
+        closed: match tracer {
+            Some(t) => super::closure::closed_faces(scene, t, settings.seed),
+            None => vec![false; scene.patches.len()],
+        },
     };
+    let mut b = operator(&st, &LinkSet::default()).emission();
+    uncover(&mut st, &mut b, settings.seed)?;
     let mut stats = Stats {
         setup_seconds: t0.elapsed().as_secs_f64(),
         ..Stats::default()
@@ -97,10 +113,11 @@ fn refine_and_solve(
         }
     }
     let mut links = LinkSet::default();
-    let mut b = operator(&st, &links).emission();
     loop {
+        st.floor = super::FLOOR_FRACTION * mean_radiosity(&st.elements, &st.faces, &b);
         let t = Instant::now();
-        let (set, split) = refine(&mut st, links, &mut b, &initial, &mut stats)?;
+        let (mut set, split) = refine(&mut st, links, &mut b, &initial, &mut stats)?;
+        set.set_scale(super::closure::row_scale(&set, &st.elements, &st.closed));
         links = set;
         initial.clear();
         stats.refine_seconds += t.elapsed().as_secs_f64();
@@ -223,8 +240,45 @@ fn check_memory(st: &State, links: usize) -> Result<(), HierarchicalError> {
     Ok(())
 }
 
+/// Splits of a partly covered face made before refinement, so that its open part is
+/// told apart from the part inside other geometry (a face of 16 pieces after two).
+const COVER_SPLITS: u32 = 2;
+
+/// Finds the faces partly inside other geometry ([`crate::formfactor::covered`]) and splits
+/// them [`COVER_SPLITS`] times (not below the size floor): averages over their trees then
+/// leave out the covered pieces, so a face sends and shows the radiosity of its open part,
+/// as the full matrix's rows divided by the open fraction do.
+fn uncover(st: &mut State, b: &mut Radiosity, seed: u64) -> Result<(), HierarchicalError> {
+    let Some(tracer) = st.geo.tracer else {
+        return Ok(());
+    };
+    let open = covered::covered_fractions(st.geo.scene, tracer, seed);
+    st.partly_covered = open.iter().map(|&a| a > 0.0 && a < 1.0).collect();
+    for (f, &alpha) in open.iter().enumerate() {
+        if alpha <= 0.0 {
+            st.elements.items[f].open = false;
+        }
+        if !st.partly_covered[f] {
+            continue;
+        }
+        let mut level = vec![f];
+        for _ in 0..COVER_SPLITS {
+            let mut next = Vec::new();
+            for e in level {
+                if st.elements.items[e].size > st.min_element {
+                    if let Some(kids) = split_element(st, b, e)? {
+                        next.extend(kids);
+                    }
+                }
+            }
+            level = next;
+        }
+    }
+    Ok(())
+}
+
 /// Splits element `e` (children start with its radiosity); its children, or `None` if it
-/// cannot be split.
+/// cannot be split. The children of a partly covered face are tested for cover.
 fn split_element(
     st: &mut State,
     b: &mut Radiosity,
@@ -237,6 +291,23 @@ fn split_element(
         return Err(HierarchicalError::TooManyElements(st.elements.len()));
     }
     let kids = st.elements.items[e].children();
+    let face = st.elements.items[e].face as usize;
+    let parent_open = st.elements.items[e].open;
+    if let (Some(tracer), true) = (st.geo.tracer, st.partly_covered.get(face) == Some(&true)) {
+        let scene = st.geo.scene;
+        let patch = &scene.patches[face];
+        let flags: Vec<bool> = st.elements.items[kids.clone()]
+            .par_iter()
+            .map(|k| !covered::point_covered(scene, tracer, patch, k.centroid))
+            .collect();
+        for (k, open) in kids.clone().zip(flags) {
+            st.elements.items[k].open = open;
+        }
+    } else {
+        for k in kids.clone() {
+            st.elements.items[k].open = parent_open;
+        }
+    }
     let v = b.elements[e];
     b.elements.resize(st.elements.len(), v);
     Ok(Some(kids))
@@ -270,6 +341,28 @@ fn evaluate(st: &State, pairs: &[(u32, NodeId)], stats: &mut Stats) -> Vec<Link>
     found.into_iter().map(|(l, _)| l).collect()
 }
 
+/// The area-weighted mean over the input faces of their brightest channel's radiosity.
+fn mean_radiosity(elements: &Elements, faces: &FaceData, b: &Radiosity) -> f64 {
+    let (mut sum, mut area) = (0.0, 0.0);
+    for f in 0..faces.e.len() {
+        let a = elements.items[f].area;
+        sum += a * b.elements[f].iter().copied().fold(0.0, f64::max);
+        area += a;
+    }
+    if area > 0.0 {
+        sum / area
+    } else {
+        0.0
+    }
+}
+
+/// The error a link into `receiver` may carry: `ε` times the receiver's current radiosity
+/// (its brightest channel), or times the floor where the receiver is darker.
+fn tolerance(st: &State, b: &Radiosity, receiver: usize) -> f64 {
+    let own = b.elements[receiver].iter().copied().fold(0.0, f64::max);
+    st.epsilon * own.max(st.floor)
+}
+
 /// Keep, refine which end, or at the floor (see the module docs).
 fn decide(st: &State, b: &Radiosity, l: &Link) -> Decision {
     let p = &st.elements.items[l.receiver as usize];
@@ -279,7 +372,7 @@ fn decide(st: &State, b: &Radiosity, l: &Link) -> Decision {
     let err = (0..3)
         .map(|c| transported_error(l.kind, l.f, l.df, rho[c], bs[c], bm[c]))
         .fold(0.0, f64::max);
-    if err <= st.epsilon || err.is_nan() {
+    if err <= tolerance(st, b, l.receiver as usize) || err.is_nan() {
         return Decision::Keep;
     }
     let recv = (p.size, p.size > st.min_element);

@@ -24,6 +24,9 @@ pub struct Element {
     /// Children are `first_child .. first_child + child_count` (none while a leaf).
     pub first_child: u32,
     pub child_count: u32,
+    /// False for a piece found inside other geometry (where it can neither receive nor
+    /// send light): averages over a tree weight such leaves by zero.
+    pub open: bool,
 }
 
 impl Element {
@@ -38,6 +41,7 @@ impl Element {
             size,
             first_child: 0,
             child_count: 0,
+            open: true,
         })
     }
 
@@ -103,6 +107,7 @@ impl Elements {
                 size: p.longest_edge(),
                 first_child: 0,
                 child_count: 0,
+                open: true,
             })
             .collect();
         Elements { items }

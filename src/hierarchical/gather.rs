@@ -20,7 +20,7 @@ use super::clusters::Clusters;
 use super::elements::Elements;
 use super::links::{LinkSet, Radiosity};
 use super::node::Node;
-use crate::solve::{self, Jacobi, SolveError, SolveInfo, SolveParams, Start, System};
+use crate::solve::{self, SolveError, SolveInfo};
 
 /// Per input face: reflectance and emitted radiosity `E = π L_e`, per channel, and the
 /// front normal.
@@ -56,6 +56,45 @@ pub fn toward(dir: &Directional, cl: &super::clusters::Cluster, w: DVec3) -> [f6
             + neg.z * dir[5][c];
         (sent / proj).max(0.0)
     })
+}
+
+/// A leaf's open area: its area, or 0 if it lies inside other geometry.
+fn open_area(el: &super::elements::Element) -> f64 {
+    if el.open {
+        el.area
+    } else {
+        0.0
+    }
+}
+
+/// The mean of children's values over their open area (the part of a face others can see
+/// and that can see them), or over their whole area where none of it is open.
+#[derive(Default)]
+struct OpenMean {
+    open: f64,
+    area: f64,
+    by_open: [f64; 3],
+    by_area: [f64; 3],
+}
+
+impl OpenMean {
+    fn add(&mut self, area: f64, open: f64, v: [f64; 3]) {
+        self.area += area;
+        self.open += open;
+        for (c, x) in v.iter().enumerate() {
+            self.by_area[c] += area * x;
+            self.by_open[c] += open * x;
+        }
+    }
+
+    /// The mean and the open area.
+    fn value(&self) -> ([f64; 3], f64) {
+        if self.open > 0.0 {
+            (self.by_open.map(|s| s / self.open), self.open)
+        } else {
+            (self.by_area.map(|s| s / self.area), 0.0)
+        }
+    }
 }
 
 /// The gather and push-pull on one hierarchy and link set (see the module docs).
@@ -100,57 +139,66 @@ impl GatherOperator<'_> {
         gathered: &[[f64; 3]],
         b: &mut [[f64; 3]],
     ) -> ([f64; 3], [f64; 3]) {
+        let (v, max, _) = self.push_open(e, inherited, gathered, b);
+        (v, max)
+    }
+
+    /// [`Self::push`], with the open area below `e` (see [`OpenMean`]).
+    fn push_open(
+        &self,
+        e: usize,
+        inherited: [f64; 3],
+        gathered: &[[f64; 3]],
+        b: &mut [[f64; 3]],
+    ) -> ([f64; 3], [f64; 3], f64) {
         let el = &self.elements.items[e];
         let g = [0, 1, 2].map(|c| inherited[c] + gathered[e][c]);
         let result = if el.is_leaf() {
             let f = el.face as usize;
             let (rho, em) = (self.faces.rho[f], self.faces.e[f]);
-            let v = [0, 1, 2].map(|c| em[c] + rho[c] * g[c]);
-            (v, v)
+            let s = self.links.scale(e);
+            let v = [0, 1, 2].map(|c| em[c] + rho[c] * s * g[c]);
+            (v, v, open_area(el))
         } else {
-            let (mut sum, mut max, mut area) = ([0.0; 3], [0.0f64; 3], 0.0);
+            let (mut mean, mut max) = (OpenMean::default(), [0.0f64; 3]);
             for c in el.children() {
-                let (v, m) = self.push(c, g, gathered, b);
-                let a = self.elements.items[c].area;
+                let (v, m, open) = self.push_open(c, g, gathered, b);
+                mean.add(self.elements.items[c].area, open, v);
                 for k in 0..3 {
-                    sum[k] += a * v[k];
                     max[k] = max[k].max(m[k]);
                 }
-                area += a;
             }
-            ([0, 1, 2].map(|k| sum[k] / area), max)
+            let (v, open) = mean.value();
+            (v, max, open)
         };
         b[e] = result.0;
         result
     }
 
-    /// `(K x)` below element `e`: what reached it and its ancestors, area-averaged over its
-    /// leaves (no reflectance, no emission).
+    /// `(K x)` below element `e`: what reached it and its ancestors, averaged over its open
+    /// leaves (no reflectance, no emission); with the open area below `e`.
     fn push_gathered(
         &self,
         e: usize,
         inherited: [f64; 3],
         gathered: &[[f64; 3]],
         out: &mut [[f64; 3]],
-    ) -> [f64; 3] {
+    ) -> ([f64; 3], f64) {
         let el = &self.elements.items[e];
         let g = [0, 1, 2].map(|c| inherited[c] + gathered[e][c]);
-        let v = if el.is_leaf() {
-            g
+        let (v, open) = if el.is_leaf() {
+            let s = self.links.scale(e);
+            (g.map(|x| s * x), open_area(el))
         } else {
-            let (mut sum, mut area) = ([0.0; 3], 0.0);
+            let mut mean = OpenMean::default();
             for c in el.children() {
-                let v = self.push_gathered(c, g, gathered, out);
-                let a = self.elements.items[c].area;
-                for k in 0..3 {
-                    sum[k] += a * v[k];
-                }
-                area += a;
+                let (v, open) = self.push_gathered(c, g, gathered, out);
+                mean.add(self.elements.items[c].area, open, v);
             }
-            [0, 1, 2].map(|k| sum[k] / area)
+            mean.value()
         };
         out[e] = v;
-        v
+        (v, open)
     }
 
     /// Clusters in index order (children first): area-weighted averages of the face roots'
@@ -294,8 +342,15 @@ impl solve::Operator for GatherOperator<'_> {
 /// `max(abs_tol, rel_tol · max E)`, and sets `b` to the result (clusters pulled up). The
 /// returned report's `b` is the same element radiosity, channels interleaved.
 ///
+/// Jacobi's steps shrink by the operator's dominant ratio `λ` (about `ρ` in a closed room),
+/// so near `ρ = 1` it needs `ln(tol) / ln(λ)` steps (14,000 for `ρ = 0.999`). Once two
+/// successive step ratios agree to [`TAIL_SETTLED`], the rest of the geometric series is
+/// added at once (`b + Δ λ / (1 − λ)`, Aitken's extrapolation of the bounce series) and kept
+/// only if its true residual is smaller; the stopping rule is unchanged.
+///
 /// # Errors
-/// The solve's: [`SolveError::NoConvergence`] after `max_iters` iterations, bad tolerances.
+/// The solve's: [`SolveError::NoConvergence`] after `max_iters` iterations,
+/// [`SolveError::Diverged`] on a non-finite iterate, bad tolerances.
 ///
 /// # Panics
 /// If `b` does not have one radiosity per element.
@@ -307,22 +362,77 @@ pub fn solve_gather(
     rel_tol: f64,
     max_iters: usize,
 ) -> Result<SolveInfo, SolveError> {
+    let start = std::time::Instant::now();
+    solve::check_tolerances(abs_tol, rel_tol)?;
     let (rho, e) = op.element_data();
-    let area: Vec<f64> = op
-        .elements
-        .items
-        .iter()
-        .flat_map(|el| [el.area; 3])
-        .collect();
-    let sys = System::new(op, &area, &rho, &e);
-    let params = SolveParams {
-        abs_tol,
-        rel_tol,
-        max_iters,
-        start: Start::Emission,
+    assert_eq!(b.elements.len() * 3, e.len(), "one radiosity per element");
+    let tol = abs_tol.max(rel_tol * e.iter().fold(0.0f64, |m, &v| m.max(v.abs())));
+    let step = |x: &[f64], next: &mut [f64]| -> f64 {
+        solve::Operator::apply(op, x, next);
+        let mut r = 0.0f64;
+        for i in 0..x.len() {
+            next[i] = e[i] + rho[i] * next[i];
+            let d = (next[i] - x[i]).abs();
+            r = if d.is_nan() { f64::NAN } else { r.max(d) };
+        }
+        r
     };
-    let start = b.elements.as_flattened().to_vec();
-    let info = Jacobi.solve_from(&sys, &params, start, &mut |_| {})?;
-    *b = op.radiosity(info.b.as_chunks::<3>().0.to_vec());
-    Ok(info)
+    let mut x = b.elements.as_flattened().to_vec();
+    let mut next = vec![0.0; x.len()];
+    let mut tail = vec![0.0; x.len()];
+    let mut tail_next = vec![0.0; x.len()];
+    let (mut last, mut last_ratio, mut jumps) = (f64::NAN, f64::NAN, 0usize);
+    let mut k = 0;
+    loop {
+        let r = step(&x, &mut next);
+        if !r.is_finite() {
+            return Err(SolveError::Diverged {
+                solver: "jacobi",
+                iterations: k,
+            });
+        }
+        if r <= tol {
+            *b = op.radiosity(x.as_chunks::<3>().0.to_vec());
+            return Ok(SolveInfo {
+                b: x,
+                iterations: k,
+                seconds: start.elapsed().as_secs_f64(),
+                residual: r,
+                history: Vec::new(),
+                solver: "jacobi",
+                note: (jumps > 0).then(|| format!("{jumps} geometric tails extrapolated")),
+            });
+        }
+        if k >= max_iters {
+            return Err(SolveError::NoConvergence {
+                solver: "jacobi",
+                iterations: k,
+                residual: r,
+                step: last,
+            });
+        }
+        let ratio = r / last;
+        let settled = (ratio - last_ratio).abs() <= TAIL_SETTLED * (1.0 - ratio);
+        (last, last_ratio) = (r, ratio);
+        if ratio > 0.0 && ratio < 1.0 && settled {
+            let c = ratio / (1.0 - ratio);
+            for i in 0..x.len() {
+                tail[i] = next[i] + c * (next[i] - x[i]);
+            }
+            let rt = step(&tail, &mut tail_next);
+            if rt.is_finite() && rt < r {
+                std::mem::swap(&mut x, &mut tail);
+                (last, last_ratio) = (f64::NAN, f64::NAN);
+                jumps += 1;
+                k += 1;
+                continue;
+            }
+        }
+        std::mem::swap(&mut x, &mut next);
+        k += 1;
+    }
 }
+
+/// How closely two successive step ratios `λ` must agree, relative to `1 − λ`, before the
+/// rest of the geometric series is extrapolated.
+const TAIL_SETTLED: f64 = 0.01;

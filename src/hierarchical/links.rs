@@ -74,6 +74,9 @@ pub struct LinkSet {
     links: Vec<Link>,
     /// Links of element `e` are `links[starts[e]..starts[e + 1]]`.
     starts: Vec<usize>,
+    /// Per element, the factor a leaf's gathered sum is scaled by ([`super::closure`]);
+    /// empty: 1 for every element.
+    scale: Vec<f64>,
 }
 
 impl LinkSet {
@@ -88,7 +91,22 @@ impl LinkSet {
         for k in 0..elements {
             starts[k + 1] += starts[k];
         }
-        LinkSet { links, starts }
+        LinkSet {
+            links,
+            starts,
+            scale: Vec::new(),
+        }
+    }
+
+    /// Sets each element's scale of its gathered sum ([`super::closure::row_scale`]).
+    pub fn set_scale(&mut self, scale: Vec<f64>) {
+        self.scale = scale;
+    }
+
+    /// The factor element `e`'s gathered sum is scaled by at a leaf.
+    #[inline]
+    pub fn scale(&self, e: usize) -> f64 {
+        self.scale.get(e).copied().unwrap_or(1.0)
     }
 
     pub fn len(&self) -> usize {

@@ -17,12 +17,18 @@
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
 //!
-//! **Units of ε.** `Settings::epsilon` is a fraction of the largest emitted radiosity
-//! `max π L_e` over faces and channels: a link is refined while the radiosity it brings its
-//! receiver may be off by more than `ε · max π L_e` (one bounce, one link). The solver's
-//! relative tolerance `rel_tol` is in the same units: each solve stops when its true residual
-//! is at most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
+//! - [`closure`]: each leaf's links summed to at most 1, and to 1 where its face sees only
+//!   fronts of faces (a closed room), so the solve is a contraction and keeps energy;
+//!
+//! **Units of ε.** `Settings::epsilon` is relative to the receiver: a link is refined while
+//! the radiosity it brings its receiver may be off by more than `ε` times the receiver's
+//! current radiosity (its brightest channel), with an absolute floor of `ε ·`
+//! [`FLOOR_FRACTION`] `·` the scene's mean radiosity so dark corners do not refine without
+//! end (the memory limit still stops a run). The solver's relative tolerance `rel_tol` is a
+//! fraction of the largest emitted radiosity: each solve stops when its true residual is at
+//! most `max(abs_tol, rel_tol · max π L_e)`, the rule every solver shares.
 
+pub(crate) mod closure;
 pub(crate) mod clusters;
 pub(crate) mod driver;
 pub(crate) mod elements;
@@ -185,10 +191,21 @@ fn human_seconds(s: f64) -> String {
     }
 }
 
+/// The absolute floor of the tolerance, as a fraction of the scene's mean radiosity: a
+/// receiver darker than this refines as if it were this bright, so dark corners do not
+/// refine without end.
+pub const FLOOR_FRACTION: f64 = 0.1;
+
 /// How a hierarchical run refines and solves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// Largest error a link may carry, as a fraction of the largest emitted radiosity.
+    /// Largest error a link may carry, as a fraction of what its receiver gets: a link is
+    /// refined while the radiosity it may bring its receiver wrong (one bounce, brightest
+    /// channel) exceeds `ε · max(B_receiver, FLOOR_FRACTION · B̄)`, `B̄` the scene's mean
+    /// radiosity ([`FLOOR_FRACTION`]). Measured against the path tracer
+    /// (`docs/hierarchical.md`): at 0.3, the default, the median 32×32 block is 2.6 % off on
+    /// `generate room-clutter --patches 2500` and 4.6 % on the Cornell box; at 0.1, 2.2 % and
+    /// 2.8 % in 5–15× the time.
     pub epsilon: f64,
     /// Elements whose longest edge is at most this are not split (scene units).
     pub min_element: f32,
@@ -211,10 +228,10 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Defaults for `scene`: ε = 0.01, elements down to [`default_min_element`].
+    /// Defaults for `scene`: ε = 0.3, elements down to [`default_min_element`].
     pub fn for_scene(scene: &Scene) -> Settings {
         Settings {
-            epsilon: 0.01,
+            epsilon: 0.3,
             min_element: default_min_element(scene),
             rays: 16,
             seed: 0,
@@ -316,6 +333,35 @@ impl Solution {
     /// Radiosity per input face: the area-weighted average of its leaves.
     pub fn face_radiosity(&self) -> Vec<[f64; 3]> {
         self.b.elements[..self.faces.e.len()].to_vec()
+    }
+
+    /// Per element, the direct part of its radiosity as the links carry it: `ρ K E`, the
+    /// emitters' radiosity gathered over the same links the solve used (clusters showing
+    /// their faces' emission towards the receiver). `B − ρ K E = E + ρ K (B − E)` is then
+    /// the radiosity without its direct light, for the final gather.
+    pub fn direct_radiosity(&self) -> Vec<[f64; 3]> {
+        use crate::solve::Operator;
+        let op = GatherOperator {
+            links: &self.links,
+            elements: &self.elements,
+            clusters: &self.clusters,
+            faces: &self.faces,
+        };
+        let items = &self.elements.items;
+        let x: Vec<f64> = items
+            .iter()
+            .flat_map(|el| self.faces.e[el.face as usize])
+            .collect();
+        let mut out = vec![0.0; op.n()];
+        op.apply(&x, &mut out);
+        items
+            .iter()
+            .zip(out.chunks_exact(3))
+            .map(|(el, k)| {
+                let rho = self.faces.rho[el.face as usize];
+                [0, 1, 2].map(|c| rho[c] * k[c])
+            })
+            .collect()
     }
 
     /// Every leaf element, face by face.

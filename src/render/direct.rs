@@ -16,6 +16,7 @@
 
 use glam::{DVec3, Vec3};
 
+use super::{render_with, Camera, Frame, GatherOptions, RenderOptions};
 use crate::geometry::point_to_patch;
 use crate::raytrace::Tracer;
 use crate::sampling::{sobol2, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
@@ -40,6 +41,10 @@ pub(crate) struct DirectLight {
     faces: Vec<Face>,
     rays: u32,
     seed: u64,
+    /// When the lights are the faces of another scene than the one rendered (the input
+    /// faces of a hierarchy whose leaves are rendered): per rendered patch, the light id of
+    /// the face it is part of, so that no face lights itself.
+    owner: Option<Vec<u32>>,
 }
 
 /// Irradiance at one point and the variance of its estimate, per channel.
@@ -73,6 +78,16 @@ impl DirectLight {
                 .clamp(MIN_GATHER_RAYS, MAX_GATHER_RAYS)
                 .min(MAX_STREAM_SAMPLES),
             seed,
+            owner: None,
+        }
+    }
+
+    /// The emitters of `lights` lighting another scene whose patch `k` is part of face
+    /// `owner[k]` of `lights`.
+    pub fn lighting(lights: &Scene, owner: Vec<u32>, rays: u32, seed: u64) -> DirectLight {
+        DirectLight {
+            owner: Some(owner),
+            ..DirectLight::new(lights, rays, seed)
         }
     }
 
@@ -89,8 +104,12 @@ impl DirectLight {
     ) -> Irradiance {
         let mut out = Irradiance::default();
         let (xd, nd) = (x.as_dvec3(), n.as_dvec3());
+        let own = match &self.owner {
+            Some(o) => o.get(patch as usize).copied().unwrap_or(u32::MAX),
+            None => patch,
+        };
         for (k, face) in self.faces.iter().enumerate() {
-            if face.id == patch {
+            if face.id == own {
                 continue;
             }
             let f = point_to_patch(xd, nd, &face.corners, face.normal);
@@ -157,4 +176,23 @@ impl DirectLight {
             .sum();
         (v, spread / (m * (m - 1.0) * mean * mean))
     }
+}
+
+/// [`super::render_gathered`] of `scene` lit by the emitters of `lights`, another scene over
+/// the same surfaces (the input faces of a hierarchy whose leaf elements `scene` holds):
+/// patch `k` of `scene` is part of face `owner[k]` of `lights`. Sampling whole emitting faces
+/// rather than their leaves keeps the shadow rays per pixel what the input has.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn render_gathered_by(
+    scene: &Scene,
+    tracer: &Tracer,
+    camera: &Camera,
+    opts: &RenderOptions,
+    layers: &[(&str, &[[f64; 3]])],
+    lights: &Scene,
+    owner: Vec<u32>,
+    gather: &GatherOptions,
+) -> Frame {
+    let light = DirectLight::lighting(lights, owner, gather.rays, opts.seed);
+    render_with(scene, tracer, camera, opts, layers, Some((&light, None)))
 }
