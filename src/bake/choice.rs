@@ -7,8 +7,13 @@
 //! at seconds where the matrix takes minutes. The threshold is measured (see
 //! `docs/hierarchical.md`): below it the full `auto` matrix bakes within about a minute on 2
 //! cores and is the more accurate per second on the Cornell box (2,464 patches); above it
-//! the matrix's time passes a minute and grows as N², while the hierarchy bakes the generated
-//! city within a few seconds at a fraction of a per cent from the full matrix.
+//! the matrix's time passes a minute and grows as N², while the hierarchy's grows with the
+//! faces. Measured against the path tracer at the hierarchy's default ε = 0.3
+//! (`docs/hierarchical.md`), the full matrix is the more accurate on the Cornell box (median
+//! 32×32 block 0.9 % in 166 s against 4.6 % in 3.7 s) and on `generate room-clutter
+//! --patches 2500` (1.4 % in 76 s against 2.6 % in 31 s), so it stays the choice up to the
+//! threshold. The line printed names the error each is expected to make
+//! ([`expected_error`]).
 
 use super::config::{BakeConfig, BakeError};
 use crate::formfactor::Method;
@@ -102,17 +107,31 @@ pub fn choose_method(config: &BakeConfig) -> Result<MethodChoice, BakeError> {
     })
 }
 
-/// Why `method` was chosen for `patches` patches, e.g. `auto-selected: 12,000 patches >
-/// 4,000`.
+/// The error the chosen method is expected to make, as measured against the path tracer
+/// (`radiosity verify`, median 32×32 block; `docs/hierarchical.md`, "Bake's default").
+pub fn expected_error(method: BakeMethod) -> &'static str {
+    match method {
+        BakeMethod::Hierarchical => {
+            "about 3 % per 32x32 block (measured 2.6 % on a lamp-lit room, 4.6 % on the Cornell box)"
+        }
+        BakeMethod::Matrix(_) => {
+            "about 1 % per 32x32 block (measured 0.9 % on the Cornell box, 1.4 % on a lamp-lit room)"
+        }
+    }
+}
+
+/// Why `method` was chosen for `patches` patches and the error it is expected to make, e.g.
+/// `auto-selected: 12,000 patches > 4,000, expect about 3 % per 32x32 block (…)`.
 pub fn describe_choice(method: BakeMethod, patches: u64) -> String {
     let cmp = match method {
         BakeMethod::Hierarchical => ">",
         BakeMethod::Matrix(_) => "<=",
     };
     format!(
-        "auto-selected: {} patches {cmp} {}",
+        "auto-selected: {} patches {cmp} {}, expect {}",
         thousands(patches),
-        thousands(AUTO_HIERARCHICAL_ABOVE)
+        thousands(AUTO_HIERARCHICAL_ABOVE),
+        expected_error(method)
     )
 }
 
@@ -152,9 +171,9 @@ mod tests {
     #[test]
     fn the_line_names_the_count_and_the_threshold() {
         let s = describe_choice(BakeMethod::Hierarchical, 12_000);
-        assert_eq!(s, "auto-selected: 12,000 patches > 4,000");
+        assert!(s.starts_with("auto-selected: 12,000 patches > 4,000, expect about 3 %"));
         let s = describe_choice(BakeMethod::Matrix(Method::Auto), 2_464);
-        assert_eq!(s, "auto-selected: 2,464 patches <= 4,000");
+        assert!(s.starts_with("auto-selected: 2,464 patches <= 4,000, expect about 1 %"));
         assert_eq!(thousands(1_000_707), "1,000,707");
         assert_eq!(thousands(999), "999");
     }
