@@ -9,7 +9,7 @@
 //! Reflectance and emission are the same over a face's tree, so on the element radiosities
 //! this map is `B ↦ E + ρ K B`, with `K` the gather and push-pull without them. [`GatherOperator`]
 //! implements [`solve::Operator`] as that `K` on the element vector, three channels
-//! interleaved (`x[3e + c]`), and [`solve_gather`] runs the engine's [`Jacobi`] on it (started from
+//! interleaved (`x[3e + c]`), and [`solve_gather`] runs Jacobi on it, its geometric tail extrapolated (started from
 //! `E`, it sums the bounces), with the stopping rule every solver shares: the true residual
 //! `‖E − (I − ρK) B‖∞` over elements and channels at most `max(abs_tol, rel_tol · max E)`.
 //! Clusters are not unknowns: their radiosity is pulled from the face roots.

@@ -98,7 +98,7 @@ impl LinkSet {
         }
     }
 
-    /// Sets each element's scale of its gathered sum ([`super::closure::row_scale`]).
+    /// Sets each element's scale of its gathered sum (`closure::row_scale`).
     pub fn set_scale(&mut self, scale: Vec<f64>) {
         self.scale = scale;
     }

@@ -16,8 +16,7 @@
 //! - [`driver`]: alternates refinement and solve until no link needs refining;
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
 //! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
-//!
-//! - [`closure`]: each leaf's links summed to at most 1, and to 1 where its face sees only
+//! - `closure`: each leaf's links summed to at most 1, and to 1 where its face sees only
 //!   fronts of faces (a closed room), so the solve is a contraction and keeps energy;
 //!
 //! **Units of ε.** `Settings::epsilon` is relative to the receiver: a link is refined while
