@@ -23,6 +23,7 @@ mod gltf;
 mod golden;
 mod hemicube;
 mod hierarchical;
+mod hierarchical_energy;
 mod hostile;
 mod interior;
 mod obj_cross_check;

@@ -293,8 +293,6 @@ pub enum SettingError {
     HierarchyStderrLayer,
     #[error("the hierarchical bake cannot limit the bounces")]
     HierarchyBounceLimit,
-    #[error("the final gather needs the full-matrix bake, not the hierarchical method")]
-    HierarchyGather,
     #[error("the leaf elements' results need the hierarchical method: {0} makes the full matrix, which has no leaf elements")]
     LeavesNeedHierarchy(Method),
     #[error("the leaf elements' results need the hierarchical method: the method chosen is the full matrix, which has no leaf elements")]
@@ -437,9 +435,6 @@ impl BakeConfig {
     }
 
     fn check_hierarchy(&self) -> Result<(), SettingError> {
-        if self.gather.is_some() {
-            return Err(SettingError::HierarchyGather);
-        }
         if self.layers.bounces {
             return Err(SettingError::HierarchyBounceLayers);
         }

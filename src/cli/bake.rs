@@ -61,12 +61,12 @@ pub(super) fn warn_row_sums(violations: &[RowSumViolation]) {
     }
 }
 
-/// `--gather direct` is for the full-matrix bake on one process only.
+/// `--gather direct` is for bakes on one process only.
 #[cfg(feature = "mpi")]
 fn gather_on_one_process(args: &BakeArgs) -> Result<()> {
     if args.gather == GatherArg::Direct {
         anyhow::bail!(
-            "--gather direct needs the full-matrix bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
+            "--gather direct needs a bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
         );
     }
     Ok(())
@@ -193,7 +193,6 @@ pub(super) fn setting_in_flags(s: &SettingError) -> String {
         SettingError::HierarchyBounceLimit => {
             "--bounces is not available with --method hierarchical".into()
         }
-        SettingError::HierarchyGather => "--gather direct needs the full-matrix bake on one process, not the hierarchical method (choose --method auto, analytic, area, … or leave out --gather)".into(),
         SettingError::LeavesNeedHierarchy(m) => format!(
             "--leaves-out needs --method hierarchical: --method {m} makes the full matrix, which has no leaf elements"
         ),
