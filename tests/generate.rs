@@ -63,10 +63,16 @@ fn bench_replays_the_rays_of_the_pass_and_ends_with_the_ratio() {
         !out.contains("warning: replayed"),
         "replay must cast the same rays: {out}"
     );
-    let last = out.lines().last().expect("output");
-    let ratio: f64 = last
-        .strip_prefix("ratio engine/raw: ")
-        .and_then(|r| r.parse().ok())
-        .unwrap_or_else(|| panic!("last line: {last}"));
-    assert!(ratio > 0.0 && ratio.is_finite());
+    let ratio = |prefix: &str| -> f64 {
+        out.lines()
+            .find_map(|l| l.strip_prefix(prefix))
+            .and_then(|r| r.parse().ok())
+            .unwrap_or_else(|| panic!("no line '{prefix}…' in {out}"))
+    };
+    for r in [
+        ratio("ratio engine/raw: "),
+        ratio("ratio engine/raw rtcOccluded16, CPU time: "),
+    ] {
+        assert!(r > 0.0 && r.is_finite(), "{out}");
+    }
 }
