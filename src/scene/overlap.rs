@@ -6,7 +6,10 @@
 //! which is correct and only reported). Faces are grouped by their plane (normal and offset
 //! rounded to a grid), swept along one axis by their bounds, and each candidate pair's
 //! overlap is the area of the intersection of the two convex polygons in their plane.
-//! Overlaps below 10⁻⁶ of the smaller face (faces meeting along an edge) do not count.
+//! Overlaps below 10⁻⁶ of the smaller face (faces meeting along an edge) do not count, nor
+//! do slivers no wider than the corners' single-precision rounding (a few units in the last
+//! place of the scene's largest coordinate) along the smaller face's boundary: faces that
+//! meet along an edge written to a file in f32 overlap by that much.
 
 use std::collections::HashMap;
 
@@ -17,6 +20,9 @@ use super::patch::polygon_frame;
 
 /// Fraction of the smaller face an overlap must cover to count.
 const MIN_OVERLAP: f64 = 1e-6;
+
+/// Width of a rounding sliver, in units in the last place of the largest coordinate.
+const ROUNDING_ULPS: f64 = 8.0;
 
 /// Grid for the plane key: normals to 10⁻⁴, offsets to 10⁻⁶ of the scene's size.
 const NORMAL_GRID: f64 = 1e4;
@@ -36,6 +42,7 @@ pub(super) fn report(pieces: &[(&[Vec3], u32, usize)], objects: &[String]) -> Ve
     if !(size > 0.0 && size.is_finite()) {
         return Vec::new();
     }
+    let sliver = ROUNDING_ULPS * f64::from(f32::EPSILON) * lo.abs().max(hi.abs()).max_element();
     // Plane key (orientation-free) → pieces, with the side each faces.
     let mut planes: HashMap<[i64; 4], Vec<(usize, bool)>> = HashMap::new();
     for (k, f) in frames.iter().enumerate() {
@@ -99,7 +106,8 @@ pub(super) fn report(pieces: &[(&[Vec3], u32, usize)], objects: &[String]) -> Ve
                 }
                 let area = intersection_area(&flat[a], &flat[b]);
                 let smaller = polygon_area(&flat[a]).min(polygon_area(&flat[b]));
-                if area <= MIN_OVERLAP * smaller {
+                let rim = perimeter(&flat[a]).min(perimeter(&flat[b]));
+                if area <= (MIN_OVERLAP * smaller).max(sliver * rim) {
                     continue;
                 }
                 let (ka, kb) = (members[a].0, members[b].0);
@@ -150,6 +158,11 @@ fn plane_axes(n: DVec3) -> (DVec3, DVec3) {
 }
 
 /// Absolute area of a simple polygon in the plane.
+fn perimeter(p: &[DVec2]) -> f64 {
+    let n = p.len();
+    (0..n).map(|k| p[k].distance(p[(k + 1) % n])).sum()
+}
+
 fn polygon_area(p: &[DVec2]) -> f64 {
     let n = p.len();
     0.5 * (0..n)
@@ -214,5 +227,32 @@ mod tests {
         let mut rev = sq(0.25, 0.0);
         rev.reverse();
         assert!((intersection_area(&sq(0.0, 0.0), &rev) - 0.75).abs() < 1e-12);
+    }
+
+    /// Two 0.1-wide strips at x ≈ 10 meeting along an edge whose shared corner is one f32
+    /// step apart (as a file written in f32 stores them) are not an overlap; the same strips
+    /// overlapping by a hundredth of their width are.
+    #[test]
+    fn rounding_slivers_are_not_overlaps_but_real_ones_are() {
+        let strip = |x0: f32, x1: f32| {
+            vec![
+                Vec3::new(x0, 0.0, 0.0),
+                Vec3::new(x1, 0.0, 0.0),
+                Vec3::new(x1, 1.0, 0.0),
+                Vec3::new(x0, 1.0, 0.0),
+            ]
+        };
+        let edge = 10.1f32;
+        let objects = ["a".to_string(), "b".to_string()];
+        let report_of = |right_start: f32| {
+            let (a, b) = (strip(10.0, edge), strip(right_start, 10.2));
+            report(&[(&a, 0, 1), (&b, 1, 2)], &objects)
+        };
+        assert!(report_of(edge.next_down()).is_empty());
+        let real = report_of(edge - 0.001);
+        assert!(
+            matches!(real[..], [Warning::Overlapping { pairs: 1, same_side: true, area, .. }] if (area - 0.001).abs() < 1e-5),
+            "{real:?}"
+        );
     }
 }
