@@ -19,6 +19,7 @@ mod fuzz_input;
 mod gather;
 mod generate;
 mod gltf;
+mod gltf_input;
 mod golden;
 mod hemicube;
 mod hierarchical;

@@ -71,6 +71,7 @@ impl Solution {
         // Same coordinates as the faces: outputs of the leaves add the same origin back.
         let leaf_scene = Scene {
             origin: scene.origin,
+            gltf: scene.gltf.clone(),
             ..Scene::from_patches(&scene.name, scene.objects.clone(), patches)
         };
         (leaf_scene, b)

@@ -26,6 +26,12 @@
 //!   `KHR_materials_emissive_strength` giving the exposed emitted radiance `x·L_e` (a viewer
 //!   without lights shows exactly that), and `extras.emission` = `L_e` in W·m⁻²·sr⁻¹.
 //!
+//! A scene read from glTF keeps the input's node tree ([`crate::scene::GltfTree`]): every node
+//! with its name, children and transform as written, each mesh node's primitives baked (in the
+//! node's own coordinates, so its transform places them), and one material per input material
+//! with its name (`extras.reflectance` is the `baseColorFactor`; a texture's per-patch means
+//! are in the baked colours).
+//!
 //! `.glb` is the binary container; `.gltf` is JSON with the buffer embedded as a base64 data
 //! URI, so either is one file, written atomically. Every float is checked finite before
 //! anything is written, and every size is computed with checked arithmetic against glTF's
@@ -36,12 +42,13 @@ use std::io::Write;
 use std::path::Path;
 
 use base64::Engine as _;
-use glam::{Mat3, Quat};
+use glam::{DMat3, DMat4, Mat3, Quat};
 use serde_json::{json, Map, Value};
 
 use super::{write_atomically, OutputError};
 use crate::render::{corner_radiance, Camera};
-use crate::scene::Scene;
+use crate::scene::gltf::{to_node, LocalTransform};
+use crate::scene::{GltfTree, Scene};
 
 /// glTF component and target codes.
 const FLOAT: u32 = 5126;
@@ -116,20 +123,43 @@ struct Vertex {
     radiance: [f32; 3],
 }
 
-/// A material: reflectance and emission, exactly as the patches carry them.
+/// A material: reflectance and emission, exactly as the patches carry them, or (for a glTF
+/// input) the input's material with its base colour factor.
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 struct MaterialKey {
     reflectance: [u32; 3],
     emission: [u32; 3],
+    /// The input glTF material (index into [`GltfTree::materials`]).
+    source: Option<usize>,
 }
 
 impl MaterialKey {
-    fn of(p: &crate::scene::Patch) -> MaterialKey {
+    fn of(p: &crate::scene::Patch, tree: Option<&GltfTree>) -> MaterialKey {
+        let source = tree.and_then(|t| t.objects.get(p.object as usize)?.1);
+        let factor = source
+            .and_then(|m| tree?.materials.get(m))
+            .map_or(p.reflectance, |m| m.base_color);
         MaterialKey {
-            reflectance: p.reflectance.map(f32::to_bits),
+            reflectance: factor.map(f32::to_bits),
             emission: p.emission.map(f32::to_bits),
+            source,
         }
     }
+}
+
+/// Node coordinates of each object's vertices: the inverse of its node's world transform
+/// and the normal matrix (`Mᵀ` of the world's linear part), for a glTF input.
+fn object_frames(scene: &Scene) -> Option<Vec<(DMat4, DMat3)>> {
+    let tree = scene.gltf.as_ref()?;
+    Some(
+        tree.objects
+            .iter()
+            .map(|(node, _)| {
+                let world = tree.nodes.get(*node).map_or(DMat4::IDENTITY, |n| n.world);
+                (world.inverse(), DMat3::from_mat4(world).transpose())
+            })
+            .collect(),
+    )
 }
 
 /// Identifies a shareable vertex: object, material, owning patch (flat shading only, else
@@ -153,8 +183,9 @@ fn build(scene: &Scene, input: &GltfInput) -> Result<Document, String> {
         .collect();
     // Vertex sharing key: object, material, patch (flat only) and the bits of every field.
     let mut shared: HashMap<VertexKey, u32> = HashMap::new();
+    let frames = object_frames(scene);
     for (p, patch) in scene.patches.iter().enumerate() {
-        let key = MaterialKey::of(patch);
+        let key = MaterialKey::of(patch, scene.gltf.as_deref());
         let m = *material_index.entry(key).or_insert_with(|| {
             materials.push(key);
             materials.len() - 1
@@ -163,13 +194,22 @@ fn build(scene: &Scene, input: &GltfInput) -> Result<Document, String> {
         let object = objects
             .get_mut(patch.object as usize)
             .ok_or_else(|| format!("patch {p} names object {} of {object_count}", patch.object))?;
-        let normal = patch.normal.normalize().to_array();
+        let frame = frames.as_ref().and_then(|f| f.get(patch.object as usize));
+        let normal = match frame {
+            Some((_, n)) => (*n * patch.normal.as_dvec3()).normalize().as_vec3(),
+            None => patch.normal.normalize(),
+        }
+        .to_array();
         let mut ids = Vec::with_capacity(patch.vertices.len());
         for (corner, l) in patch.vertices.iter().zip(&corners[p]) {
             let radiance = l.map(|x| x as f32);
             let color = l.map(|x| (f64::from(input.exposure) * x).clamp(0.0, 1.0) as f32);
+            let position = match frame {
+                Some((inverse, _)) => to_node(inverse, scene.origin, *corner).as_vec3(),
+                None => *corner,
+            };
             let v = Vertex {
-                position: corner.to_array(),
+                position: position.to_array(),
                 normal,
                 color,
                 radiance,
@@ -217,7 +257,14 @@ fn assemble(
     let mut layout = Layout::default();
     let mut meshes: Vec<Value> = Vec::new();
     let mut nodes: Vec<Value> = Vec::new();
+    let mut node_ids: Vec<usize> = Vec::new();
+    if let Some(tree) = &scene.gltf {
+        node_ids = tree_nodes(tree, objects, &mut layout, &mut meshes, &mut nodes)?;
+    }
     for (o, mesh) in objects.iter().enumerate() {
+        if scene.gltf.is_some() {
+            break;
+        }
         if mesh.vertices.is_empty() {
             continue;
         }
@@ -239,7 +286,9 @@ fn assemble(
     if meshes.is_empty() {
         return Err("the scene has no patches to write".into());
     }
-    let mut node_ids: Vec<usize> = (0..nodes.len()).collect();
+    if scene.gltf.is_none() {
+        node_ids = (0..nodes.len()).collect();
+    }
     let mut cameras = Vec::new();
     if let Some(c) = input.camera {
         let (camera, node) = camera_json(c, scene.scale());
@@ -249,7 +298,17 @@ fn assemble(
     }
     let materials: Vec<Value> = materials
         .iter()
-        .map(|m| material_json(m, input.exposure))
+        .map(|m| {
+            let mut json = material_json(m, input.exposure);
+            let source = m.source.zip(scene.gltf.as_ref());
+            if let Some(source) = source.and_then(|(k, t)| t.materials.get(k)) {
+                if let Some(name) = &source.name {
+                    json["name"] = json!(name);
+                }
+                json["extras"]["textured"] = json!(source.textured);
+            }
+            json
+        })
         .collect();
     let used: Vec<&str> = ["KHR_materials_unlit", "KHR_materials_emissive_strength"]
         .into_iter()
@@ -268,7 +327,10 @@ fn assemble(
         },
         "extensionsUsed": used,
         "scene": 0,
-        "scenes": [{ "name": scene.name, "nodes": node_ids }],
+        "scenes": [{
+            "name": scene.gltf.as_ref().and_then(|t| t.name.clone()).unwrap_or(scene.name.clone()),
+            "nodes": node_ids,
+        }],
         "nodes": nodes,
         "meshes": meshes,
         "materials": materials,
@@ -283,6 +345,71 @@ fn assemble(
         json["cameras"] = json!(cameras);
     }
     Ok(Document { json, buffer })
+}
+
+/// The input's node tree as glTF nodes (same order, names, children and transforms), each
+/// mesh node with a mesh of its objects' baked primitives; the root nodes' indices.
+fn tree_nodes(
+    tree: &GltfTree,
+    objects: &[ObjectMesh],
+    layout: &mut Layout,
+    meshes: &mut Vec<Value>,
+    nodes: &mut Vec<Value>,
+) -> Result<Vec<usize>, String> {
+    for (k, node) in tree.nodes.iter().enumerate() {
+        let mut json = json!({});
+        if let Some(name) = &node.name {
+            json["name"] = json!(name);
+        }
+        if !node.children.is_empty() {
+            json["children"] = json!(node.children);
+        }
+        match &node.local {
+            LocalTransform::Matrix(m) => {
+                if DMat4::from_cols_array(m) != DMat4::IDENTITY {
+                    json["matrix"] = json!(m);
+                }
+            }
+            LocalTransform::Trs {
+                translation,
+                rotation,
+                scale,
+            } => {
+                if let Some(t) = translation {
+                    json["translation"] = json!(t);
+                }
+                if let Some(r) = rotation {
+                    let q = glam::DQuat::from_array(*r).normalize();
+                    json["rotation"] = json!(q.to_array());
+                }
+                if let Some(s) = scale {
+                    json["scale"] = json!(s);
+                }
+            }
+        }
+        let mut primitives = Vec::new();
+        for (o, (owner, _)) in tree.objects.iter().enumerate() {
+            match objects.get(o) {
+                Some(mesh) if *owner == k && !mesh.vertices.is_empty() => {
+                    primitives.extend(layout.primitives(mesh)?);
+                }
+                _ => {}
+            }
+        }
+        if !primitives.is_empty() {
+            let mut mesh = json!({ "primitives": primitives });
+            if let Some(Some(name)) = &node.mesh {
+                mesh["name"] = json!(name);
+            }
+            meshes.push(mesh);
+            json["mesh"] = json!(meshes.len() - 1);
+        }
+        nodes.push(json);
+    }
+    if meshes.is_empty() {
+        return Err("the scene has no patches to write".into());
+    }
+    Ok(tree.roots.clone())
 }
 
 /// The asset's extras: the bake's attributes without their `radiosity/` prefix, the

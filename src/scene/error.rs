@@ -65,6 +65,22 @@ pub enum SceneError {
         min: f64,
         max: f64,
     },
+    #[error("{path}: not a valid glTF 2.0 file: {message}")]
+    Gltf { path: PathBuf, message: String },
+    #[error("{path}: {what}: {message}")]
+    GltfData {
+        path: PathBuf,
+        /// The buffer, mesh, primitive or accessor at fault, as glTF names or numbers it.
+        what: String,
+        message: String,
+    },
+    #[error("{path}: mesh {mesh} primitive {primitive}: mode {mode} is not triangles, a triangle strip or a fan (points and lines have no area)")]
+    PrimitiveMode {
+        path: PathBuf,
+        mesh: String,
+        primitive: usize,
+        mode: String,
+    },
     #[error("{path}: patch size must be a positive finite length, got {value}")]
     PatchSize { path: PathBuf, value: f32 },
     #[error(
@@ -114,6 +130,19 @@ pub enum Warning {
     },
     /// A self-intersecting quadrilateral (bow-tie) was split at its crossing into two triangles.
     SelfIntersecting { object: String, face: usize },
+    /// A texture (MTL `map_Kd`, glTF `baseColorTexture`) could not be read or decoded: the
+    /// material's faces use its colour factor (`Kd`, `baseColorFactor`) alone.
+    MissingTexture {
+        material: String,
+        texture: String,
+        reason: String,
+    },
+    /// Faces of a textured material without texture coordinates: their ρ is the factor alone.
+    NoTexCoords {
+        material: String,
+        object: String,
+        faces: usize,
+    },
     /// Coplanar faces cover the same area: `pairs` pairs, `area` in total.
     Overlapping {
         /// True if the faces face the same way (a receiver counts both), false if back to back
@@ -179,6 +208,22 @@ impl fmt::Display for Warning {
             Warning::SelfIntersecting { object, face } => write!(
                 f,
                 "object '{object}' face {face}: self-intersecting (bow-tie), split at the crossing into two triangles"
+            ),
+            Warning::MissingTexture {
+                material,
+                texture,
+                reason,
+            } => write!(
+                f,
+                "material '{material}': texture {texture} not used ({reason}): its faces take the colour factor alone"
+            ),
+            Warning::NoTexCoords {
+                material,
+                object,
+                faces,
+            } => write!(
+                f,
+                "object '{object}': {faces} face(s) of textured material '{material}' have no texture coordinates: they take the colour factor alone"
             ),
             Warning::Overlapping {
                 same_side,

@@ -3,9 +3,10 @@
 //!
 //! A file is recognised by its extension and by its first bytes: an ASCII STL begins with
 //! `solid` and holds `facet normal` lines, a binary STL is an 80-byte header, a triangle count
-//! `n` and exactly `50 n` more bytes, PLY begins with `ply`, binary glTF with `glTF`, FBX with
+//! `n` and exactly `50 n` more bytes, PLY begins with `ply`, FBX with
 //! `Kaydara FBX Binary`, COLLADA is XML with a `<COLLADA` element. Anything else is read as OBJ
-//! (or `.vs3` by extension), whose own reader reports what it cannot use.
+//! (or `.vs3` by extension), whose own reader reports what it cannot use. glTF (binary `glTF`
+//! or JSON with an `"asset"`) is recognised before these checks ([`super::gltf::is_gltf`]).
 
 use std::fs::File;
 use std::io::Read;
@@ -14,7 +15,8 @@ use std::path::Path;
 use super::error::SceneError;
 
 /// The formats `scene::load` reads, for messages.
-pub const SUPPORTED: &str = "Wavefront OBJ (.obj, with .mtl materials), View3D (.vs3)";
+pub const SUPPORTED: &str =
+    "Wavefront OBJ (.obj, with .mtl materials), glTF 2.0 (.gltf, .glb), View3D (.vs3)";
 
 /// How many bytes of a file the content checks look at.
 const HEAD: usize = 4096;
@@ -28,7 +30,6 @@ pub fn unsupported(path: &Path) -> Option<String> {
     let by_extension = match ext.as_str() {
         "stl" => Some("STL"),
         "ply" => Some("PLY"),
-        "gltf" | "glb" => Some("glTF"),
         "fbx" => Some("FBX"),
         "dae" => Some("COLLADA"),
         "3ds" => Some("3DS"),
@@ -68,9 +69,6 @@ fn by_content(head: &[u8], len: u64) -> Option<&'static str> {
     if head.starts_with(b"ply\n") || head.starts_with(b"ply\r\n") {
         return Some("PLY");
     }
-    if head.starts_with(b"glTF") {
-        return Some("binary glTF");
-    }
     if head.starts_with(b"Kaydara FBX Binary") || start.starts_with("; FBX") {
         return Some("FBX");
     }
@@ -80,9 +78,6 @@ fn by_content(head: &[u8], len: u64) -> Option<&'static str> {
         } else {
             "XML"
         });
-    }
-    if start.starts_with('{') && text.contains("\"asset\"") {
-        return Some("glTF (JSON)");
     }
     None
 }

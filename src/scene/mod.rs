@@ -1,6 +1,7 @@
-//! Scenes: OBJ + MTL (or View3D `.vs3`) input turned into patches, the unit of the radiosity system.
+//! Scenes: OBJ + MTL, glTF 2.0 or View3D `.vs3` input turned into patches, the unit of the
+//! radiosity system.
 //!
-//! [`load`] recognises the file's format ([`mod@format`]: OBJ or View3D `.vs3`; others are
+//! [`load`] recognises the file's format ([`mod@format`]: OBJ, glTF ([`mod@gltf`]) or View3D `.vs3`; others are
 //! refused by name), reads it with every error naming its file and line, checks every material
 //! and vertex, splits faces into [`Patch`]es (whole faces by default, smaller with
 //! `patch_size`) and collects the warnings a user should see. A scene far from the origin is
@@ -9,14 +10,17 @@
 
 mod error;
 pub mod format;
+pub mod gltf;
 mod obj;
 mod obj_text;
 mod overlap;
 mod patch;
 mod subdivide;
+pub mod texture;
 pub mod vs3;
 
 pub use error::{SceneError, Warning};
+pub use gltf::GltfTree;
 pub use obj::LoadOptions;
 
 /// Smallest and largest bounding-box diagonal a scene may have (scene units).
@@ -28,10 +32,13 @@ use std::path::Path;
 
 use glam::{DVec3, Vec3};
 
-/// Loads a scene: View3D's `.vs3` ([`vs3`]) or Wavefront OBJ; a file recognisably in another
-/// format (STL, PLY, glTF, …, by extension or content) is refused naming it
-/// ([`SceneError::UnsupportedFormat`]).
+/// Loads a scene: glTF 2.0 ([`mod@gltf`]), View3D's `.vs3` ([`vs3`]) or Wavefront OBJ; a file
+/// recognisably in another format (STL, PLY, FBX, …, by extension or content) is refused
+/// naming it ([`SceneError::UnsupportedFormat`]).
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+    if gltf::is_gltf(path) {
+        return gltf::load(path, options);
+    }
     format::check(path)?;
     if vs3::is_vs3(path) {
         vs3::load(path, options)
@@ -55,6 +62,9 @@ pub struct Scene {
     /// is across), where it is the input's bounding-box centre, subtracted in `f64` before the
     /// corners were rounded to `f32`. Outputs that give positions add it back.
     pub origin: DVec3,
+    /// The glTF node tree the scene was read from (`None` for other formats), so that the
+    /// baked glTF keeps the input's names, hierarchy and materials.
+    pub gltf: Option<std::sync::Arc<GltfTree>>,
 }
 
 impl Scene {
@@ -69,6 +79,7 @@ impl Scene {
             patches,
             warnings: Vec::new(),
             origin: DVec3::ZERO,
+            gltf: None,
         }
     }
 

@@ -6,11 +6,13 @@
 //! exact duplicates are dropped and coplanar overlaps reported ([`super::overlap`]); a scene far
 //! from the origin is moved to its bounding-box centre in `f64` before its corners are
 //! rounded to `f32` ([`Scene::origin`]); a closed scene that absorbs nothing in a channel (no
-//! solution) is refused.
+//! solution) is refused. A material's `map_Kd` texture scales its `Kd` by the texture's mean
+//! over each patch ([`super::texture`]); a texture that cannot be read is a warning.
 
 use std::collections::HashMap;
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 
@@ -18,6 +20,7 @@ use super::error::{SceneError, Warning};
 use super::obj_text::{self, Group, MtlEntry, ObjText};
 use super::patch::{polygon_frame, Patch};
 use super::subdivide::{patch_count, subdivide};
+use super::texture::{Texture, TextureMap, UvFace, UvTransform, Wrap};
 use super::Scene;
 
 /// How faces become patches.
@@ -48,9 +51,11 @@ const DEFAULT_REFLECTANCE: [f32; 3] = [0.5; 3];
 
 /// A material after validation.
 #[derive(Clone, Debug)]
-struct Surface {
-    reflectance: [f32; 3],
-    emission: [f32; 3],
+pub(super) struct Surface {
+    pub reflectance: [f32; 3],
+    pub emission: [f32; 3],
+    /// A texture whose mean over each patch multiplies `reflectance`.
+    pub texture: Option<TextureMap>,
 }
 
 /// Loads `path` (OBJ, with the MTL files it names) into patches.
@@ -92,6 +97,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
         }
     }
     let surfaces = validate_materials(&entries, &mut warnings)?;
+    let surfaces = with_diffuse_maps(&entries, surfaces, &mut warnings);
     build_scene(path, &obj, &surfaces, &library_names, options, warnings)
 }
 
@@ -131,6 +137,8 @@ fn validate_materials(
             message,
         };
         let reflectance = match m.diffuse {
+            // A map without Kd is the map alone (Kd = 1).
+            None if m.diffuse_map.is_some() => [1.0; 3],
             Some(kd) => {
                 if let Some(c) = kd.iter().find(|c| !(**c >= 0.0 && **c <= 1.0)) {
                     return Err(fail(format!(
@@ -157,10 +165,76 @@ fn validate_materials(
             Surface {
                 reflectance,
                 emission,
+                texture: None,
             },
         );
     }
     Ok(out)
+}
+
+/// Gives each material with a `map_Kd` its texture (each file decoded once); a texture that
+/// cannot be read or decoded is a warning naming it, and its faces keep `Kd` alone (grey
+/// ρ = 0.5 if the material had no `Kd`).
+fn with_diffuse_maps(
+    entries: &[(PathBuf, MtlEntry)],
+    mut surfaces: HashMap<String, Surface>,
+    warnings: &mut Vec<Warning>,
+) -> HashMap<String, Surface> {
+    let mut decoded: HashMap<PathBuf, Result<Arc<Texture>, String>> = HashMap::new();
+    // A later definition of a name replaces an earlier one, as in `validate_materials`.
+    let last: HashMap<&str, usize> = entries
+        .iter()
+        .enumerate()
+        .map(|(k, (_, m))| (m.name.as_str(), k))
+        .collect();
+    for (k, (library, m)) in entries.iter().enumerate() {
+        let Some(map) = m
+            .diffuse_map
+            .as_ref()
+            .filter(|_| last[m.name.as_str()] == k)
+        else {
+            continue;
+        };
+        let file = library
+            .parent()
+            .map(|d| d.join(&map.file))
+            .unwrap_or_else(|| PathBuf::from(&map.file));
+        let image = decoded
+            .entry(file.clone())
+            .or_insert_with(|| {
+                let bytes = fs::read(&file).map_err(|e| e.to_string())?;
+                Texture::decode(&bytes).map(Arc::new)
+            })
+            .clone();
+        let Some(surface) = surfaces.get_mut(&m.name) else {
+            continue;
+        };
+        match image {
+            Ok(image) => {
+                // `-o`/`-s` act on OBJ's coordinates (v up); ours have v' = 1 − v.
+                let [ou, ov] = map.offset;
+                let [su, sv] = map.scale;
+                let transform = UvTransform([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov]]);
+                let wrap = if map.clamp { Wrap::Clamp } else { Wrap::Repeat };
+                surface.texture = Some(TextureMap {
+                    image,
+                    wrap: [wrap; 2],
+                    transform,
+                });
+            }
+            Err(reason) => {
+                if m.diffuse.is_none() {
+                    surface.reflectance = DEFAULT_REFLECTANCE;
+                }
+                warnings.push(Warning::MissingTexture {
+                    material: m.name.clone(),
+                    texture: format!("{} ({}:{})", file.display(), library.display(), map.line),
+                    reason,
+                });
+            }
+        }
+    }
+    surfaces
 }
 
 /// Where the scene's local origin is, in the input's coordinates: the bounding-box centre of
@@ -233,13 +307,14 @@ fn group_name(group: &Group, index: usize) -> String {
     }
 }
 
-/// A face's planar convex polygon: its object, its face index, its surface and its line.
-type Polygon<'s> = (u32, u32, Vec<Vec3>, &'s Surface, usize);
+/// A face's planar convex polygon: its object, its face index, its surface, its line and,
+/// for a textured surface, the whole face with its texture coordinates.
+type Polygon<'s> = (u32, u32, Vec<Vec3>, &'s Surface, usize, Option<Arc<UvFace>>);
 
 /// The scene of the parsed `obj`: its faces as polygons (moved to the scene's origin),
 /// checked against the patch limit, overlaps reported, a lossless closed scene refused, split
 /// into patches, then the scene's extent and emitters checked.
-fn build_scene(
+pub(super) fn build_scene(
     path: &Path,
     obj: &ObjText,
     surfaces: &HashMap<String, Surface>,
@@ -251,6 +326,7 @@ fn build_scene(
     let grey = Surface {
         reflectance: DEFAULT_REFLECTANCE,
         emission: [0.0; 3],
+        texture: None,
     };
     let (objects, polygons) = polygons(obj, origin, surfaces, &grey, libraries, &mut warnings);
     if polygons.is_empty() {
@@ -272,6 +348,7 @@ fn build_scene(
         patches,
         warnings,
         origin,
+        gltf: None,
     };
     let extent = f64::from(scene.scale());
     if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
@@ -296,7 +373,12 @@ fn build_scene(
 /// room whose walls meet at T-junctions passes as open and is left to the solvers.
 fn check_lossless(path: &Path, polygons: &[Polygon], objects: &[String]) -> Result<(), SceneError> {
     let channels: Vec<usize> = (0..3)
-        .filter(|&c| polygons.iter().all(|p| p.3.reflectance[c] >= 1.0))
+        // A textured surface's ρ is the factor times a mean below 1 unless every texel is white.
+        .filter(|&c| {
+            polygons
+                .iter()
+                .all(|p| p.3.reflectance[c] >= 1.0 && p.3.texture.is_none())
+        })
         .collect();
     let Some(&channel) = channels.first() else {
         return Ok(());
@@ -347,6 +429,7 @@ fn polygons<'s>(
     let mut seen: HashMap<Vec<[u32; 3]>, (String, usize)> = HashMap::new();
     for (object, group) in obj.groups.iter().enumerate() {
         let name = group_name(group, object);
+        let mut untextured = 0usize;
         let surface = match &group.material {
             Some((m, line)) => match surfaces.get(m) {
                 Some(s) => s,
@@ -383,9 +466,31 @@ fn polygons<'s>(
                 }
                 seen.insert(key, (name.clone(), f.line));
             }
+            let uv_face = match (&surface.texture, &f.uvs) {
+                (Some(_), Some(uvs)) if uvs.len() == f.corners.len() => {
+                    Some(Arc::new(uv_face(obj, &f.corners, uvs, origin)))
+                }
+                (Some(_), _) => {
+                    untextured += 1;
+                    None
+                }
+                _ => None,
+            };
             for poly in split_face(corners, &name, face, warnings) {
-                polygons.push((object as u32, face as u32, poly, surface, f.line));
+                let uv = uv_face.clone();
+                polygons.push((object as u32, face as u32, poly, surface, f.line, uv));
             }
+        }
+        if untextured > 0 {
+            warnings.push(Warning::NoTexCoords {
+                material: group
+                    .material
+                    .as_ref()
+                    .map(|m| m.0.clone())
+                    .unwrap_or_default(),
+                object: name.clone(),
+                faces: untextured,
+            });
         }
         objects.push(name);
     }
@@ -399,6 +504,26 @@ fn polygons<'s>(
         });
     }
     (objects, polygons)
+}
+
+/// A face's corners in scene coordinates (every corner, as written) with their texture
+/// coordinates.
+fn uv_face(obj: &ObjText, corners: &[usize], uvs: &[glam::DVec2], origin: DVec3) -> UvFace {
+    let corners = corners
+        .iter()
+        .map(|&idx| {
+            let vertex = &obj.vertices[idx];
+            if origin == DVec3::ZERO {
+                vertex.single
+            } else {
+                (vertex.double - origin).as_vec3()
+            }
+        })
+        .collect();
+    UvFace {
+        corners,
+        uvs: uvs.to_vec(),
+    }
 }
 
 /// Refuses a split at `size` into more than [`MAX_PATCHES`] patches before any is made.
@@ -422,14 +547,22 @@ fn check_patch_count(path: &Path, polygons: &[Polygon], size: f32) -> Result<(),
 /// pieces dropped.
 fn into_patches(polygons: Vec<Polygon>, patch_size: Option<f32>) -> Vec<Patch> {
     let mut patches = Vec::new();
-    for (object, face, poly, s, _) in polygons {
+    for (object, face, poly, s, _, uv) in polygons {
         let pieces = match patch_size {
             Some(size) => subdivide(&poly, size),
             None => vec![poly],
         };
         for piece in pieces {
             let id = patches.len() as u32;
-            if let Some(p) = Patch::new(id, object, face, piece, s.reflectance, s.emission) {
+            let mean = match (&s.texture, &uv) {
+                (Some(t), Some(face)) => t.mean_over(&piece, face),
+                _ => None,
+            };
+            let reflectance = match mean {
+                Some(m) => [0, 1, 2].map(|c| (f64::from(s.reflectance[c]) * m[c]) as f32),
+                None => s.reflectance,
+            };
+            if let Some(p) = Patch::new(id, object, face, piece, reflectance, s.emission) {
                 patches.push(p);
             }
         }

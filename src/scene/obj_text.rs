@@ -4,7 +4,8 @@
 //! Whitespace is any run of spaces and tabs (lines may end in CRLF), `#` starts a comment
 //! anywhere on a line, indices may be negative (relative to the vertices defined so far), and
 //! vertex colours (`v x y z r g b`) may be on some lines and not others: they are ignored,
-//! like texture coordinates and normals, whose indices are still checked. Objects follow the
+//! like normals, whose indices are still checked. Texture coordinates (`vt u v`) are kept for
+//! `map_Kd`, with `v` flipped to point down the image's rows as glTF's does. Objects follow the
 //! grouping `tobj` made before this reader replaced it (a new object at each `o`/`g` line and
 //! each change of material within one), so patch numbering is unchanged for existing scenes.
 //!
@@ -14,7 +15,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::{DVec3, Vec3};
+use glam::{DVec2, DVec3, Vec3};
 
 use super::error::SceneError;
 
@@ -36,6 +37,8 @@ pub(super) struct Vertex {
 pub(super) struct Face {
     pub line: usize,
     pub corners: Vec<usize>,
+    /// Texture coordinates of the corners, if every corner has one (`v/vt`).
+    pub uvs: Option<Vec<DVec2>>,
 }
 
 /// A run of faces with one object name and one material name.
@@ -51,6 +54,8 @@ pub(super) struct Group {
 #[derive(Clone, Debug, Default)]
 pub(super) struct ObjText {
     pub vertices: Vec<Vertex>,
+    /// `vt` lines as `(u, 1 − v)`: `v` down the image rows.
+    pub texcoords: Vec<DVec2>,
     pub groups: Vec<Group>,
     /// `mtllib` names with their line, in file order (several per line allowed).
     pub libraries: Vec<(String, usize)>,
@@ -63,6 +68,21 @@ pub(super) struct MtlEntry {
     pub line: usize,
     pub diffuse: Option<[f32; 3]>,
     pub emission: Option<[f32; 3]>,
+    /// `map_Kd`: the texture's file name as written and the `-o`/`-s` transform of its
+    /// coordinates (other options are skipped).
+    pub diffuse_map: Option<DiffuseMap>,
+}
+
+/// An MTL `map_Kd` statement.
+#[derive(Clone, Debug)]
+pub(super) struct DiffuseMap {
+    pub file: String,
+    pub line: usize,
+    /// `-o u v`, `-s u v` in OBJ's texture space (`v` up).
+    pub offset: [f64; 2],
+    pub scale: [f64; 2],
+    /// `-clamp on`.
+    pub clamp: bool,
 }
 
 fn syntax(path: &Path, line: usize, message: String) -> SceneError {
@@ -94,7 +114,7 @@ fn normalize_name(rest: &str) -> String {
 pub(super) fn parse_obj(path: &Path, text: &str) -> Result<ObjText, SceneError> {
     let mut out = ObjText::default();
     let mut current = Group::default();
-    let (mut texcoords, mut normals) = (0usize, 0usize);
+    let mut normals = 0usize;
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
         let Some((key, rest)) = split_line(raw) else {
@@ -102,12 +122,13 @@ pub(super) fn parse_obj(path: &Path, text: &str) -> Result<ObjText, SceneError> 
         };
         match key {
             "v" => out.vertices.push(parse_vertex(path, line, rest)?),
-            "vt" => texcoords += 1,
+            "vt" => out.texcoords.push(parse_texcoord(path, line, rest)?),
             "vn" => normals += 1,
             "f" => {
-                let corners =
-                    parse_face(path, line, rest, [out.vertices.len(), texcoords, normals])?;
-                current.faces.push(Face { line, corners });
+                let counts = [out.vertices.len(), out.texcoords.len(), normals];
+                let (corners, vts) = parse_face(path, line, rest, counts)?;
+                let uvs = vts.map(|v| v.iter().map(|&k| out.texcoords[k]).collect());
+                current.faces.push(Face { line, corners, uvs });
             }
             "o" | "g" => {
                 let name = normalize_name(rest);
@@ -229,6 +250,29 @@ fn parse_vertex(path: &Path, line: usize, rest: &str) -> Result<Vertex, SceneErr
     })
 }
 
+/// A `vt` line: `u [v [w]]`, kept as `(u, 1 − v)`.
+fn parse_texcoord(path: &Path, line: usize, rest: &str) -> Result<DVec2, SceneError> {
+    let mut uv = [0.0f64; 2];
+    for (k, word) in rest.split_whitespace().enumerate() {
+        let x = word.parse::<f64>().ok().filter(|x| x.is_finite());
+        match (k, x) {
+            (_, None) => {
+                return Err(syntax(
+                    path,
+                    line,
+                    format!("texture coordinate '{word}' is not a finite number"),
+                ))
+            }
+            (0 | 1, Some(x)) => uv[k] = x,
+            (_, Some(_)) => {}
+        }
+    }
+    Ok(DVec2::new(uv[0], 1.0 - uv[1]))
+}
+
+/// The vertex indices of a face and its texture coordinate indices (if every corner has one).
+type FaceIndices = (Vec<usize>, Option<Vec<usize>>);
+
 /// An `f` line's corners `v`, `v/vt`, `v//vn` or `v/vt/vn`: every index in range of what is
 /// defined so far (`counts` = vertices, texture coordinates, normals), negative ones counted
 /// back from the last.
@@ -237,7 +281,7 @@ fn parse_face(
     line: usize,
     rest: &str,
     counts: [usize; 3],
-) -> Result<Vec<usize>, SceneError> {
+) -> Result<FaceIndices, SceneError> {
     let corners: Vec<&str> = rest.split_whitespace().collect();
     if corners.len() > MAX_FACE_CORNERS {
         return Err(syntax(
@@ -258,6 +302,7 @@ fn parse_face(
     }
     let names = ["vertices", "texture coordinates", "normals"];
     let mut out = Vec::with_capacity(corners.len());
+    let mut vts = Vec::with_capacity(corners.len());
     for c in corners {
         let parts: Vec<&str> = c.split('/').collect();
         if parts.len() > 3 {
@@ -279,6 +324,7 @@ fn parse_face(
                 .map(|i| if i > 0 { i - 1 } else { n + i });
             match index {
                 Some(i) if slot == 0 => out.push(i as usize),
+                Some(i) if slot == 1 => vts.push(i as usize),
                 Some(_) => {}
                 None => {
                     return Err(syntax(
@@ -293,7 +339,8 @@ fn parse_face(
             }
         }
     }
-    Ok(out)
+    let uvs = (vts.len() == out.len()).then_some(vts);
+    Ok((out, uvs))
 }
 
 /// The library names of one `mtllib` line: the whole rest of the line if a file has that name
@@ -326,6 +373,7 @@ pub(super) fn parse_mtl(path: &Path, text: &str) -> Result<Vec<MtlEntry>, SceneE
                     line,
                     diffuse: None,
                     emission: None,
+                    diffuse_map: None,
                 });
             }
             "Kd" | "Ke" => {
@@ -345,10 +393,83 @@ pub(super) fn parse_mtl(path: &Path, text: &str) -> Result<Vec<MtlEntry>, SceneE
             "Ka" | "Ks" => {
                 parse_colour(path, line, key, rest)?;
             }
+            "map_Kd" => {
+                let map = parse_map(path, line, rest)?;
+                match out.last_mut() {
+                    Some(m) => m.diffuse_map = Some(map),
+                    None => {
+                        return Err(syntax(
+                            path,
+                            line,
+                            "map_Kd before any newmtl: it belongs to no material".into(),
+                        ))
+                    }
+                }
+            }
             _ => {}
         }
     }
     Ok(out)
+}
+
+/// `map_Kd [options] file`: `-o u [v [w]]` and `-s u [v [w]]` kept, `-clamp on|off` kept,
+/// other options skipped with their arguments; the rest of the line is the file name.
+fn parse_map(path: &Path, line: usize, rest: &str) -> Result<DiffuseMap, SceneError> {
+    let mut map = DiffuseMap {
+        file: String::new(),
+        line,
+        offset: [0.0; 2],
+        scale: [1.0; 2],
+        clamp: false,
+    };
+    let mut words = rest.split_whitespace().peekable();
+    while let Some(&word) = words.peek() {
+        let numbers = |words: &mut std::iter::Peekable<std::str::SplitWhitespace>, most: usize| {
+            let mut got = Vec::new();
+            while got.len() < most {
+                match words.peek().and_then(|w| w.parse::<f64>().ok()) {
+                    Some(x) if x.is_finite() => {
+                        got.push(x);
+                        words.next();
+                    }
+                    _ => break,
+                }
+            }
+            got
+        };
+        match word {
+            "-o" | "-s" | "-t" => {
+                words.next();
+                let got = numbers(&mut words, 3);
+                let target = match word {
+                    "-o" => &mut map.offset,
+                    "-s" => &mut map.scale,
+                    _ => continue,
+                };
+                for (k, x) in got.iter().take(2).enumerate() {
+                    target[k] = *x;
+                }
+            }
+            "-clamp" => {
+                words.next();
+                map.clamp = words.next() == Some("on");
+            }
+            "-mm" => {
+                words.next();
+                numbers(&mut words, 2);
+            }
+            "-blendu" | "-blendv" | "-cc" | "-bm" | "-boost" | "-texres" | "-imfchan" | "-type" => {
+                words.next();
+                words.next();
+            }
+            _ => break,
+        }
+    }
+    map.file = words.collect::<Vec<_>>().join(" ");
+    if map.file.is_empty() {
+        return Err(syntax(path, line, "map_Kd needs a file name".into()));
+    }
+    Ok(map)
 }
 
 /// `r g b` or a single grey value `r`.

@@ -564,5 +564,6 @@ fn build_scene(
         patches,
         warnings,
         origin: DVec3::ZERO,
+        gltf: None,
     })
 }
