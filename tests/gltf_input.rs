@@ -1,6 +1,9 @@
 //! glTF 2.0 input and reflectance textures (glTF `baseColorTexture`, MTL `map_Kd`): scenes
 //! written here, checked against closed forms and against the same scene as OBJ.
 
+// Channels are indexed together across several arrays.
+#![allow(clippy::needless_range_loop)]
+
 use std::fs;
 use std::path::{Path, PathBuf};
 
