@@ -6,11 +6,14 @@
 //! linear values, and each texel is a constant cell `[i, i+1) × [j, j+1)` in texel units
 //! (`x = u·width`, `y = v·height`, `v` down the image rows as glTF has it; OBJ's `vt`, whose `v`
 //! points up, is flipped when read). The mean is exact for that reconstruction: the patch is
-//! mapped into texture space through the affine UV map of each source triangle it lies on,
-//! clipped to every texel cell it covers, and the cells' values weighted by the clipped areas
-//! (a bilinear reconstruction differs only within half a texel of the patch's outline). A
-//! patch that covers more than [`MAX_CELLS`] cells (a big face under a tiled texture) is
-//! averaged instead over the centroids of a regular split of each of its triangles into
+//! mapped into texture space through the affine UV map of each source triangle it lies on and
+//! cut into rows of texels; in each row the cells the polygon covers over the row's whole
+//! height are summed from the row's prefix sums, and only the cells its outline crosses are
+//! clipped and weighted by their clipped areas (a bilinear reconstruction differs only within
+//! half a texel of the outline). The cost is the outline's length in texels, not the area: a
+//! face mapped onto a whole 256² texture costs a few hundred clips. A patch spanning more
+//! than [`MAX_SPAN`] texel rows or columns (a big face under a tiled texture) is averaged
+//! instead over the centroids of a regular split of each of its triangles into
 //! [`SAMPLE_SPLITS`]² equal triangles. Wrap modes (repeat, clamp, mirrored repeat) and an
 //! affine transform of the texture coordinates (`KHR_texture_transform`, MTL `-o`/`-s`) are
 //! applied before the lookup.
@@ -19,19 +22,22 @@ use std::sync::Arc;
 
 use glam::{DVec2, DVec3, Vec3};
 
-/// Most texel cells one patch is clipped against; beyond, the mean is sampled.
-pub const MAX_CELLS: u64 = 1 << 20;
+/// Most texel rows or columns one patch's exact mean spans; beyond, the mean is sampled.
+pub const MAX_SPAN: f64 = 65536.0;
 
 /// The sampled mean splits each triangle of a patch's texture-space polygon into this many
 /// pieces along each edge (16,384 equal triangles).
 pub const SAMPLE_SPLITS: usize = 128;
 
-/// An image as linear RGB texels, row 0 at the top.
+/// An image as linear RGB texels, row 0 at the top, with each row's prefix sums (24 bytes
+/// per texel beside the texels' 12).
 #[derive(Debug)]
 pub struct Texture {
     width: usize,
     height: usize,
     texels: Vec<[f32; 3]>,
+    /// `prefix[j (w + 1) + i]`: the sum of row `j`'s texels `0..i`.
+    prefix: Vec<[f64; 3]>,
 }
 
 impl Texture {
@@ -44,11 +50,67 @@ impl Texture {
             return Err("the image has no pixels".into());
         }
         let texels = rgb.pixels().map(|p| p.0.map(srgb_to_linear)).collect();
-        Ok(Texture {
+        Ok(Texture::new(width, height, texels))
+    }
+
+    /// A texture of linear texels (`width × height`, row 0 at the top).
+    fn new(width: usize, height: usize, texels: Vec<[f32; 3]>) -> Texture {
+        let mut prefix = Vec::with_capacity(height * (width + 1));
+        for row in texels.chunks(width) {
+            let mut sum = [0.0f64; 3];
+            prefix.push(sum);
+            for t in row {
+                for c in 0..3 {
+                    sum[c] += f64::from(t[c]);
+                }
+                prefix.push(sum);
+            }
+        }
+        Texture {
             width,
             height,
             texels,
-        })
+            prefix,
+        }
+    }
+
+    /// The sum of row `j`'s (wrapped) texels over cells `i0..i1`.
+    fn row_sum(&self, i0: i64, i1: i64, j: i64, wrap: [Wrap; 2]) -> [f64; 3] {
+        let y = wrap[1].index(j, self.height);
+        let w = self.width as i64;
+        let row = &self.prefix[y * (self.width + 1)..(y + 1) * (self.width + 1)];
+        let total = row[self.width];
+        let p = |k: i64| row[k as usize];
+        // The sum over cells 0..k of the wrapped row, for any k.
+        let upto = |k: i64| -> [f64; 3] {
+            match wrap[0] {
+                Wrap::Repeat => {
+                    let (q, r) = (k.div_euclid(w), k.rem_euclid(w));
+                    [0, 1, 2].map(|c| q as f64 * total[c] + p(r)[c])
+                }
+                Wrap::Mirror => {
+                    let (q, r) = (k.div_euclid(2 * w), k.rem_euclid(2 * w));
+                    let within = if r <= w {
+                        p(r)
+                    } else {
+                        [0, 1, 2].map(|c| 2.0 * total[c] - p(2 * w - r)[c])
+                    };
+                    [0, 1, 2].map(|c| 2.0 * q as f64 * total[c] + within[c])
+                }
+                Wrap::Clamp => {
+                    let first = self.texels[y * self.width];
+                    let last = self.texels[y * self.width + self.width - 1];
+                    let inside = p(k.clamp(0, w));
+                    [0, 1, 2].map(|c| {
+                        let below = k.min(0) as f64 * f64::from(first[c]);
+                        let above = (k - w).max(0) as f64 * f64::from(last[c]);
+                        below + inside[c] + above
+                    })
+                }
+            }
+        };
+        let (a, b) = (upto(i0), upto(i1));
+        [0, 1, 2].map(|c| b[c] - a[c])
     }
 
     /// Width and height in texels.
@@ -217,13 +279,13 @@ impl TextureMap {
     fn mean_in_texel_space(&self, poly: &[DVec2]) -> [f64; 3] {
         let area = polygon_area(poly);
         let (lo, hi) = bounds(poly);
-        let cells = ((hi.x.ceil() - lo.x.floor()) * (hi.y.ceil() - lo.y.floor())).max(1.0);
+        let span = (hi.x.ceil() - lo.x.floor()).max(hi.y.ceil() - lo.y.floor());
         let tiny = area <= 1e-12 * (1.0 + (hi - lo).length_squared());
         if !(lo.is_finite() && hi.is_finite()) || tiny {
             let c = poly.iter().copied().sum::<DVec2>() / poly.len().max(1) as f64;
             return self.at(c);
         }
-        if cells > MAX_CELLS as f64 {
+        if span > MAX_SPAN {
             return self.sampled_mean(poly);
         }
         let mut sum = [0.0f64; 3];
@@ -238,21 +300,43 @@ impl TextureMap {
                 continue;
             }
             let (slo, shi) = bounds(&strip);
-            let mut rest = strip;
-            for i in (slo.x.floor() as i64)..(shi.x.ceil() as i64) {
-                let x = i as f64 + 1.0;
-                let cell = clip(&rest, DVec2::new(x, 0.0), -DVec2::X);
-                rest = clip(&rest, DVec2::new(x, 0.0), DVec2::X);
-                let a = polygon_area(&cell);
-                if a > 0.0 {
-                    let t = self.image.texel(i, j, self.wrap);
-                    for c in 0..3 {
-                        sum[c] += a * f64::from(t[c]);
-                    }
+            let (first, last) = (slo.x.floor() as i64, shi.x.ceil() as i64);
+            // Columns covered over the strip's whole height: the polygon is convex, so its
+            // left edge is furthest right, and its right edge furthest left, at the strip's
+            // bottom or top.
+            let (c0, c1) = full_columns(&strip, slo.y, shi.y);
+            let (c0, c1) = if c1 > c0 { (c0, c1) } else { (last, last) };
+            if c1 > c0 {
+                let full = self.image.row_sum(c0, c1, j, self.wrap);
+                for c in 0..3 {
+                    sum[c] += (shi.y - slo.y) * full[c];
+                }
+            }
+            let left = clip(&strip, DVec2::new(c0 as f64, 0.0), -DVec2::X);
+            self.add_cells(left, first, c0, j, &mut sum);
+            let right = clip(&strip, DVec2::new(c1 as f64, 0.0), DVec2::X);
+            self.add_cells(right, c1, last, j, &mut sum);
+        }
+        sum.map(|s| s / area)
+    }
+
+    /// Adds the texels of row `j`'s cells `i0..i1`, each weighted by its share of `strip`.
+    fn add_cells(&self, mut rest: Vec<DVec2>, i0: i64, i1: i64, j: i64, sum: &mut [f64; 3]) {
+        for i in i0..i1 {
+            if rest.len() < 3 {
+                return;
+            }
+            let x = i as f64 + 1.0;
+            let cell = clip(&rest, DVec2::new(x, 0.0), -DVec2::X);
+            rest = clip(&rest, DVec2::new(x, 0.0), DVec2::X);
+            let a = polygon_area(&cell);
+            if a > 0.0 {
+                let t = self.image.texel(i, j, self.wrap);
+                for c in 0..3 {
+                    sum[c] += a * f64::from(t[c]);
                 }
             }
         }
-        sum.map(|s| s / area)
     }
 
     /// The texel under a point in texel units.
@@ -299,6 +383,27 @@ impl TextureMap {
         } else {
             self.at(poly[0])
         }
+    }
+}
+
+/// The whole columns `c0..c1` a convex polygon lying between heights `y0` and `y1` covers at
+/// every height: inside its x-extent at both its bottom and its top.
+fn full_columns(poly: &[DVec2], y0: f64, y1: f64) -> (i64, i64) {
+    let eps = 1e-12 * (1.0 + y1.abs());
+    let extent = |y: f64| {
+        poly.iter()
+            .filter(|p| (p.y - y).abs() <= eps)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.x), hi.max(p.x))
+            })
+    };
+    let (bl, br) = extent(y0);
+    let (tl, tr) = extent(y1);
+    let (lo, hi) = (bl.max(tl), br.min(tr));
+    if lo.is_finite() && hi.is_finite() && hi > lo {
+        (lo.ceil() as i64, hi.floor() as i64)
+    } else {
+        (0, 0)
     }
 }
 
@@ -350,11 +455,7 @@ mod tests {
 
     fn map(w: usize, h: usize, texels: Vec<[f32; 3]>, wrap: Wrap) -> TextureMap {
         TextureMap {
-            image: Arc::new(Texture {
-                width: w,
-                height: h,
-                texels,
-            }),
+            image: Arc::new(Texture::new(w, h, texels)),
             wrap: [wrap; 2],
             transform: UvTransform::IDENTITY,
         }
@@ -425,6 +526,55 @@ mod tests {
         assert!(
             (exact[0] - sampled[0]).abs() < 2e-3,
             "{exact:?} {sampled:?}"
+        );
+    }
+
+    #[test]
+    fn row_sums_agree_with_texel_by_texel_sums_in_every_wrap_mode() {
+        let texels: Vec<[f32; 3]> = (0..6).map(|k| [k as f32, 1.0, 0.5 * k as f32]).collect();
+        let t = Texture::new(3, 2, texels);
+        for wrap in [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror] {
+            for (i0, i1) in [(0, 3), (-5, 7), (2, 11), (-9, -2)] {
+                let fast = t.row_sum(i0, i1, 1, [wrap; 2]);
+                let slow: f64 = (i0..i1)
+                    .map(|i| f64::from(t.texel(i, 1, [wrap; 2])[0]))
+                    .sum();
+                assert!(
+                    (fast[0] - slow).abs() < 1e-9,
+                    "{wrap:?} {i0}..{i1}: {fast:?} {slow}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_row_sums_agree_with_clipping_every_cell() {
+        let texels: Vec<[f32; 3]> = (0..64).map(|k| [(k * 37 % 64) as f32 / 63.0; 3]).collect();
+        let t = map(8, 8, texels, Wrap::Repeat);
+        let tri = [
+            DVec2::new(0.3, 0.2),
+            DVec2::new(13.7, 2.9),
+            DVec2::new(4.1, 11.3),
+        ];
+        let fast = t.mean_in_texel_space(&tri);
+        // Every cell of the bounding box clipped, the way the mean was first computed.
+        let (mut sum, area) = (0.0, polygon_area(&tri));
+        for j in 0..12 {
+            for i in 0..14 {
+                let mut cell = tri.to_vec();
+                let (x, y) = (f64::from(i), f64::from(j));
+                cell = clip(&cell, DVec2::new(x, 0.0), DVec2::X);
+                cell = clip(&cell, DVec2::new(x + 1.0, 0.0), -DVec2::X);
+                cell = clip(&cell, DVec2::new(0.0, y), DVec2::Y);
+                cell = clip(&cell, DVec2::new(0.0, y + 1.0), -DVec2::Y);
+                sum +=
+                    polygon_area(&cell) * f64::from(t.image.texel(i.into(), j.into(), t.wrap)[0]);
+            }
+        }
+        assert!(
+            (fast[0] - sum / area).abs() < 1e-12,
+            "{fast:?} {}",
+            sum / area
         );
     }
 
