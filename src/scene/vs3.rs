@@ -562,5 +562,6 @@ fn build_scene(
         patches,
         warnings,
         origin: DVec3::ZERO,
+        gltf: None,
     })
 }
