@@ -469,6 +469,13 @@ fn map_kd_scales_kd_by_the_textures_mean() {
         low.reflectance
     );
     assert!(low.reflectance[0].abs() < 1e-7, "{:?}", low.reflectance);
+    // The bake reads whole faces once and splits them: a textured scene's pieces get their
+    // own means, as when read at that patch size.
+    let path = obj_with_map(dir.path(), true);
+    let resplit = scene.split(&path, 0.5).expect("splits");
+    let texels_of =
+        |s: &Scene| -> Vec<[f32; 3]> { s.patches.iter().map(|p| p.reflectance).collect() };
+    assert_eq!(texels_of(&resplit), texels_of(&split));
 }
 
 #[test]

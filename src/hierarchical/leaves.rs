@@ -72,6 +72,7 @@ impl Solution {
         let leaf_scene = Scene {
             origin: scene.origin,
             gltf: scene.gltf.clone(),
+            textured: scene.textured,
             ..Scene::from_patches(&scene.name, scene.objects.clone(), patches)
         };
         (leaf_scene, b)

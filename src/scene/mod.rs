@@ -66,6 +66,9 @@ pub struct Scene {
     /// The glTF node tree the scene was read from (`None` for other formats), so that the
     /// baked glTF keeps the input's names, hierarchy and materials.
     pub gltf: Option<std::sync::Arc<GltfTree>>,
+    /// Some face's reflectance is a texture's mean over each of its patches, so the scene
+    /// split at another patch size must be read again (see [`Scene::split`]).
+    pub textured: bool,
 }
 
 impl Scene {
@@ -81,6 +84,7 @@ impl Scene {
             warnings: Vec::new(),
             origin: DVec3::ZERO,
             gltf: None,
+            textured: false,
         }
     }
 

@@ -338,6 +338,7 @@ pub(super) fn build_scene(
         .collect();
     warnings.extend(super::overlap::report(&pieces, &objects));
     check_lossless(path, &polygons, &objects)?;
+    let textured = polygons.iter().any(|p| p.5.is_some());
     let patches = into_patches(polygons, options.patch_size);
     let mut scene = Scene {
         name: path.display().to_string(),
@@ -346,6 +347,7 @@ pub(super) fn build_scene(
         warnings,
         origin,
         gltf: None,
+        textured,
     };
     let extent = f64::from(scene.scale());
     if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {

@@ -13,7 +13,8 @@ pub(super) const MAX_PATCHES: u64 = 4_000_000;
 impl Scene {
     /// This scene (loaded with whole faces from `path`) with every patch split until no edge
     /// is longer than `size`: the scene [`super::load`] gives for the same file with that
-    /// patch size, patch for patch, without reading the file again.
+    /// patch size, patch for patch, without reading the file again (a textured scene is read
+    /// again: each piece's reflectance is the texture's mean over that piece).
     ///
     /// # Errors
     /// A size that is not a positive finite length, or a split into more than 4,000,000
@@ -39,6 +40,16 @@ impl Scene {
                 limit: MAX_PATCHES,
             });
         }
+        if self.textured {
+            // A texture's mean over each piece needs the faces' texture coordinates, which
+            // only the file has.
+            return super::load(
+                path,
+                &super::LoadOptions {
+                    patch_size: Some(size),
+                },
+            );
+        }
         let mut patches = Vec::new();
         for whole in &self.patches {
             for piece in subdivide(&whole.vertices, size) {
@@ -56,6 +67,8 @@ impl Scene {
             patches,
             warnings: self.warnings.clone(),
             origin: self.origin,
+            gltf: self.gltf.clone(),
+            textured: false,
         })
     }
 }

@@ -563,5 +563,6 @@ fn build_scene(
         warnings,
         origin: DVec3::ZERO,
         gltf: None,
+        textured: false,
     })
 }
