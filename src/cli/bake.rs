@@ -121,6 +121,9 @@ pub(super) fn in_flags(e: BakeError) -> anyhow::Error {
         BakeError::Estimator(e) => super::accuracy::estimator_in_flags(e),
         BakeError::TooLarge(e) => too_large_in_flags(&e),
         BakeError::Scene(e) => scene_in_flags(e),
+        BakeError::Hierarchical(e) => {
+            super::bake_hierarchical::hierarchy_in_flags(e, "hierarchical radiosity")
+        }
         BakeError::OutputPath(OutputCheck::TableExtension { path, table }) => {
             let flag = match table {
                 ResultTable::Patches => "--patches-out",

@@ -2,7 +2,26 @@
 //! method chosen for a large scene): elements, links, rays, error, memory and times.
 
 use radiosity::bake::{BakeConfig, Baked, HierarchyRun};
+use radiosity::hierarchical::{HierarchicalError, HierarchyNames};
 use radiosity::machine::{human_bytes, peak_memory_bytes};
+
+/// The hierarchy's settings as the command line names them.
+const FLAGS: HierarchyNames<'static> = HierarchyNames {
+    epsilon: "--epsilon",
+    min_element: "--min-element",
+    max_memory: "--max-memory",
+};
+
+/// A hierarchical run's error, a setting it was refused over named by its flag; `what` is the
+/// context the caller's error gave it.
+pub(super) fn hierarchy_in_flags(e: HierarchicalError, what: &'static str) -> anyhow::Error {
+    match e {
+        HierarchicalError::Solve(_) | HierarchicalError::Tolerance { .. } => {
+            anyhow::Error::from(e).context(what)
+        }
+        named => anyhow::anyhow!(named.describe(&FLAGS)).context(what),
+    }
+}
 
 /// Prints what the hierarchy did and the files written.
 pub(super) fn print_summary(config: &BakeConfig, baked: &Baked, run: &HierarchyRun) {
@@ -93,4 +112,40 @@ fn print_hierarchy(baked: &Baked, run: &HierarchyRun) {
         s.solve_seconds,
         render_seconds
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The library names ε and the memory limit in words; the command line by their flags.
+    #[test]
+    fn a_refused_hierarchy_is_named_by_its_flags_only_on_the_command_line() {
+        for e in [
+            HierarchicalError::Epsilon(0.0),
+            HierarchicalError::MinElement(-1.0),
+            HierarchicalError::TooManyElements(7),
+            HierarchicalError::Memory {
+                needed: 2,
+                limit: 1,
+            },
+        ] {
+            let library = e.to_string();
+            assert!(!library.contains("--"), "{library}");
+            let cli = format!("{:#}", hierarchy_in_flags(e, "hierarchical radiosity"));
+            assert!(
+                cli.starts_with("hierarchical radiosity: ") && cli.contains("--"),
+                "{cli}"
+            );
+        }
+        let e = HierarchicalError::Epsilon(0.0);
+        assert!(e
+            .to_string()
+            .starts_with("the refinement tolerance ε must be"));
+        let cli = format!("{:#}", hierarchy_in_flags(e, "run"));
+        assert_eq!(
+            cli,
+            "run: --epsilon must be a positive finite number, got 0"
+        );
+    }
 }

@@ -5,7 +5,7 @@
 use anyhow::{bail, Result};
 
 use radiosity::bake::{self, BakeMethod};
-use radiosity::distributed::bake::RankBake;
+use radiosity::distributed::bake::{check_distributable, NotDistributable, RankBake};
 use radiosity::distributed::World;
 use radiosity::formfactor::Method;
 use radiosity::solve::SolverKind;
@@ -31,6 +31,7 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
     let config = config(args, SolverKind::Jacobi).and_then(|mut c| {
         c.method = Some(BakeMethod::Matrix(method));
         c.validate_settings().map_err(super::bake::in_flags)?;
+        check_distributable(&c).map_err(not_distributable_in_flags)?;
         Ok(c)
     });
     let config = radiosity::distributed::agree(world, config)?;
@@ -54,6 +55,18 @@ fn run_rank(args: &BakeArgs, world: &World) -> Result<()> {
         print_ranks(&done);
     }
     Ok(())
+}
+
+/// What the distributed bake does not do, named by the flags that asked for it.
+fn not_distributable_in_flags(e: NotDistributable) -> anyhow::Error {
+    match e {
+        NotDistributable::Solver(solver) => anyhow::anyhow!(
+            "--solver {solver} updates one patch at a time: under mpirun use --solver jacobi or cg"
+        ),
+        NotDistributable::Reciprocity => anyhow::anyhow!(
+            "--reciprocity average needs both rows of every pair on one rank: run it without mpirun"
+        ),
+    }
 }
 
 /// The full-matrix method: `--method`, or `auto` (the hierarchy is not distributed).
@@ -83,3 +96,27 @@ fn print_ranks(done: &RankBake) {
 struct Silent;
 
 impl bake::Observer for Silent {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The library names the solver and the reciprocity averaging in words; the command line
+    /// by their flags.
+    #[test]
+    fn a_bake_that_cannot_be_distributed_is_named_by_its_flags_only_on_the_command_line() {
+        let cases = [
+            (
+                NotDistributable::Solver(SolverKind::GaussSeidel),
+                "--solver",
+            ),
+            (NotDistributable::Reciprocity, "--reciprocity average"),
+        ];
+        for (e, flag) in cases {
+            let library = e.to_string();
+            assert!(!library.contains("--"), "{library}");
+            let cli = not_distributable_in_flags(e).to_string();
+            assert!(cli.starts_with(flag), "{cli}");
+        }
+    }
+}

@@ -2,9 +2,20 @@
 
 use anyhow::{bail, Context, Result};
 
-use radiosity::tools::generate::{generate, SceneKind};
+use radiosity::tools::generate::{generate, CameraHint, SceneKind};
 
 use super::args::{GenerateArgs, GenerateKind};
+
+/// The generated camera as `bake` and `pathtrace` flags.
+fn camera_options(c: &CameraHint) -> String {
+    let v = |p: glam::Vec3| format!("{},{},{}", p.x, p.y, p.z);
+    format!(
+        "--eye {} --target {} --fov {}",
+        v(c.eye),
+        v(c.target),
+        c.fov_deg
+    )
+}
 
 pub fn run(args: &GenerateArgs) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("obj") {
@@ -17,7 +28,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         GenerateKind::Interior => SceneKind::Interior,
     };
     let scene = generate(kind, args.patches, args.seed);
-    let camera = scene.camera.map(|c| c.as_options());
+    let camera = scene.camera.as_ref().map(camera_options);
     let mut header = format!(
         "radiosity generate {:?} --patches {} --seed {}: {} faces (one patch each)",
         kind,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use radiosity::pathtrace::{self, describe_depth, PathTraceConfig, TraceOptions};
+use radiosity::pathtrace::{self, describe_depth, PathTraceConfig, PathTraceError, TraceOptions};
 
 use super::args::CameraArgs;
 
@@ -39,6 +39,20 @@ pub struct PathtraceArgs {
     pub quiet: bool,
 }
 
+/// A path trace's error in the command line's words: a setting out of range is named by its
+/// flag, as the bake names the camera and output settings it shares.
+fn in_flags(e: PathTraceError) -> anyhow::Error {
+    match e {
+        PathTraceError::Spp(spp) => anyhow::anyhow!(
+            "--spp must be in 2..={} (the standard error needs two samples), got {spp}",
+            pathtrace::MAX_SPP
+        ),
+        PathTraceError::Check(e) => super::bake::in_flags(e),
+        PathTraceError::Camera(s) => anyhow::anyhow!(super::bake::setting_in_flags(&s)),
+        other => other.into(),
+    }
+}
+
 pub fn run(args: &PathtraceArgs) -> Result<()> {
     let mut config = PathTraceConfig::new(&args.scene, &args.out);
     config.camera = super::bake::camera_choice(&args.camera);
@@ -66,7 +80,8 @@ pub fn run(args: &PathtraceArgs) -> Result<()> {
                 b.inc(1);
             }
         },
-    )?;
+    )
+    .map_err(in_flags)?;
     if let Ok(Some(b)) = bar.lock().map(|mut b| b.take()) {
         b.finish_and_clear();
     }
@@ -103,4 +118,24 @@ pub fn run(args: &PathtraceArgs) -> Result<()> {
         say!("  wrote {}", p.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The library names the sample count in words; the command line by its flag.
+    #[test]
+    fn a_sample_count_out_of_range_is_named_by_its_flag_only_on_the_command_line() {
+        let e = TraceOptions {
+            spp: 1,
+            ..TraceOptions::default()
+        }
+        .check()
+        .expect_err("one sample has no standard error");
+        let library = e.to_string();
+        assert!(!library.contains("--"), "{library}");
+        let cli = in_flags(e).to_string();
+        assert!(cli.starts_with("--spp must be in 2..="), "{cli}");
+    }
 }

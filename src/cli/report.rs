@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::{bail, Result};
 
 use radiosity::output::{check_outputs, create_out_dir, scene_files, OutDir};
-use radiosity::tools::report::{self, ReportOptions};
+use radiosity::tools::report::{self, ReportError, ReportOptions};
 
 use super::args::ReportArgs;
 
@@ -15,7 +15,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     options.patch_size = args.scene.patch_size;
     options.seed = args.seed;
     options.reference_samples = args.reference_samples;
-    options.validate()?;
+    options.validate().map_err(in_flags)?;
     check_outputs(
         &scene_files(&args.scene.scene),
         &report::output_files(&args.out),
@@ -28,7 +28,8 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         if !quiet {
             say!("{line}");
         }
-    })?;
+    })
+    .map_err(in_flags)?;
     for w in &rep.reference.warnings {
         eprintln!("warning: {w}");
     }
@@ -41,6 +42,23 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     out_dir.keep();
     Ok(())
+}
+
+/// A report's error in the command line's words: a setting out of range is named by its flag.
+fn in_flags(e: ReportError) -> anyhow::Error {
+    match e {
+        ReportError::Budget(b) => {
+            anyhow::anyhow!("--budget must be a positive number of seconds, got {b}")
+        }
+        ReportError::ReferenceSamples(n) => anyhow::anyhow!(
+            "--reference-samples must be between 16 and {}, got {n}",
+            report::max_reference_samples()
+        ),
+        ReportError::Hierarchical(e) => {
+            super::bake_hierarchical::hierarchy_in_flags(e, "hierarchical run")
+        }
+        other => other.into(),
+    }
 }
 
 /// Fails early (before any work) if `dir` is a file or cannot be created and written; the
@@ -63,4 +81,28 @@ fn command_line() -> String {
     let mut parts: Vec<String> = std::env::args().skip(1).collect();
     parts.insert(0, "radiosity".into());
     parts.join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The library names the budget and the reference's samples in words; the command line
+    /// by their flags.
+    #[test]
+    fn a_report_setting_is_named_by_its_flag_only_on_the_command_line() {
+        let cases = [
+            (ReportError::Budget(-1.0), "--budget must be"),
+            (
+                ReportError::ReferenceSamples(3),
+                "--reference-samples must be between 16 and",
+            ),
+        ];
+        for (e, flag) in cases {
+            let library = e.to_string();
+            assert!(!library.contains("--"), "{library}");
+            let cli = in_flags(e).to_string();
+            assert!(cli.starts_with(flag), "{cli}");
+        }
+    }
 }

@@ -7,7 +7,7 @@ use anyhow::{bail, Result};
 use clap::Args;
 
 use radiosity::output::{check_outputs, together};
-use radiosity::tools::verify::{self, VerifyOptions};
+use radiosity::tools::verify::{self, VerifyError, VerifyOptions};
 
 #[derive(Args)]
 pub struct VerifyArgs {
@@ -57,6 +57,27 @@ fn check(args: &VerifyArgs) -> Result<Vec<PathBuf>> {
     Ok(outputs)
 }
 
+/// A verification's error in the command line's words: the block side and the image size are
+/// named by their flags.
+fn in_flags(e: VerifyError) -> anyhow::Error {
+    match e {
+        VerifyError::Block { block, k } => {
+            anyhow::anyhow!("--block must be at least 1 and k positive, got {block} and {k}")
+        }
+        VerifyError::Size {
+            bake,
+            bake_size: (bw, bh),
+            reference,
+            reference_size: (rw, rh),
+        } => anyhow::anyhow!(
+            "{} is {bw}x{bh} but {} is {rw}x{rh}: a bake and its reference must have the same pixel grid (same camera and --width/--height)",
+            bake.display(),
+            reference.display()
+        ),
+        other => other.into(),
+    }
+}
+
 pub fn run(args: &VerifyArgs) -> Result<()> {
     check(args)?;
     let bake = verify::read_image(&args.bake)?;
@@ -65,7 +86,7 @@ pub fn run(args: &VerifyArgs) -> Result<()> {
         block: args.block,
         ..VerifyOptions::default()
     };
-    let v = verify::compare(&bake, &reference, &opts)?;
+    let v = verify::compare(&bake, &reference, &opts).map_err(in_flags)?;
     together(|| -> Result<(), radiosity::output::OutputError> {
         if let Some(p) = &args.heatmap {
             verify::write_heatmap(p, &v)?;
@@ -115,4 +136,33 @@ pub fn run(args: &VerifyArgs) -> Result<()> {
         say!("  wrote {}", p.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The library names the block side and the image size in words; the command line by
+    /// their flags.
+    #[test]
+    fn a_verify_setting_is_named_by_its_flag_only_on_the_command_line() {
+        let cases = [
+            (VerifyError::Block { block: 0, k: 3.0 }, "--block"),
+            (
+                VerifyError::Size {
+                    bake: "b.exr".into(),
+                    bake_size: (4, 2),
+                    reference: "r.exr".into(),
+                    reference_size: (2, 4),
+                },
+                "--width/--height",
+            ),
+        ];
+        for (e, flag) in cases {
+            let library = e.to_string();
+            assert!(!library.contains("--"), "{library}");
+            let cli = in_flags(e).to_string();
+            assert!(cli.contains(flag), "{cli}");
+        }
+    }
 }

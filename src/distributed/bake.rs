@@ -41,10 +41,12 @@ pub struct RankBake {
 /// Why a configuration cannot be baked across ranks (every rank refuses it the same way).
 #[derive(Debug, thiserror::Error)]
 pub enum NotDistributable {
-    #[error("--solver {0} updates one patch at a time: under mpirun use --solver jacobi or cg")]
+    #[error(
+        "the {0} solver updates one patch at a time: across ranks use the jacobi or cg solver"
+    )]
     Solver(crate::solve::SolverKind),
     #[error(
-        "--reciprocity average needs both rows of every pair on one rank: run it without mpirun"
+        "averaging reciprocity needs both rows of every pair on one rank: run it in one process"
     )]
     Reciprocity,
 }

@@ -48,28 +48,78 @@ pub use links::{LinkSet, Radiosity};
 pub use memory::MemoryEstimate;
 
 /// What can go wrong before or during a hierarchical run.
+///
+/// A refusal over a setting names it in the library's words ([`HierarchyNames::SETTINGS`]);
+/// [`HierarchicalError::describe`] names it as the caller calls it (a command line, its
+/// flags).
 #[derive(Debug, thiserror::Error)]
 pub enum HierarchicalError {
-    #[error("--epsilon must be a positive finite number, got {0}")]
+    #[error("{}", self.describe(&HierarchyNames::SETTINGS))]
     Epsilon(f64),
-    #[error("--min-element must be a positive finite length, got {0}")]
+    #[error("{}", self.describe(&HierarchyNames::SETTINGS))]
     MinElement(f32),
     #[error("solver tolerances must be finite, non-negative and not both zero, got absolute {abs_tol} and relative {rel_tol}")]
     Tolerance { abs_tol: f64, rel_tol: f64 },
     #[error("{0} faces: more than a hierarchy can index")]
     TooManyFaces(usize),
-    #[error("refinement made {0} elements: more than a hierarchy can index (raise --min-element or --epsilon)")]
+    #[error("{}", self.describe(&HierarchyNames::SETTINGS))]
     TooManyElements(usize),
-    #[error("refinement needs at least {needed} bytes for its links and elements, over the limit of {limit} bytes (raise --max-memory or --epsilon)")]
+    #[error("{}", self.describe(&HierarchyNames::SETTINGS))]
     Memory { needed: u64, limit: u64 },
-    #[error("{0}")]
+    #[error("{}", self.describe(&HierarchyNames::SETTINGS))]
     MemoryEstimate(Box<MemoryRefusal>),
     /// A run whose refinement must reach the size floor and would not fit the memory or
-    /// would take more than [`memory::MAX_SECONDS`]: the estimate and the flag to change.
-    #[error("{0}")]
-    Unbounded(String),
+    /// would take more than [`memory::MAX_SECONDS`]: the estimate and the setting to change.
+    #[error("{}", self.describe(&HierarchyNames::SETTINGS))]
+    Unbounded(Box<Unbounded>),
     #[error("hierarchical solve")]
     Solve(#[from] crate::solve::SolveError),
+}
+
+/// What a message calls the settings a hierarchical run can be refused over.
+#[derive(Clone, Copy, Debug)]
+pub struct HierarchyNames<'a> {
+    pub epsilon: &'a str,
+    pub min_element: &'a str,
+    pub max_memory: &'a str,
+}
+
+impl HierarchyNames<'static> {
+    /// The settings' own names.
+    pub const SETTINGS: HierarchyNames<'static> = HierarchyNames {
+        epsilon: "the refinement tolerance ε",
+        min_element: "the minimum element size",
+        max_memory: "the memory limit",
+    };
+}
+
+impl HierarchicalError {
+    /// The error with its settings called by `names`; the variants that name no setting as
+    /// their [`Display`](std::fmt::Display) has them.
+    pub fn describe(&self, names: &HierarchyNames) -> String {
+        let HierarchyNames {
+            epsilon: eps,
+            min_element: min,
+            max_memory: mem,
+        } = *names;
+        match self {
+            HierarchicalError::Epsilon(e) => {
+                format!("{eps} must be a positive finite number, got {e}")
+            }
+            HierarchicalError::MinElement(m) => {
+                format!("{min} must be a positive finite length, got {m}")
+            }
+            HierarchicalError::TooManyElements(n) => format!(
+                "refinement made {n} elements: more than a hierarchy can index (raise {min} or {eps})"
+            ),
+            HierarchicalError::Memory { needed, limit } => format!(
+                "refinement needs at least {needed} bytes for its links and elements, over the limit of {limit} bytes (raise {mem} or {eps})"
+            ),
+            HierarchicalError::MemoryEstimate(r) => r.describe(names),
+            HierarchicalError::Unbounded(u) => u.describe(names),
+            other => other.to_string(),
+        }
+    }
 }
 
 /// A run refused before refinement: its estimate, the limit, and the ε that would fit.
@@ -82,26 +132,85 @@ pub struct MemoryRefusal {
     pub epsilon_fit: Option<f64>,
 }
 
-impl std::fmt::Display for MemoryRefusal {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl MemoryRefusal {
+    /// The estimate, the limit and what would fit, with the settings called by `names`.
+    pub fn describe(&self, names: &HierarchyNames) -> String {
+        let HierarchyNames {
+            epsilon: eps,
+            min_element: min,
+            max_memory: mem,
+        } = *names;
         let e = &self.estimate;
-        write!(
-            f,
-            "at --epsilon {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to --min-element), over --max-memory {}; ",
+        let head = format!(
+            "at {eps} {} the run needs an estimated {} with no face split (about {} links; up to {} with every face split to {min}), over {mem} {}; ",
             self.epsilon,
             crate::machine::human_bytes(e.bytes),
             e.links,
             crate::machine::human_bytes(e.bytes_max),
             crate::machine::human_bytes(self.limit)
-        )?;
-        match self.epsilon_fit {
-            Some(x) => write!(
-                f,
-                "would fit: --epsilon {x:.2e}, or fewer faces, or raise --max-memory"
+        );
+        let tail = match self.epsilon_fit {
+            Some(x) => format!("would fit: {eps} {x:.2e}, or fewer faces, or raise {mem}"),
+            None => format!("no larger {eps} fits: use fewer faces or raise {mem}"),
+        };
+        head + &tail
+    }
+}
+
+/// A run whose refinement reaches the size floor and would not fit the memory limit or
+/// [`memory::MAX_SECONDS`]: where it reaches the floor, the estimate, and the way out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unbounded {
+    pub floor: Floor,
+    /// Elements, links, bytes and seconds estimated where refinement reaches the floor.
+    pub elements: u64,
+    pub links: u64,
+    pub bytes: u64,
+    pub seconds: f64,
+    pub min_element: f32,
+    /// The memory limit (`None`: no limit) and the threads the time is estimated for.
+    pub max_memory: Option<u64>,
+    pub threads: usize,
+}
+
+/// Where refinement goes down to the minimum element, and what would bound it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Floor {
+    /// Along every edge where faces meet; a minimum element of `fit` or more would fit.
+    Edges { fit: f64 },
+    /// Over every face: `epsilon` is below the calibrated range, which starts at `calibrated`.
+    Faces { epsilon: f64, calibrated: f64 },
+}
+
+impl Unbounded {
+    /// The estimate, the limits and the setting to change, called by `names`.
+    pub fn describe(&self, names: &HierarchyNames) -> String {
+        let HierarchyNames {
+            epsilon: eps,
+            min_element: min,
+            max_memory: mem,
+        } = *names;
+        let limits = format!(
+            "{} of {mem} and an hour on {} thread(s)",
+            self.max_memory
+                .map_or("no limit".into(), crate::machine::human_bytes),
+            self.threads
+        );
+        let m = self.min_element;
+        let (bytes, time) = (
+            crate::machine::human_bytes(self.bytes),
+            human_seconds(self.seconds),
+        );
+        match self.floor {
+            Floor::Edges { fit } => format!(
+                "with {min} {m:e} refinement goes down to it along every edge where faces meet (the light's error there does not shrink with the element): about {:.3e} elements and {:.3e} links, an estimated {bytes} and {time}, over {limits}; raise {min} (to {fit:.3e} or more)",
+                self.elements as f64,
+                self.links as f64,
             ),
-            None => write!(
-                f,
-                "no larger --epsilon fits: use fewer faces or raise --max-memory"
+            Floor::Faces { epsilon, calibrated } => format!(
+                "at {eps} {epsilon:e} (below {calibrated:e}) refinement splits every face down to {min} {m:e}: up to {} elements and {:.3e} links, an estimated {bytes} and {time}, over {limits}; raise {eps} (to {calibrated:e} or more) or {min}",
+                self.elements,
+                self.links as f64,
             ),
         }
     }
@@ -133,47 +242,52 @@ pub fn check_memory_estimate(
 
 /// Refuses a run whose refinement goes down to `min_element` (ε below the calibrated range,
 /// or along the faces' shared edges) and would not fit the memory or would take more than
-/// [`memory::MAX_SECONDS`], with the estimate and the flag to change.
+/// [`memory::MAX_SECONDS`], with the estimate and the setting to change.
 fn check_floor(e: &MemoryEstimate, settings: &Settings) -> Result<(), HierarchicalError> {
     let limit = settings.max_memory.unwrap_or(u64::MAX);
     let over = |bytes: u64, links: u64| {
         let seconds = MemoryEstimate::seconds(links);
         (bytes > limit || seconds > memory::MAX_SECONDS).then_some(seconds)
     };
-    let threads = rayon::current_num_threads();
-    let limits = format!(
-        "{} of --max-memory and an hour on {threads} thread(s)",
-        settings
-            .max_memory
-            .map_or("no limit".into(), crate::machine::human_bytes)
-    );
-    let m = settings.min_element;
+    let unbounded = |floor, elements: u64, links, bytes, seconds| {
+        HierarchicalError::Unbounded(Box::new(Unbounded {
+            floor,
+            elements,
+            links,
+            bytes,
+            seconds,
+            min_element: settings.min_element,
+            max_memory: settings.max_memory,
+            threads: rayon::current_num_threads(),
+        }))
+    };
     if let Some(seconds) = over(e.edge_bytes, e.edge_links) {
         // The edge row shrinks as 1/min_element: the smallest one that fits both limits.
         let factor = (e.edge_bytes as f64 / limit as f64)
             .max(seconds / memory::MAX_SECONDS)
             .max(1.0);
-        return Err(HierarchicalError::Unbounded(format!(
-            "with --min-element {m:e} refinement goes down to it along every edge where faces meet (the light's error there does not shrink with the element): about {:.3e} elements and {:.3e} links, an estimated {} and {}, over {limits}; raise --min-element (to {:.3e} or more)",
-            e.edge_elements as f64,
-            e.edge_links as f64,
-            crate::machine::human_bytes(e.edge_bytes),
-            human_seconds(seconds),
-            f64::from(m) * factor * 1.1
-        )));
+        let fit = f64::from(settings.min_element) * factor * 1.1;
+        return Err(unbounded(
+            Floor::Edges { fit },
+            e.edge_elements,
+            e.edge_links,
+            e.edge_bytes,
+            seconds,
+        ));
     }
     if settings.epsilon < memory::CALIBRATED_EPSILON {
         if let Some(seconds) = over(e.bytes_max, e.links_max) {
-            return Err(HierarchicalError::Unbounded(format!(
-                "at --epsilon {:e} (below {:e}) refinement splits every face down to --min-element {m:e}: up to {} elements and {:.3e} links, an estimated {} and {}, over {limits}; raise --epsilon (to {:e} or more) or --min-element",
-                settings.epsilon,
-                memory::CALIBRATED_EPSILON,
+            let floor = Floor::Faces {
+                epsilon: settings.epsilon,
+                calibrated: memory::CALIBRATED_EPSILON,
+            };
+            return Err(unbounded(
+                floor,
                 e.elements_max,
-                e.links_max as f64,
-                crate::machine::human_bytes(e.bytes_max),
-                human_seconds(seconds),
-                memory::CALIBRATED_EPSILON
-            )));
+                e.links_max,
+                e.bytes_max,
+                seconds,
+            ));
         }
     }
     Ok(())

@@ -42,13 +42,10 @@ impl TraceOptions {
     /// `spp` in `2..=MAX_SPP`.
     ///
     /// # Errors
-    /// A sample count out of range, named by its flag.
+    /// [`PathTraceError::Spp`]: a sample count out of range.
     pub fn check(&self) -> Result<(), PathTraceError> {
         if !(2..=MAX_SPP).contains(&self.spp) {
-            return Err(PathTraceError::Setting(format!(
-                "--spp must be in 2..={MAX_SPP} (the standard error needs two samples), got {}",
-                self.spp
-            )));
+            return Err(PathTraceError::Spp(self.spp));
         }
         Ok(())
     }
@@ -112,8 +109,8 @@ impl Default for PathTraceConfig {
 /// Why a path trace did not run or did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum PathTraceError {
-    #[error("{0}")]
-    Setting(String),
+    #[error("the samples per pixel must be in 2..={MAX_SPP} (the standard error needs two samples), got {0}")]
+    Spp(u32),
     /// A camera or output check shared with the bake.
     #[error(transparent)]
     Check(#[from] BakeError),

@@ -53,19 +53,6 @@ pub struct CameraHint {
     pub fov_deg: f32,
 }
 
-impl CameraHint {
-    /// The camera as `bake` and `pathtrace` options.
-    pub fn as_options(&self) -> String {
-        let v = |p: Vec3| format!("{},{},{}", p.x, p.y, p.z);
-        format!(
-            "--eye {} --target {} --fov {}",
-            v(self.eye),
-            v(self.target),
-            self.fov_deg
-        )
-    }
-}
-
 /// A generated scene before splitting.
 #[derive(Clone, Debug, Default)]
 pub struct Generated {

@@ -27,9 +27,9 @@ use crate::scene::{self, LoadOptions};
 /// Why a report cannot be made.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    #[error("--budget must be a positive number of seconds, got {0}")]
+    #[error("the time budget must be a positive number of seconds, got {0}")]
     Budget(f64),
-    #[error("--reference-samples must be between 16 and {max}, got {0}", max = max_reference_samples())]
+    #[error("the reference's samples per pair must be between 16 and {max}, got {0}", max = max_reference_samples())]
     ReferenceSamples(u32),
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),

@@ -119,10 +119,10 @@ pub fn compare(
         });
     }
     if opts.block == 0 || !(opts.k > 0.0 && opts.k.is_finite()) {
-        return Err(VerifyError::Setting(format!(
-            "--block must be at least 1 and k positive, got {} and {}",
-            opts.block, opts.k
-        )));
+        return Err(VerifyError::Block {
+            block: opts.block,
+            k: opts.k,
+        });
     }
     let ref_err = reference
         .stderr

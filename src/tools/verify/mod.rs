@@ -37,6 +37,9 @@ impl Default for VerifyOptions {
 /// Why a verification did not run.
 #[derive(Debug, thiserror::Error)]
 pub enum VerifyError {
+    #[error("the block side must be at least 1 pixel and k positive, got {block} and {k}")]
+    Block { block: u32, k: f64 },
+    /// A layer whose pixel count is not the image's.
     #[error("{0}")]
     Setting(String),
     #[error("cannot read {}: {source}", path.display())]
@@ -44,7 +47,7 @@ pub enum VerifyError {
         path: PathBuf,
         source: crate::output::OutputError,
     },
-    #[error("{} is {}x{} but {} is {}x{}: a bake and its reference must have the same pixel grid (same camera and --width/--height)", bake.display(), bake_size.0, bake_size.1, reference.display(), reference_size.0, reference_size.1)]
+    #[error("{} is {}x{} but {} is {}x{}: a bake and its reference must have the same pixel grid (same camera and image size)", bake.display(), bake_size.0, bake_size.1, reference.display(), reference_size.0, reference_size.1)]
     Size {
         bake: PathBuf,
         bake_size: (u32, u32),
