@@ -22,7 +22,7 @@ pub struct QuadratureOptions {
     pub abs_tol: f64,
     /// Most triangles split per polygon.
     pub max_splits: u32,
-    /// Pair values by the double contour integral ([`mod@super::contour`]) instead of cubature
+    /// Pair values by the double contour integral (`contour`) instead of cubature
     /// of the point-to-polygon value (exact also for near-coincident patches; slower for
     /// many small pairs).
     pub contour: bool,

@@ -31,7 +31,7 @@ pub struct Radiosity {
     pub clusters: Vec<[f64; 3]>,
     /// Per cluster: the largest leaf radiosity below it, per channel.
     pub cluster_max: Vec<[f64; 3]>,
-    /// Per cluster: what it sends each way ([`super::gather::Directional`]).
+    /// Per cluster: what it sends each way (`gather::Directional`).
     pub cluster_dir: Vec<super::gather::Directional>,
 }
 
@@ -46,7 +46,7 @@ impl Radiosity {
     }
 
     /// The radiosity node `n` shows an element centred at `at`: its own for an element, for a
-    /// cluster that of its faces facing `at` ([`super::gather::toward`]).
+    /// cluster that of its faces facing `at` (`gather::toward`).
     pub fn seen_from(&self, n: NodeId, at: glam::Vec3, clusters: &super::Clusters) -> [f64; 3] {
         match n.node() {
             Node::Element(i) => self.elements[i],

@@ -19,7 +19,7 @@
 //!   above the measured peak on the city at 2.5k faces and the Cornell box). A run is
 //!   refused on the first: refusing on the second would refuse runs that fit; refinement
 //!   itself still stops at the limit if splitting takes it there.
-//! - **Bytes** from the structures' own sizes: per link three [`Link`]s (during a refinement
+//! - **Bytes** from the structures' own sizes: per link three `Link`s (during a refinement
 //!   pass the previous pass's links, the links kept and the growth of that list coexist) and
 //!   a decision byte; per element the element with four corners and its radiosity, gathered
 //!   and pushed sums; per face its patch, its share of the cluster tree, the shafts' and the

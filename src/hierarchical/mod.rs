@@ -4,18 +4,18 @@
 //!
 //! The method of Hanrahan, Salzman & Aupperle (1991) with the clusters of Smits, Arvo &
 //! Greenberg (1994) and Sillion (1995), built on this engine's estimators:
-//! - [`elements`]: each input face is the root of an element tree, split on demand down to
+//! - `elements`: each input face is the root of an element tree, split on demand down to
 //!   `min_element`;
-//! - [`clusters`]: a binary box hierarchy over the faces, so that no link between every pair
+//! - `clusters`: a binary box hierarchy over the faces, so that no link between every pair
 //!   of faces is ever made;
-//! - [`links`]: the link set, which applies itself to a radiosity vector (the operator);
-//! - [`oracle`]: each link's form factor — exact by the contour integral where the shaft is
+//! - `links`: the link set, which applies itself to a radiosity vector (the operator);
+//! - `oracle`: each link's form factor — exact by the contour integral where the shaft is
 //!   empty, visibility by occlusion rays where it is not, conservative bounds for clusters —
 //!   and its error;
-//! - [`gather`]: gather / push-pull as an operator, solved by the engine's Jacobi;
-//! - [`driver`]: alternates refinement and solve until no link needs refining;
+//! - `gather`: gather / push-pull as an operator, solved by the engine's Jacobi;
+//! - `driver`: alternates refinement and solve until no link needs refining;
 //! - [`memory`]: what a run will need, estimated before anything is allocated;
-//! - [`leaves`]: the leaves as a scene for rendering, without cracks at T-vertices;
+//! - `leaves`: the leaves as a scene for rendering, without cracks at T-vertices;
 //! - `closure`: each leaf's links summed to at most 1, and to 1 where its face sees only
 //!   fronts of faces (a closed room), so the solve is a contraction and keeps energy;
 //!

@@ -1,16 +1,16 @@
 //! Output: what the engine writes (EXR images, PNG previews, JSON form factors, per-patch
 //! results), never over an input and never half-written.
 //!
-//! - [`check_outputs`] ([`guard`]), called by every command before any work, refuses an
+//! - [`check_outputs`] (`guard`), called by every command before any work, refuses an
 //!   output that resolves to one of the inputs (the scene's OBJ, MTLs, camera and reference
 //!   files) or to another output.
 //! - Every writer goes through [`write_atomically`]: the bytes go to a hidden, locked
-//!   temporary beside the target ([`temp`]), which is synced, then renamed over the target,
+//!   temporary beside the target (`temp`), which is synced, then renamed over the target,
 //!   so an interrupted run never leaves a half-written file behind; SIGINT/SIGTERM remove the
 //!   temporaries ([`remove_temporaries_on_signals`]) and a later run removes stale ones.
-//! - Inside [`together`] ([`set`]) the renames wait until every file of the set is written:
+//! - Inside [`together`] (`set`) the renames wait until every file of the set is written:
 //!   a command's outputs appear together or not at all.
-//! - [`create_out_dir`] ([`dirs`]) makes an output directory that is removed again if the
+//! - [`create_out_dir`] (`dirs`) makes an output directory that is removed again if the
 //!   command fails before writing into it.
 
 pub(crate) mod dirs;
@@ -117,8 +117,8 @@ impl AtomicWriteError<OutputError> for OutputError {
 }
 
 /// Writes `path` atomically (a special file such as `/dev/stdout` or a FIFO in place, see
-/// [`is_special`]): `write` fills a buffered, locked temporary
-/// `.rad-tmp-<start of name>-<hash>-<pid>-<n>` in the same directory ([`temp`]), which is then flushed,
+/// `is_special`): `write` fills a buffered, locked temporary
+/// `.rad-tmp-<start of name>-<hash>-<pid>-<n>` in the same directory (`temp`), which is then flushed,
 /// synced and renamed over `path` (inside [`together`], renamed with the rest of the set). On
 /// any error the temporary file is removed and `path` is left untouched.
 ///

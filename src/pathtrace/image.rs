@@ -1,7 +1,7 @@
 //! The image: every pixel's mean over its samples and the standard error of that mean.
 //!
 //! Sample `s` of pixel `p` takes its position in the pixel and every random number of its path
-//! from its own stream ([`super::stream`]), so samples are independent and identically
+//! from its own stream (`stream`), so samples are independent and identically
 //! distributed: the pixel value is their mean, and `sqrt(s² / n)` with `s²` the unbiased
 //! sample variance (Welford's update, per channel) is the standard error of that mean. Rows
 //! are rendered in parallel (rayon) and each pixel is a pure function of (seed, pixel), so the

@@ -11,10 +11,10 @@
 //!   a face is black and reflects nothing, but blocks light;
 //! - MTL `Ke` is the emitted radiance `L_e` of the front side, `Kd` the Lambertian
 //!   reflectance ρ;
-//! - [`integrator`]: next-event estimation on emitters picked by power ([`emitters`]),
-//!   combined with cosine-weighted BSDF sampling ([`lambertian`]) by the power heuristic,
+//! - `integrator`: next-event estimation on emitters picked by power (`emitters`),
+//!   combined with cosine-weighted BSDF sampling (`lambertian`) by the power heuristic,
 //!   and Russian roulette;
-//! - [`image`]: each sample has its own counter-based stream ([`stream`]) keyed by (seed,
+//! - [`image`]: each sample has its own counter-based stream (`stream`) keyed by (seed,
 //!   pixel, sample), so the image is bit-identical for any thread count and the samples are
 //!   independent: the `stderr` layer (sample standard deviation / √n) is an unbiased
 //!   variance estimate of each pixel's mean; [`mod@noise`] summarises it per pixel and block.

@@ -4,8 +4,8 @@
 //! still block light from behind) and answers the two questions the rest of the engine asks:
 //! "do these two surface points see each other?" ([`Tracer::occluded`], an any-hit occlusion
 //! ray) and "which patch does this camera ray hit first?" ([`Tracer::first_hit`]). No other
-//! module builds raw Embree rays. Before any ray, [`shaft::Shafts`] answers "can anything lie
-//! between these two patches?" from a bounding-volume hierarchy ([`bvh`]) over the patches.
+//! module builds raw Embree rays. Before any ray, `shaft::Shafts` answers "can anything lie
+//! between these two patches?" from a bounding-volume hierarchy (`bvh`) over the patches.
 //!
 //! May use: `scene`.
 
@@ -128,7 +128,7 @@ impl Tracer {
     ///
     /// The answer does not depend on which of Embree's kernels the CPU runs: Embree's hit is
     /// a candidate, and the patch, `t` and point are resolved in f64 among every patch the ray
-    /// meets within rounding of it, the lowest id winning ([`first_hit`](self::first_hit)).
+    /// meets within rounding of it, the lowest id winning (`first_hit`).
     pub fn first_hit(&self, scene: &Scene, origin: Vec3, dir: Vec3) -> Option<SurfaceHit> {
         let hit = self.rays.intersect(origin, dir, 0.0, f32::INFINITY)?;
         let candidate = self.patch_of_triangle(hit.triangle);

@@ -3,14 +3,14 @@
 //! [`render`] traces `spp` stratified camera rays per pixel (Owen-scrambled Sobol points from
 //! `sobol_burley`, seeded by a hash of the render seed and the pixel index), takes each ray's
 //! first hit from [`Tracer::first_hit`] and, if the hit is on a patch's front side, adds every
-//! layer's radiance there (B / π, flat or smooth, see [`shading`]). Back faces and background
+//! layer's radiance there (B / π, flat or smooth, see `shading`). Back faces and background
 //! are black. All layers share the same rays, so layers that add up per patch add up per
 //! pixel. Rows are rendered in parallel with rayon and every sample position depends only on
 //! (seed, pixel, sample index), so the image is bit-identical for any thread count.
 //!
 //! [`render_gathered`] is the final gather: layer 0 then holds only the emitted and indirect
 //! part of the radiosity, and each hit adds its patch's reflectance times the direct light at
-//! the hit point itself ([`direct`]), exact where an emitter is wholly visible or hidden.
+//! the hit point itself (`direct`), exact where an emitter is wholly visible or hidden.
 
 pub mod camera;
 pub(crate) mod direct;
@@ -125,7 +125,7 @@ pub fn render(
 /// [`render`] with the final gather. Layer 0 must hold, per patch, `E + ρ·H_indirect` (the
 /// radiosity without its direct part); at every front-face hit on patch `p` the pixel's
 /// layer 0 gains `ρ_p Σ_e L_e F_{x→e} v(x, e)`, the direct light at the hit point `x` itself
-/// (see [`direct`]). If `stderr_layer` names a layer, the direct light's sampling error of
+/// (see `direct`). If `stderr_layer` names a layer, the direct light's sampling error of
 /// the pixel is added to it in quadrature. Random streams are keyed by (seed, pixel, camera
 /// sample, emitter), so the image is bit-identical for any thread count.
 pub fn render_gathered(

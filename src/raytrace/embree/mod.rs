@@ -46,7 +46,7 @@ pub enum EmbreeError {
     /// Scene data Embree must not be handed (it would read out of bounds or build garbage).
     #[error("invalid scene for Embree: {0}")]
     InvalidScene(String),
-    /// The extra device configuration in [`DEVICE_CONFIG_VAR`] holds a NUL byte.
+    /// The extra device configuration in `DEVICE_CONFIG_VAR` holds a NUL byte.
     #[error("{DEVICE_CONFIG_VAR} holds a NUL byte")]
     BadConfig,
 }

@@ -1,9 +1,9 @@
 //! Error against run time: sweeps every form factor method and solver on one scene and
 //! measures each run's time and error against a reference.
 //!
-//! [`run`] loads the scene, finds the reference ([`mod@reference`]: an exact sidecar file, a cached
+//! [`run`] loads the scene, finds the reference (`reference`: an exact sidecar file, a cached
 //! high-accuracy matrix, or one computed and cached now), sweeps the Monte Carlo estimators,
-//! the hemicube and the solvers ([`sweep`]) and the hierarchy at decreasing ε
+//! the hemicube and the solvers (`sweep`) and the hierarchy at decreasing ε
 //! ([`hierarchical`]), and measures every run ([`metrics`]). [`write()`]
 //! turns the result into `runs.csv`, `solver-history.csv`, `report.md` and the plots (PNG and
 //! SVG), every file written atomically after all the work is done.

@@ -1,11 +1,11 @@
 //! The accuracy stress suite: extreme scenes with exact answers, run through the engine.
 //!
 //! Every case pairs a scene built in [`scenes`] with an exact value from a closed form
-//! ([`exact`], Howell's catalogue) or a conservation law (the furnace `B = e/(1 − ρ)`), and
+//! (`exact`, Howell's catalogue) or a conservation law (the furnace `B = e/(1 − ρ)`), and
 //! reports the estimate, its error bar and the error in error-bar units. A form factor case
 //! passes when `|error| ≤ 3σ + 2·10⁻⁷|exact|`; the second term is the f32 geometry floor
 //! (corners rounded to 2⁻²⁴ relative move F by a few 10⁻⁸, ARCHITECTURE.md §2). A furnace case
-//! passes at 10⁻⁶ relative; see [`mod@furnace`].
+//! passes at 10⁻⁶ relative; see `furnace`.
 
 pub(crate) mod exact;
 mod furnace;

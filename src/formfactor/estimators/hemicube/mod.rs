@@ -2,7 +2,7 @@
 //!
 //! A [`Hemicube`] of resolution `R` (top face `R × R`, four side faces `R × R/2`) stands at
 //! an eye point with a [`Frame`] whose `+z` is the surface normal. [`Hemicube::accumulate`]
-//! rasterises every patch of a scene into the five faces on the CPU ([`raster`], no Embree:
+//! rasterises every patch of a scene into the five faces on the CPU (`raster`, no Embree:
 //! this is the classic rasteriser), keeps the nearest patch per pixel, and adds each pixel's
 //! delta form factor ([`weights`]) to that patch's entry of a row: the point-to-area form
 //! factors `F_{dA→j}` seen from the eye. [`compute_hemicube`] turns that into the matrix
