@@ -12,7 +12,7 @@ use super::baked::{Baked, HierarchyRun, MethodRun};
 use super::camera::choose_camera;
 use super::config::{BakeConfig, BakeError, PatchSize};
 use super::limits::default_max_memory;
-use super::run::{run_attributes, Observer};
+use super::run::{gather_attribute, run_attributes, Observer};
 use crate::hierarchical::{
     check_memory_estimate, default_min_element, solve_scene, HierarchicalError, Settings,
 };
@@ -128,17 +128,7 @@ pub(super) fn bake_hierarchy(
         ],
         &camera,
     );
-    if let Some(gather) = &config.gather {
-        attributes.push((
-            "radiosity/gather".to_string(),
-            format!(
-                "direct, {} shadow rays per emitter and camera sample",
-                gather
-                    .rays
-                    .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS)
-            ),
-        ));
-    }
+    attributes.extend(config.gather.as_ref().map(gather_attribute));
     Ok(Baked {
         scene,
         camera,

@@ -350,17 +350,7 @@ pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -
     };
     let render_seconds = render_start.elapsed().as_secs_f64();
     let mut attributes = attributes(config, &scene, &camera, &lit.solution);
-    if let Some(gather) = gather {
-        attributes.push((
-            "radiosity/gather".to_string(),
-            format!(
-                "direct, {} shadow rays per emitter and camera sample",
-                gather
-                    .rays
-                    .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS)
-            ),
-        ));
-    }
+    attributes.extend(gather.as_ref().map(gather_attribute));
     Baked {
         scene,
         camera,
@@ -478,6 +468,18 @@ fn attributes(
         ));
     }
     a
+}
+
+/// The `radiosity/gather` attribute of a bake rendered with the final gather, for either
+/// method: the shadow rays as the renderer clamps them.
+pub(super) fn gather_attribute(gather: &render::GatherOptions) -> (String, String) {
+    let rays = gather
+        .rays
+        .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS);
+    (
+        "radiosity/gather".to_string(),
+        format!("direct, {rays} shadow rays per emitter and camera sample"),
+    )
 }
 
 /// The one list of a bake's `radiosity/*` attributes, for either method: the scene and its
