@@ -220,17 +220,9 @@ fn the_hierarchical_bake_gathers_the_closed_form_too() {
             if with.frame.patch_id[k] != floor {
                 continue;
             }
-            let mut points = Vec::new();
-            for i in 0..3 {
-                for j in 0..3 {
-                    let (o, d) = with
-                        .camera
-                        .ray(px as f32 + i as f32 / 2.0, py as f32 + j as f32 / 2.0);
-                    let (o, d) = (o.as_dvec3(), d.as_dvec3());
-                    let p = o + d * (-o.y / d.y);
-                    points.push((p.x, p.z));
-                }
-            }
+            let Some(points) = pixel_floor_points(&with, px, py) else {
+                continue;
+            };
             if d_outside(&points) {
                 continue;
             }
