@@ -277,14 +277,18 @@ fn pathtrace_is_bit_identical_for_one_and_two_threads() {
     );
 }
 
+/// A path-traced image in memory: all of its error bar is independent pixel noise.
 fn image(name: &str, f: &Frame, stderr_scale: Option<f32>) -> Image {
     let (v, s) = layers(f);
+    let stderr: Option<Vec<[f32; 3]>> =
+        stderr_scale.map(|k| s.iter().map(|p| p.map(|c| c * k)).collect());
     Image {
         path: name.into(),
         width: f.width,
         height: f.height,
         value: v.to_vec(),
-        stderr: stderr_scale.map(|k| s.iter().map(|p| p.map(|c| c * k)).collect()),
+        noise: stderr.clone(),
+        stderr,
     }
 }
 

@@ -11,7 +11,7 @@ use radiosity::tools::verify::{self, VerifyError, VerifyOptions};
 
 #[derive(Args)]
 pub struct VerifyArgs {
-    /// The bake's OpenEXR image (a `stderr` layer, if present, is combined in quadrature).
+    /// The bake's OpenEXR image (a `stderr` layer, if present, is included; see `docs/pathtrace.md`).
     pub bake: PathBuf,
     /// The path-traced reference (`radiosity pathtrace`), with its `stderr` layer.
     #[arg(long, value_name = "REF.exr")]
@@ -105,7 +105,7 @@ pub fn run(args: &VerifyArgs) -> Result<()> {
         v.width,
         v.height,
         if v.bake_has_stderr {
-            "; the bake's stderr layer combined in quadrature"
+            "; the bake's stderr layer included, its shared part correlated per block"
         } else {
             ""
         }

@@ -58,7 +58,7 @@ pub struct Verification {
     pub block_values: usize,
     pub block_within: f64,
     pub block_rms_z: f64,
-    /// Whether the bake brought its own error bars (combined in quadrature).
+    /// Whether the bake brought its own error bars.
     pub bake_has_stderr: bool,
     pub blocks: Vec<Block>,
 }
@@ -100,7 +100,40 @@ impl Tally {
     }
 }
 
+/// Per block and channel: sums of the reference, the bake, the independent variances and the
+/// shared error bars, and the pixel count.
+#[derive(Clone, Copy, Default)]
+struct BlockSums {
+    reference: [f64; 3],
+    bake: [f64; 3],
+    independent: [f64; 3],
+    shared: [f64; 3],
+    count: usize,
+}
+
+/// A non-finite error bar (overflowed, or NaN) as an infinite one: nothing is judged by it.
+fn finite_or_inf(bar: f64) -> f64 {
+    match bar.is_finite() {
+        true => bar.abs(),
+        false => f64::INFINITY,
+    }
+}
+
+/// The part of an error bar `total` that is not its independent part `noise`:
+/// `sqrt(total² − noise²)`.
+fn shared_part(total: f64, noise: f64) -> f64 {
+    match total.is_finite() {
+        true => (total * total - noise * noise).max(0.0).sqrt(),
+        false => f64::INFINITY,
+    }
+}
+
 /// Compares `bake` with `reference`, which must have the same size and a stderr layer.
+///
+/// Per pixel the two error bars add in quadrature. Per block the independent parts
+/// ([`Image::noise`]) add in quadrature over the pixels, and the shared parts add linearly
+/// (fully correlated, the safe assumption for an error that a patch or leaf shows in all its
+/// pixels): `σ_block = sqrt(Σ n_p² + (Σ s_p)²) / N` with `s_p = sqrt(σ_p² − n_p²)`.
 ///
 /// # Errors
 /// Different sizes (naming both files), a reference without error bars, a block size of 0 or
@@ -131,11 +164,15 @@ pub fn compare(
     let n = bake.width as usize * bake.height as usize;
     let zero = vec![[0.0f32; 3]; n];
     let bake_err = bake.stderr.as_deref().unwrap_or(&zero);
+    let bake_noise = bake.noise.as_deref().unwrap_or(&zero);
+    let ref_noise = reference.noise.as_deref().unwrap_or(&zero);
     let layers = [
         (bake, &bake.value[..]),
         (reference, &reference.value[..]),
         (bake, bake_err),
         (reference, ref_err),
+        (bake, bake_noise),
+        (reference, ref_noise),
     ];
     for (image, layer) in layers {
         if layer.len() != n {
@@ -148,13 +185,11 @@ pub fn compare(
     }
     let (w, bs) = (bake.width as usize, opts.block as usize);
     let (bw, bh) = (w.div_ceil(bs), (bake.height as usize).div_ceil(bs));
-    // Per block: sums of reference, bake and variance per channel, and the pixel count.
-    let mut sums = vec![([0.0f64; 3], [0.0f64; 3], [0.0f64; 3], 0usize); bw * bh];
+    let mut sums = vec![BlockSums::default(); bw * bh];
     let mut pixel = Tally::default();
     let (mut pixels, mut sum_bake, mut sum_ref) = (0usize, 0.0f64, 0.0f64);
     for k in 0..n {
         let (r, b) = (reference.value[k], bake.value[k]);
-        let (sr, sb) = (ref_err[k], bake_err[k]);
         let finite = r.iter().chain(&b).all(|v| v.is_finite());
         if !finite {
             continue;
@@ -165,24 +200,28 @@ pub fn compare(
         sum_bake += luminance(b);
         let s = &mut sums[(k / w) / bs * bw + (k % w) / bs];
         for c in 0..3 {
-            let var = f64::from(sr[c]).powi(2) + f64::from(sb[c]).powi(2);
-            let var = if var.is_finite() { var } else { f64::INFINITY };
-            pixel.add(z_score(b[c] - r[c], var.sqrt()), opts.k);
-            s.0[c] += r[c];
-            s.1[c] += b[c];
-            s.2[c] += var;
+            let bar = |layer: &[[f32; 3]]| finite_or_inf(f64::from(layer[k][c]));
+            let (sr, sb) = (bar(ref_err), bar(bake_err));
+            let (nr, nb) = (bar(ref_noise).min(sr), bar(bake_noise).min(sb));
+            pixel.add(z_score(b[c] - r[c], sr.hypot(sb)), opts.k);
+            s.reference[c] += r[c];
+            s.bake[c] += b[c];
+            s.independent[c] += nr * nr + nb * nb;
+            s.shared[c] += shared_part(sr, nr) + shared_part(sb, nb);
         }
-        s.3 += 1;
+        s.count += 1;
     }
     let mut block = Tally::default();
     let mut blocks = Vec::with_capacity(bw * bh);
-    for (i, (sr, sb, var, count)) in sums.into_iter().enumerate() {
+    for (i, sums) in sums.into_iter().enumerate() {
         let (bx, by) = ((i % bw) as u32, (i / bw) as u32);
         let (x0, y0) = (bx * opts.block, by * opts.block);
+        let count = sums.count;
         let m = count.max(1) as f64;
-        let ref_mean = sr.map(|v| v / m);
-        let bake_mean = sb.map(|v| v / m);
-        let sigma = var.map(|v| v.sqrt() / m);
+        let ref_mean = sums.reference.map(|v| v / m);
+        let bake_mean = sums.bake.map(|v| v / m);
+        let sigma: [f64; 3] =
+            std::array::from_fn(|c| sums.independent[c].sqrt().hypot(sums.shared[c]) / m);
         let z: [f64; 3] = std::array::from_fn(|c| {
             if count == 0 {
                 f64::NAN
@@ -235,4 +274,55 @@ pub fn compare(
         bake_has_stderr: bake.stderr.is_some(),
         blocks,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A `side × side` image of one value, with the given error-bar layers.
+    fn flat(side: u32, value: f32, stderr: f32, noise: Option<f32>) -> Image {
+        let n = (side * side) as usize;
+        Image {
+            path: "flat.exr".into(),
+            width: side,
+            height: side,
+            value: vec![[value; 3]; n],
+            stderr: Some(vec![[stderr; 3]; n]),
+            noise: noise.map(|v| vec![[v; 3]; n]),
+        }
+    }
+
+    fn block_z(bake: &Image, reference: &Image) -> f64 {
+        let opts = VerifyOptions { block: 32, k: 3.0 };
+        let v = compare(bake, reference, &opts).expect("same size");
+        assert_eq!(v.blocks.len(), 1);
+        v.blocks[0].z[0]
+    }
+
+    #[test]
+    fn a_shared_error_bar_is_not_divided_by_the_pixel_count() {
+        // A reference of 1.0 known to 0.1 per pixel (noise): its 32×32 block mean to 0.1/32.
+        let reference = flat(32, 1.0, 0.1, Some(0.1));
+        // A bake 2 % bright everywhere that says so with a 2 % bar it shares over its pixels.
+        let bake = flat(32, 1.02, 0.02, None);
+        let sigma = (0.02f64.powi(2) + (0.1f64 / 32.0).powi(2)).sqrt();
+        let expected = (1.02f32 as f64 - 1.0) / sigma;
+        assert!((block_z(&bake, &reference) - expected).abs() < 1e-6);
+        // Pixel noise of the same size would shrink to 0.02/32 per block: 30 σ away.
+        let noisy = flat(32, 1.02, 0.02, Some(0.02));
+        assert!(block_z(&noisy, &reference) > 5.0);
+        // A noise layer larger than the whole bar counts as the whole bar, no more.
+        let over = flat(32, 1.02, 0.02, Some(0.5));
+        assert_eq!(block_z(&over, &reference), block_z(&noisy, &reference));
+    }
+
+    #[test]
+    fn a_path_traced_reference_compared_with_itself_is_independent_noise() {
+        let a = flat(32, 1.0, 0.1, Some(0.1));
+        let b = flat(32, 1.0 + 0.1 / 32.0, 0.1, Some(0.1));
+        // Two independent 1/32-sized noises per block: z = (0.1/32) / (√2 · 0.1/32).
+        let z = block_z(&b, &a);
+        assert!((z - 1.0 / 2f64.sqrt()).abs() < 1e-3, "{z}");
+    }
 }

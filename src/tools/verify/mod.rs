@@ -2,9 +2,11 @@
 //!
 //! Both images are read from their EXR files ([`read`]): the main `R`, `G`, `B` channels and,
 //! if present, the `stderr.R/G/B` layer (a path-traced reference always has one; a bake has
-//! one with `--layers stderr`). Differences are judged against the combined standard error
-//! `σ = sqrt(σ_ref² + σ_bake²)` ([`blocks`]): per pixel and per channel, and per block of
-//! `block × block` pixels, whose mean has `σ = sqrt(Σ σ_p²) / N` (pixels are independent).
+//! one with `--layers stderr`) and the `noise.R/G/B` layer, the part of `stderr` that is
+//! independent between pixels. Differences are judged against the combined standard error
+//! ([`blocks`]): per pixel and per channel `σ = sqrt(σ_ref² + σ_bake²)`; per block of
+//! `block × block` pixels the independent parts add in quadrature and the rest (an error a
+//! patch shows in all its pixels) linearly, `σ = sqrt(Σ n_p² + (Σ s_p)²) / N`.
 //! A value is within `k` standard errors when `|bake − ref| ≤ k σ`; values with `σ = 0` and no
 //! difference (background seen by both) are not judged. The heat map and the CSV ([`mod@write`])
 //! show each block's relative error `|Y_bake / Y_ref − 1|` of the Rec. 709 luminance `Y`.

@@ -13,9 +13,18 @@ pub struct Image {
     pub width: u32,
     pub height: u32,
     pub value: Vec<[f32; 3]>,
-    /// The `stderr` layer, if the file has one.
+    /// The `stderr` layer, if the file has one: each pixel's whole error bar.
     pub stderr: Option<Vec<[f32; 3]>>,
+    /// The part of `stderr` that is independent from pixel to pixel (sampling noise of the
+    /// pixel's own estimate): the `noise` layer if the file has one, all of `stderr` for a
+    /// path-traced image (header `radiosity/method = pathtrace`), else none. The rest of
+    /// `stderr` is shared with neighbouring pixels (a patch's or leaf's error is the same in
+    /// every pixel that shows it).
+    pub noise: Option<Vec<[f32; 3]>>,
 }
+
+/// The EXR layer holding the independent part of a bake's `stderr`.
+pub const NOISE_LAYER: &str = "noise";
 
 fn rgb(path: &Path, prefix: &str) -> Result<Vec<[f32; 3]>, VerifyError> {
     let read = |c: &str| {
@@ -32,7 +41,8 @@ fn rgb(path: &Path, prefix: &str) -> Result<Vec<[f32; 3]>, VerifyError> {
         .collect())
 }
 
-/// The main `R`, `G`, `B` channels of `path` and its `stderr.R/G/B` layer if it has all three.
+/// The main `R`, `G`, `B` channels of `path`, its `stderr.R/G/B` layer and its `noise.R/G/B`
+/// layer if it has all three of each (see [`Image::noise`]).
 ///
 /// # Errors
 /// A file that cannot be read or lacks the main channels.
@@ -42,10 +52,21 @@ pub fn read_image(path: &Path) -> Result<Image, VerifyError> {
         source,
     })?;
     let has = |c: &str| summary.channels.iter().any(|n| n == c);
-    let stderr = if ["stderr.R", "stderr.G", "stderr.B"].iter().all(|c| has(c)) {
-        Some(rgb(path, "stderr.")?)
-    } else {
-        None
+    let layer = |name: &str| -> Result<Option<Vec<[f32; 3]>>, VerifyError> {
+        match ["R", "G", "B"].iter().all(|c| has(&format!("{name}.{c}"))) {
+            true => rgb(path, &format!("{name}.")).map(Some),
+            false => Ok(None),
+        }
+    };
+    let stderr = layer("stderr")?;
+    let path_traced = summary
+        .attributes
+        .iter()
+        .any(|(k, v)| k == "radiosity/method" && v == "pathtrace");
+    let noise = match layer(NOISE_LAYER)? {
+        Some(noise) => Some(noise),
+        None if path_traced => stderr.clone(),
+        None => None,
     };
     Ok(Image {
         path: path.to_path_buf(),
@@ -53,5 +74,6 @@ pub fn read_image(path: &Path) -> Result<Image, VerifyError> {
         height: summary.height,
         value: rgb(path, "")?,
         stderr,
+        noise,
     })
 }
