@@ -203,7 +203,7 @@ pub fn compare(
             let bar = |layer: &[[f32; 3]]| finite_or_inf(f64::from(layer[k][c]));
             let (sr, sb) = (bar(ref_err), bar(bake_err));
             let (nr, nb) = (bar(ref_noise).min(sr), bar(bake_noise).min(sb));
-            pixel.add(z_score(b[c] - r[c], sr.hypot(sb)), opts.k);
+            pixel.add(z_score(b[c] - r[c], (sr * sr + sb * sb).sqrt()), opts.k);
             s.reference[c] += r[c];
             s.bake[c] += b[c];
             s.independent[c] += nr * nr + nb * nb;
@@ -220,8 +220,9 @@ pub fn compare(
         let m = count.max(1) as f64;
         let ref_mean = sums.reference.map(|v| v / m);
         let bake_mean = sums.bake.map(|v| v / m);
-        let sigma: [f64; 3] =
-            std::array::from_fn(|c| sums.independent[c].sqrt().hypot(sums.shared[c]) / m);
+        let sigma: [f64; 3] = std::array::from_fn(|c| {
+            (sums.independent[c] + sums.shared[c] * sums.shared[c]).sqrt() / m
+        });
         let z: [f64; 3] = std::array::from_fn(|c| {
             if count == 0 {
                 f64::NAN
