@@ -417,14 +417,34 @@ fn pathtrace_and_verify_commands_write_and_judge_a_reference() {
             &p("map.png"),
             "--csv",
             &p("blocks.csv"),
+            "--window",
+            "floor=0,48,64,64",
         ],
         &[],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    for key in ["ratio", "median", "worst", "within 3", "pixels compared"] {
+    for key in [
+        "ratio",
+        "median",
+        "worst",
+        "within 3",
+        "pixels compared",
+        "error bar",
+    ] {
         assert!(stdout.contains(key), "table lacks {key}: {stdout}");
     }
+    // Two seeds of one path tracer: the window's ratio is 1 within its (independent) noise.
+    let window = stdout
+        .lines()
+        .find(|l| l.contains("window floor"))
+        .expect("the window's line");
+    let z: f64 = window
+        .rsplit("z ")
+        .next()
+        .and_then(|z| z.trim_end_matches(')').parse().ok())
+        .expect("a z value");
+    assert!(z.abs() < 4.0, "{window}");
     assert!(dir.path().join("map.png").exists());
     let csv = std::fs::read_to_string(dir.path().join("blocks.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 1 + 4, "a header and 2 × 2 blocks");

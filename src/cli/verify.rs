@@ -26,6 +26,10 @@ pub struct VerifyArgs {
     /// Write one CSV row per block.
     #[arg(long, value_name = "FILE.csv")]
     pub csv: Option<PathBuf>,
+    /// Also compare the mean over a named pixel rectangle (rows from the top, ends excluded),
+    /// e.g. `--window floor=20,112,55,124`; repeatable.
+    #[arg(long, value_name = "NAME=X0,Y0,X1,Y1")]
+    pub window: Vec<verify::Window>,
 }
 
 /// The outputs' extensions and directories, then the clobber guard, before any work.
@@ -87,6 +91,11 @@ pub fn run(args: &VerifyArgs) -> Result<()> {
         ..VerifyOptions::default()
     };
     let v = verify::compare(&bake, &reference, &opts).map_err(in_flags)?;
+    let windows = args
+        .window
+        .iter()
+        .map(|w| verify::window_stat(&bake, &reference, w).map_err(in_flags))
+        .collect::<Result<Vec<_>>>()?;
     together(|| -> Result<(), radiosity::output::OutputError> {
         if let Some(p) = &args.heatmap {
             verify::write_heatmap(p, &v)?;
@@ -132,6 +141,22 @@ pub fn run(args: &VerifyArgs) -> Result<()> {
         v.pixel_values,
         v.pixel_rms_z
     );
+    say!(
+        "  {b}x{b} block error bar              median {:.3} % ({:.2}x the median error)",
+        pct(v.median_block_sigma),
+        v.median_block_sigma / v.median_block_error
+    );
+    for w in &windows {
+        say!(
+            "  window {:<12} ratio {:.4} ± {:.4} ({} pixels, {:+.2} % off, z {:+.1})",
+            w.name,
+            w.ratio,
+            w.sigma,
+            w.pixels,
+            pct(w.ratio - 1.0),
+            (w.ratio - 1.0) / w.sigma
+        );
+    }
     for p in args.heatmap.iter().chain(&args.csv) {
         say!("  wrote {}", p.display());
     }

@@ -8,7 +8,7 @@ use super::{VerifyError, VerifyOptions};
 /// Rec. 709 luminance weights.
 const LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
 
-fn luminance(v: [f64; 3]) -> f64 {
+pub(super) fn luminance(v: [f64; 3]) -> f64 {
     (0..3).map(|c| LUMINANCE[c] * v[c]).sum()
 }
 
@@ -34,6 +34,9 @@ pub struct Block {
     pub z: [f64; 3],
     /// `|Y_bake / Y_ref − 1|` of the luminance (NaN where the reference is black).
     pub relative_error: f64,
+    /// The combined error bar of that ratio, `Σ_c w_c σ_c / Y_ref` (channels taken as fully
+    /// correlated; NaN where the reference is black).
+    pub relative_sigma: f64,
 }
 
 /// The comparison of a bake with a reference.
@@ -54,6 +57,8 @@ pub struct Verification {
     /// Median and largest block relative error (over blocks with a lit reference).
     pub median_block_error: f64,
     pub worst_block_error: f64,
+    /// Median block relative error bar (`relative_sigma`), to set beside the median error.
+    pub median_block_sigma: f64,
     /// Block channels judged, and the fraction of them within `k σ`; RMS of their `z`.
     pub block_values: usize,
     pub block_within: f64,
@@ -126,6 +131,13 @@ fn shared_part(total: f64, noise: f64) -> f64 {
         true => (total * total - noise * noise).max(0.0).sqrt(),
         false => f64::INFINITY,
     }
+}
+
+/// The median of the values that are not NaN (NaN if none is).
+fn median(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.filter(|e| !e.is_nan()).collect();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Compares `bake` with `reference`, which must have the same size and a stderr layer.
@@ -249,6 +261,11 @@ pub fn compare(
             } else {
                 f64::NAN
             },
+            relative_sigma: if yr > 0.0 {
+                luminance(sigma) / yr
+            } else {
+                f64::NAN
+            },
         });
     }
     let mut errors: Vec<f64> = blocks
@@ -257,6 +274,7 @@ pub fn compare(
         .filter(|e| !e.is_nan())
         .collect();
     errors.sort_by(f64::total_cmp);
+    let median_block_sigma = median(blocks.iter().map(|b| b.relative_sigma));
     Ok(Verification {
         width: reference.width,
         height: reference.height,
@@ -269,6 +287,7 @@ pub fn compare(
         pixel_rms_z: pixel.rms(),
         median_block_error: errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN),
         worst_block_error: errors.last().copied().unwrap_or(f64::NAN),
+        median_block_sigma,
         block_values: block.n,
         block_within: block.fraction(),
         block_rms_z: block.rms(),

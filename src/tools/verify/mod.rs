@@ -13,12 +13,14 @@
 
 pub mod blocks;
 pub mod read;
+pub mod windows;
 pub mod write;
 
 use std::path::PathBuf;
 
 pub use blocks::{compare, Block, Verification};
 pub use read::{read_image, Image};
+pub use windows::{window_stat, Window, WindowStat};
 pub use write::{write_blocks_csv, write_heatmap};
 
 /// How a bake is compared with a reference.
