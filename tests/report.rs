@@ -1,5 +1,6 @@
 //! `radiosity report`: every file, runs.csv rows recomputed independently, the reference
-//! cache reused and invalidated, bad arguments.
+//! cache reused and invalidated, bad arguments; the image panel's rows, noise floor and
+//! curves.
 
 use std::fs;
 use std::path::Path;
@@ -8,11 +9,14 @@ use radiosity::formfactor::hemicube::Weighting;
 use radiosity::formfactor::{build_estimator, compute, compute_hemicube, EstimatorSettings};
 use radiosity::formfactor::{FormFactorMatrix, HemicubeOptions, Method};
 use radiosity::raytrace::Tracer;
-use radiosity::tools::report::{self, ReferenceSource, ReportOptions};
+use radiosity::tools::report::image_reference::{self, ImageReference};
+use radiosity::tools::report::image_sweep::measure_one;
+use radiosity::tools::report::{self, ImageMethod, ImageOptions, ReferenceSource, ReportOptions};
+use radiosity::tools::verify::read_image;
 
 use crate::support::{howell, load, run_cli, scene_path};
 
-const FILES: [&str; 13] = [
+const FILES: [&str; 20] = [
     "runs.csv",
     "solver-history.csv",
     "report.md",
@@ -26,6 +30,13 @@ const FILES: [&str; 13] = [
     "solver-residual-vs-seconds.svg",
     "calibration.png",
     "calibration.svg",
+    "image-runs.csv",
+    "image-reference.exr",
+    "image-reference.png",
+    "image-error-vs-time.png",
+    "image-error-vs-time.svg",
+    "image-heatmap-matrix.png",
+    "image-heatmap-hierarchical.png",
 ];
 
 /// The runs.csv row of `method` with `value` (and hemicube `points`), as named columns.
@@ -71,6 +82,10 @@ fn tiny_scene_writes_every_file_and_two_rows_recompute() {
             scene.to_str().unwrap(),
             "--budget",
             "1",
+            "--image-width",
+            "32",
+            "--image-height",
+            "32",
             "--out",
             dir.to_str().unwrap(),
             "--quiet",
@@ -161,6 +176,12 @@ fn options(fallback: &Path) -> ReportOptions {
         seed: 0,
         reference_samples: 64,
         fallback_dir: fallback.to_path_buf(),
+        images: ImageOptions {
+            width: 8,
+            height: 8,
+            reference_spp: Some(16),
+            budget: 0.01,
+        },
     }
 }
 
@@ -327,4 +348,198 @@ fn hierarchical_series_error_shrinks_with_epsilon() {
         last.errors.b_area_weighted_rel,
     );
     assert!(e0 < 0.03 && e1 < e0 && e1 < 0.01, "{e0} -> {e1}");
+}
+
+/// The named cells of every row of `csv` whose first cell is `method`.
+fn rows_of(csv: &str, method: &str) -> Vec<Vec<(String, String)>> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|c| c[0] == method)
+        .map(|c| {
+            header
+                .iter()
+                .zip(c)
+                .map(|(h, c)| (h.to_string(), c.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+/// RMS over lit pixels of the relative standard error of the luminance, computed here from
+/// the image's own layers (Rec. 709 weights; a sum of the channels' errors, as the path
+/// tracer bounds the luminance's).
+fn floor_by_hand(value: &[[f32; 3]], stderr: &[[f32; 3]]) -> f64 {
+    let y = |v: &[f32; 3]| {
+        0.2126 * f64::from(v[0]) + 0.7152 * f64::from(v[1]) + 0.0722 * f64::from(v[2])
+    };
+    let rel: Vec<f64> = value
+        .iter()
+        .zip(stderr)
+        .filter(|(v, _)| y(v) > 0.0)
+        .map(|(v, s)| y(s) / y(v))
+        .collect();
+    (rel.iter().map(|r| r * r).sum::<f64>() / rel.len() as f64).sqrt()
+}
+
+/// The image panel from the command line: the reference's samples and noise printed, a row
+/// for it and for each method in `image-runs.csv` (the first setting of each, which always
+/// runs), its noise floor the one its EXR's `stderr` layer gives, and both methods' curves
+/// and the floor in the figure.
+#[test]
+fn image_panel_has_the_reference_noise_and_both_methods_in_its_rows_and_plot() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    for ext in ["obj", "mtl", "reference.json"] {
+        let name = format!("parallel-squares.{ext}");
+        fs::copy(
+            scene_path("parallel-squares").with_file_name(&name),
+            tmp.path().join(&name),
+        )
+        .expect("copy");
+    }
+    let dir = tmp.path().join("rep");
+    let obj = tmp.path().join("parallel-squares.obj");
+    let o = run_cli(
+        &[
+            "report",
+            obj.to_str().unwrap(),
+            "--budget",
+            "0.2",
+            "--image-width",
+            "32",
+            "--image-height",
+            "24",
+            "--reference-spp",
+            "64",
+            "--image-budget",
+            "0.001",
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("image ref    path traced 32x24 at 64 samples per pixel")
+            && stdout.contains("noise floor"),
+        "{stdout}"
+    );
+    let csv = fs::read_to_string(dir.join("image-runs.csv")).expect("image-runs.csv");
+    let reference = rows_of(&csv, "pathtrace");
+    assert_eq!(reference.len(), 1, "{csv}");
+    assert_eq!(reference[0][2].1, "64");
+    // The floor in the table is the one the written reference's error bars give.
+    let image = read_image(&dir.join("image-reference.exr")).expect("reference EXR");
+    assert_eq!((image.width, image.height), (32, 24));
+    let by_hand = floor_by_hand(&image.value, image.stderr.as_deref().expect("stderr layer"));
+    let floor = cell(&reference[0], "pixel_rms_rel");
+    assert!(
+        (floor - by_hand).abs() <= 1e-9 * by_hand && floor > 0.0,
+        "{floor} vs {by_hand}"
+    );
+    // A budget shorter than any bake: each method's first setting, and only that.
+    let matrix = rows_of(&csv, "matrix");
+    let hierarchy = rows_of(&csv, "hierarchical");
+    assert_eq!((matrix.len(), hierarchy.len()), (1, 1), "{csv}");
+    assert_eq!(
+        (matrix[0][1].1.as_str(), matrix[0][2].1.as_str()),
+        ("patch-fraction", "2")
+    );
+    assert_eq!(
+        (hierarchy[0][1].1.as_str(), hierarchy[0][2].1.as_str()),
+        ("epsilon", "1")
+    );
+    for row in [&matrix[0], &hierarchy[0]] {
+        let (rms, excess) = (cell(row, "pixel_rms_rel"), cell(row, "pixel_excess_rel"));
+        // The floor comes out in quadrature.
+        assert!(
+            (excess * excess + floor * floor - rms * rms).abs() <= 1e-9 * rms * rms,
+            "{row:?}"
+        );
+        assert!(cell(row, "seconds") > 0.0 && cell(row, "elements") >= 2.0);
+        assert!((cell(row, "ratio") - 1.0).abs() < 0.2, "{row:?}");
+    }
+    let svg = fs::read_to_string(dir.join("image-error-vs-time.svg")).expect("svg");
+    for name in [
+        "matrix (patch-fraction)",
+        "hierarchical (epsilon)",
+        "reference noise (64 spp)",
+    ] {
+        assert!(svg.contains(name), "no {name} in the figure");
+    }
+    let md = fs::read_to_string(dir.join("report.md")).expect("report.md");
+    assert!(
+        md.contains("## Per-pixel error against a path-traced reference")
+            && md.contains("| pathtrace | spp=64 |")
+            && md.contains("image-error-vs-time.png"),
+        "{md}"
+    );
+}
+
+fn small_reference(scene: &str, spp: u32, seed: u64) -> ImageReference {
+    let options = ImageOptions {
+        width: 32,
+        height: 32,
+        reference_spp: Some(spp),
+        budget: 1.0,
+    };
+    image_reference::trace(&scene_path(scene), &options, seed).expect("traces")
+}
+
+/// Two independent references differ per pixel by their two noises in quadrature: the floor
+/// the panel draws is the error an exact image would measure. On the Cornell box at 32 × 32
+/// and 512 samples per pixel (a floor near 8 % each) four pairs of seeds measured 0.96–1.04×
+/// the prediction. The RMS over ~1,000 pixels of a noise whose square has a relative spread
+/// of about √2 per pixel is uncertain by about √2/√1000 ≈ 4.5 %, so 20 % either way is over
+/// 4 standard deviations: it fails a floor off by a factor, not by chance. (The prediction is
+/// first order in the noise: at 128 samples, a floor near 15 %, one pair of four measured
+/// 2.8×, a dark pixel's noisy denominator.)
+#[test]
+fn the_noise_floor_predicts_the_difference_of_two_independent_references() {
+    let (a, b) = (
+        small_reference("cornell-box", 512, 0),
+        small_reference("cornell-box", 512, 1),
+    );
+    let (n, rms) = report::image_errors::pixel_rms_rel(a.radiance(), b.radiance());
+    let predicted = (a.floor.pixel_rms_rel.powi(2) + b.floor.pixel_rms_rel.powi(2)).sqrt();
+    assert!(n > 1000, "{n} lit pixels");
+    let ratio = rms / predicted;
+    assert!(
+        (0.8..1.2).contains(&ratio),
+        "measured {rms}, predicted {predicted}"
+    );
+    // An image compared with itself has no error at all.
+    assert_eq!(
+        report::image_errors::pixel_rms_rel(a.radiance(), a.radiance()).1,
+        0.0
+    );
+}
+
+/// More effort buys per-pixel accuracy with both methods on the parallel squares, whose
+/// receiver's radiosity falls from its centre to its corners (point form factor 0.24 at the
+/// centre against about 0.14 at a corner), so patch-sized constants cannot show it: four
+/// patches a face (fraction 2, or the hierarchy at ε = 1) against 64 (fraction 8, ε = 0.03).
+/// Measured with the reference's floor taken out: 9.7 % to 4.5 % for both; half again (0.7×)
+/// is the bound, far outside the reference's noise, which is common to both runs.
+#[test]
+fn per_pixel_error_falls_with_effort_for_both_methods() {
+    let reference = small_reference("parallel-squares", 256, 0);
+    let path = scene_path("parallel-squares");
+    for (method, low, high) in [
+        (ImageMethod::Matrix, 2.0, 8.0),
+        (ImageMethod::Hierarchical, 1.0, 0.03),
+    ] {
+        let coarse = measure_one(&path, &reference, method, low, 0).expect("coarse bake");
+        let fine = measure_one(&path, &reference, method, high, 0).expect("fine bake");
+        let (e0, e1) = (coarse.errors.pixel_excess_rel, fine.errors.pixel_excess_rel);
+        assert!(
+            fine.elements > coarse.elements && e1 < 0.7 * e0,
+            "{method:?}: {e0} ({} elements) -> {e1} ({} elements)",
+            coarse.elements,
+            fine.elements
+        );
+    }
 }

@@ -496,6 +496,8 @@ pub struct ReportArgs {
     /// Samples per pair of the computed reference (auto), where no exact one is shipped.
     #[arg(long, value_name = "N", default_value_t = radiosity::tools::report::DEFAULT_REFERENCE_SAMPLES)]
     pub reference_samples: u32,
+    #[command(flatten)]
+    pub images: super::report::ImageArgs,
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,

@@ -65,3 +65,48 @@ fn opt(x: f64) -> String {
         String::new()
     }
 }
+
+/// Header of `image-runs.csv`.
+pub const IMAGE_RUNS_HEADER: &str = "method,parameter,value,elements,seconds,lit_pixels,\
+pixel_rms_rel,pixel_excess_rel,median_block,worst_block,ratio";
+
+/// Writes the reference's row (`pathtrace`, `spp`: its errors are its own noise floor, the
+/// values an exact image would measure), then one row per bake of the image panel.
+pub fn write_image_runs(w: &mut dyn Write, panel: &super::ImagePanel) -> io::Result<()> {
+    writeln!(w, "{IMAGE_RUNS_HEADER}")?;
+    let r = &panel.reference;
+    writeln!(
+        w,
+        "pathtrace,spp,{},,{:e},{},{},,{},,",
+        r.spp,
+        r.traced.seconds,
+        r.floor.lit_pixels,
+        opt(r.floor.pixel_rms_rel),
+        opt(r.floor.median_block)
+    )?;
+    for run in &panel.runs {
+        let e = &run.errors;
+        let cells: Vec<String> = [
+            e.pixel_rms_rel,
+            e.pixel_excess_rel,
+            e.median_block,
+            e.worst_block,
+            e.ratio,
+        ]
+        .iter()
+        .map(|&x| opt(x))
+        .collect();
+        writeln!(
+            w,
+            "{},{},{},{},{:e},{},{}",
+            run.method.name(),
+            run.method.parameter(),
+            run.value,
+            run.elements,
+            run.seconds,
+            e.lit_pixels,
+            cells.join(",")
+        )?;
+    }
+    Ok(())
+}

@@ -3,7 +3,7 @@
 
 use std::fmt::Write;
 
-use super::{Report, Run};
+use super::{ImageMethod, ImagePanel, ImageRun, Report, Run};
 
 /// A findings metric: its label, how to read it from a run, the reference's error bar of it.
 type Level = (&'static str, fn(&Run) -> f64, f64);
@@ -51,6 +51,14 @@ pub fn render(report: &Report, command: &str) -> String {
             sci(r.residual)
         );
     }
+    if let Some(panel) = &report.images {
+        s.push_str(&image_section(panel));
+    } else if let Some(why) = &report.images_skipped {
+        let _ = writeln!(
+            s,
+            "\n## Per-pixel error against a path-traced reference\n\nNo image panel: {why}."
+        );
+    }
     let _ = writeln!(s, "\n## Plots\n");
     for (file, what) in [
         (
@@ -80,6 +88,124 @@ pub fn render(report: &Report, command: &str) -> String {
         );
     }
     s
+}
+
+/// The image panel: the reference and its noise floor, a row per bake, what the curves show,
+/// the figure, the heat maps and the reference image.
+pub fn image_section(panel: &ImagePanel) -> String {
+    let mut s = String::new();
+    let r = &panel.reference;
+    let _ = writeln!(s, "\n## Per-pixel error against a path-traced reference\n");
+    let _ = writeln!(s, "Reference: {}. Each row is a whole bake (`radiosity bake` defaults, the reference's camera) timed from start to image: `matrix` is the full matrix (`auto`) at patches of the scene's longest side divided by `patch-fraction`, `hierarchical` the hierarchy at `epsilon`. Errors are of the Rec. 709 luminance against the reference: RMS relative error over the {} lit pixels, the same with the reference's noise floor taken out in quadrature (excess), and `radiosity verify`'s median and worst relative error of a {b}x{b} block's mean and the ratio of the mean luminances. The `pathtrace` row is the reference's own noise: what an exact image would still measure.\n", r.describe(), r.floor.lit_pixels, b = super::image_reference::BLOCK);
+    let _ = writeln!(s, "| method | setting | elements | seconds | pixel RMS rel | pixel excess | median block | worst block | mean ratio |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| pathtrace | spp={} | | {:.3} | {} | | {} | | |",
+        r.spp,
+        r.traced.seconds,
+        pct(r.floor.pixel_rms_rel),
+        pct(r.floor.median_block)
+    );
+    for run in &panel.runs {
+        let e = &run.errors;
+        let _ = writeln!(
+            s,
+            "| {} | {}={} | {} | {:.3} | {} | {} | {} | {} | {:.4} |",
+            run.method.name(),
+            run.method.parameter(),
+            run.value,
+            run.elements,
+            run.seconds,
+            pct(e.pixel_rms_rel),
+            pct(e.pixel_excess_rel),
+            pct(e.median_block),
+            pct(e.worst_block),
+            e.ratio
+        );
+    }
+    let _ = writeln!(s, "\n{}\n", image_findings(panel));
+    for note in &panel.notes {
+        let _ = writeln!(s, "- {note}");
+    }
+    let what = "per-pixel RMS relative error (left) and median block error (right) against seconds, one curve per method, the reference's noise floor in grey";
+    let _ = writeln!(
+        s,
+        "- {what}: [PNG]({f}.png), [SVG]({f}.svg)\n\n  ![{what}]({f}.png)\n",
+        f = super::plot::IMAGE_CHART
+    );
+    for (method, _) in &panel.last {
+        let name = method.name();
+        let _ = writeln!(
+            s,
+            "- {name}, its last run: block errors [image-heatmap-{name}.png](image-heatmap-{name}.png)"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "- the reference: [image-reference.png](image-reference.png), with its `stderr` layer in [image-reference.exr](image-reference.exr) (for `radiosity verify`)\n"
+    );
+    s
+}
+
+/// Per method: its error from the first to the last run, and where it meets the reference's
+/// noise floor.
+fn image_findings(panel: &ImagePanel) -> String {
+    let floor = panel.reference.floor;
+    let mut out = Vec::new();
+    for method in ImageMethod::ALL {
+        let runs: Vec<&ImageRun> = panel.runs.iter().filter(|r| r.method == method).collect();
+        let (Some(first), Some(last)) = (runs.first(), runs.last()) else {
+            continue;
+        };
+        let name = method.name();
+        out.push(format!(
+            "{name}: per-pixel RMS relative error {} at {}={} ({}) to {} at {}={} ({}); median block {} to {}.",
+            pct(first.errors.pixel_rms_rel),
+            method.parameter(),
+            first.value,
+            secs(first.seconds),
+            pct(last.errors.pixel_rms_rel),
+            method.parameter(),
+            last.value,
+            secs(last.seconds),
+            pct(first.errors.median_block),
+            pct(last.errors.median_block)
+        ));
+        let near = |e: f64, f: f64| e <= 2.0 * f;
+        if let Some(r) = runs
+            .iter()
+            .find(|r| near(r.errors.pixel_rms_rel, floor.pixel_rms_rel))
+        {
+            out.push(format!("{name} reaches twice the reference's per-pixel noise floor ({}) at {}={} in {}: below that the reference cannot tell its errors apart, so more reference samples (`--reference-spp`) are needed to see further.", pct(floor.pixel_rms_rel), method.parameter(), r.value, secs(r.seconds)));
+        }
+        if let Some(r) = runs
+            .iter()
+            .find(|r| near(r.errors.median_block, floor.median_block))
+        {
+            out.push(format!(
+                "{name}'s median block error reaches twice the reference's block noise ({}) at {}={} in {}.",
+                pct(floor.median_block),
+                method.parameter(),
+                r.value,
+                secs(r.seconds)
+            ));
+        }
+    }
+    if out.is_empty() {
+        "No bake ran.".into()
+    } else {
+        out.join(" ")
+    }
+}
+
+/// A fraction as a percentage with three decimals (empty if not finite).
+fn pct(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.3} %", 100.0 * x)
+    } else {
+        String::new()
+    }
 }
 
 fn sci(x: f64) -> String {

@@ -43,6 +43,67 @@ pub const CHART_FILES: [&str; 5] = [
     "calibration",
 ];
 
+/// The file stem of the image panel's figure (written with the panel's other files).
+pub const IMAGE_CHART: &str = "image-error-vs-time";
+
+/// The image panel's figure: per-pixel RMS relative error against seconds, and beside it the
+/// median block error, one curve per method, each with the reference's noise floor drawn as
+/// a grey line (what an exact image would still measure).
+pub fn image_charts(panel: &super::ImagePanel) -> Vec<Chart> {
+    let floor = &panel.reference.floor;
+    let times: Vec<f64> = panel.runs.iter().map(|r| r.seconds).collect();
+    let (t0, t1) = times
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+    let curves = |metric: fn(&super::image_errors::ImageErrors) -> f64, floor: f64| {
+        let mut series: Vec<Series> = super::ImageMethod::ALL
+            .iter()
+            .map(|&m| Series {
+                name: format!("{} ({})", m.name(), m.parameter()),
+                points: panel
+                    .runs
+                    .iter()
+                    .filter(|r| r.method == m)
+                    .map(|r| (r.seconds, metric(&r.errors)))
+                    .collect(),
+                guide: false,
+            })
+            .collect();
+        if t1 > 0.0 {
+            series.push(Series {
+                name: format!("reference noise ({} spp)", panel.reference.spp),
+                points: vec![(t0, floor), (t1, floor)],
+                guide: true,
+            });
+        }
+        series
+    };
+    let c = &panel.reference.camera;
+    vec![
+        Chart {
+            file: IMAGE_CHART,
+            title: format!("Per-pixel error vs time ({}x{})", c.width, c.height),
+            x_label: "seconds (whole bake)",
+            y_label: "RMS |Y/Y_ref - 1| over lit pixels",
+            log_x: true,
+            log_y: true,
+            series: curves(|e| e.pixel_rms_rel, floor.pixel_rms_rel),
+        },
+        Chart {
+            file: IMAGE_CHART,
+            title: format!(
+                "Median {b}x{b} block error vs time",
+                b = super::image_reference::BLOCK
+            ),
+            x_label: "seconds (whole bake)",
+            y_label: "median block |Y/Y_ref - 1|",
+            log_x: true,
+            log_y: true,
+            series: curves(|e| e.median_block, floor.median_block),
+        },
+    ]
+}
+
 /// Draws every plot of `report` into `dir`; returns the files written.
 ///
 /// # Errors
