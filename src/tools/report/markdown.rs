@@ -143,7 +143,7 @@ pub fn image_section(panel: &ImagePanel) -> String {
     }
     let _ = writeln!(
         s,
-        "- the reference: [image-reference.png](image-reference.png), with its `stderr` layer in [image-reference.exr](image-reference.exr) (for `radiosity verify`)\n"
+        "- the reference: [image-reference.png](image-reference.png), with its `stderr` layer in `image-reference.exr` (for `radiosity verify`)\n"
     );
     s
 }
