@@ -47,6 +47,8 @@ pub fn measure(
             .first()
             .map(|l| l.1.clone())
             .unwrap_or_default(),
+        // A path-traced image: all of its error bar is independent pixel noise.
+        noise: stderr.clone(),
         stderr,
     };
     let ref_frame = &reference.traced.frame;
