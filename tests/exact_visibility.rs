@@ -370,6 +370,24 @@ fn fins_through_either_face_block_only_between_them() {
 }
 
 #[test]
+fn a_low_blocker_between_the_first_cells_points_is_inside_its_bar() {
+    // A small blocker just above the receiver hides the source only from points within
+    // about 0.06 of it, and it sits where the first cells' 70 cubature points leave a hole
+    // of radius 0.125 (around (0.34, 0.34)): both rules miss it and agree. Without the
+    // cells' occluder check the entry was 0.199826 ± 4.4e-5 against 0.198899, 21 bars off.
+    let b = Blocker::Flat([0.3125, 0.375, 0.3125, 0.375], 0.03125);
+    let exact = reference(&[b]);
+    let open = parallel_rectangles(1.0, 1.0, 1.0);
+    assert!(
+        open - exact > 5e-4,
+        "the blocker hides {:.1e}",
+        open - exact
+    );
+    let e = exact_visibility(&scene(&[b]), 0, 1, 1e-4);
+    assert_exact("low blocker", &e, exact, 1e-4, 1e-5, 1.0);
+}
+
+#[test]
 fn stacked_blockers_with_overlapping_shadows_match_to_1e7() {
     let blockers = [
         Blocker::Flat([0.25, 0.625, 0.125, 0.5], 0.25),
@@ -451,3 +469,4 @@ fn the_cli_runs_exact_visibility_and_a_closed_wall_leaks_nothing() {
     let f01 = get(0, 1).expect("F01");
     assert!((f01 - open).abs() < 1e-6, "{f01} vs {open}");
 }
+

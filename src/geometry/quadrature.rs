@@ -49,7 +49,7 @@ fn radon() -> [(f64, f64); 2] {
 }
 
 /// `∫_T f dA` by Radon's rule.
-fn rule(t: &[DVec3; 3], f: &dyn Fn(DVec3) -> f64) -> f64 {
+pub(crate) fn rule(t: &[DVec3; 3], f: &dyn Fn(DVec3) -> f64) -> f64 {
     let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length();
     let mut sum = 0.225 * f((t[0] + t[1] + t[2]) / 3.0);
     for (a, w) in radon() {
@@ -63,7 +63,7 @@ fn rule(t: &[DVec3; 3], f: &dyn Fn(DVec3) -> f64) -> f64 {
 }
 
 /// The halves of `t` across its longest edge.
-fn bisect(t: &[DVec3; 3]) -> [[DVec3; 3]; 2] {
+pub(crate) fn bisect(t: &[DVec3; 3]) -> [[DVec3; 3]; 2] {
     let len = |k: usize| t[k].distance_squared(t[(k + 1) % 3]);
     let k = (0..3)
         .max_by(|&a, &b| len(a).total_cmp(&len(b)))
@@ -74,7 +74,7 @@ fn bisect(t: &[DVec3; 3]) -> [[DVec3; 3]; 2] {
 }
 
 /// The four similar quarters of `t` (corners and middle).
-fn quarter(t: &[DVec3; 3]) -> [[DVec3; 3]; 4] {
+pub(crate) fn quarter(t: &[DVec3; 3]) -> [[DVec3; 3]; 4] {
     let [a, b, c] = *t;
     let (ab, bc, ca) = (0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a));
     [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
@@ -82,7 +82,7 @@ fn quarter(t: &[DVec3; 3]) -> [[DVec3; 3]; 4] {
 
 /// True for a sliver: longest edge² over twice the area above 4 (a right isosceles
 /// triangle has 2).
-fn is_sliver(t: &[DVec3; 3]) -> bool {
+pub(crate) fn is_sliver(t: &[DVec3; 3]) -> bool {
     let area2 = (t[1] - t[0]).cross(t[2] - t[0]).length();
     let longest = (0..3)
         .map(|k| t[k].distance_squared(t[(k + 1) % 3]))

@@ -43,9 +43,22 @@ const ROUNDING: f64 = 64.0 * f64::EPSILON;
 #[derive(Default)]
 pub struct VisibleScratch {
     shadows: Vec<Vec<DVec3>>,
+    /// Indices into the last call's occluders of those that cast a shadow on the source.
+    casting: Vec<usize>,
     spans: Vec<(f64, f64)>,
     a: Vec<DVec3>,
     b: Vec<DVec3>,
+}
+
+impl VisibleScratch {
+    /// The occluders (indices into the slice given to the last [`visible_form_factor`]) whose
+    /// shadow on the part of the source in front of the point has area: what the point's
+    /// value depends on. Cubature compares these between its points, since an occluder that
+    /// casts a shadow from some points of a cell and not from others is an event the rule's
+    /// own error estimate may not see.
+    pub fn casting(&self) -> &[usize] {
+        &self.casting
+    }
 }
 
 /// `F_dx→j` counting only the part of the source polygon `source` (unit normal `nj`) that
@@ -59,6 +72,7 @@ pub fn visible_form_factor(
     occluders: &[Vec<DVec3>],
     scratch: &mut VisibleScratch,
 ) -> f64 {
+    scratch.casting.clear();
     let h = (x - source[0]).dot(nj);
     if h <= 0.0 {
         return 0.0;
@@ -95,7 +109,7 @@ fn shadow_form_factor(
     let extent = extent2(seen);
     let min_area2 = SLIVER * extent;
     s.shadows.clear();
-    for occ in occluders {
+    for (k, occ) in occluders.iter().enumerate() {
         if !pyramid_clip(x, seen, nj, occ, &mut s.a, &mut s.b) {
             continue;
         }
@@ -104,6 +118,7 @@ fn shadow_form_factor(
         }
         orient(&mut s.a, nj);
         s.shadows.push(s.a.clone());
+        s.casting.push(k);
     }
     match s.shadows.len() {
         0 => 0.0,

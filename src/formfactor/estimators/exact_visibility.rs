@@ -22,18 +22,14 @@
 //! is the absolute tolerance on `F_ij` and a relative one the relative tolerance, with a
 //! larger budget of splits ([`TARGET_SPLITS`]).
 
-use std::cell::RefCell;
-
 use glam::DVec3;
 
 use super::analytic::exact_estimate;
+use super::shadow_cells::{integrate_visible, ShadowIntegrand};
 use crate::formfactor::counters::CounterCells;
 use crate::formfactor::{Counters, Estimate, Estimator, TargetError};
 use crate::geometry::clip::clip_polygon;
-use crate::geometry::{
-    corners_f64, geometry_error, integrate_over_polygon, visible_form_factor, with_clipped,
-    QuadratureOptions, VisibleScratch,
-};
+use crate::geometry::{corners_f64, geometry_error, with_clipped, QuadratureOptions};
 use crate::raytrace::shaft::Shafts;
 use crate::scene::Scene;
 
@@ -91,11 +87,10 @@ impl<'a> ExactVisibility<'a> {
         let (ci, ni) = (&self.corners[i].0, self.corners[i].1);
         let (cj, nj) = (&self.corners[j].0, self.corners[j].1);
         let pieces = with_clipped(ci, cj[0], nj, |front| receiver_pieces(front, ni, occ));
-        let scratch = RefCell::new(VisibleScratch::default());
-        let f = |x: DVec3| visible_form_factor(x, ni, cj, nj, occ, &mut scratch.borrow_mut());
+        let f = ShadowIntegrand::new(ni, ci[0], cj, nj, occ);
         pieces
             .iter()
-            .map(|p| integrate_over_polygon(p, &self.quadrature, &f))
+            .map(|p| integrate_visible(p, &self.quadrature, &f))
             .fold((0.0, 0.0), |(v, e), (pv, pe)| (v + pv, e + pe))
     }
 }

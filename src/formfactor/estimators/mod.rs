@@ -10,6 +10,7 @@ pub(crate) mod auto;
 pub(crate) mod exact_visibility;
 pub mod hemicube;
 pub(crate) mod projected;
+mod shadow_cells;
 pub(crate) mod solid_angle;
 
 pub use analytic::Analytic;
