@@ -470,3 +470,60 @@ fn the_cli_runs_exact_visibility_and_a_closed_wall_leaks_nothing() {
     assert!((f01 - open).abs() < 1e-6, "{f01} vs {open}");
 }
 
+/// The pass of `auto` over `scene` with the absolute `target` (64 to 4,096 samples for the
+/// pairs it samples): the entry (0, 1) and the rays the pass cast.
+fn auto_pass(scene: &Scene, target: f64) -> (Estimate, u64) {
+    let tracer = radiosity::raytrace::Tracer::new(scene).expect("embree scene");
+    let mut settings = EstimatorSettings::new(64, 0);
+    settings.budget.target = Some(TargetError::Absolute(target));
+    settings.budget.max_samples = 4096;
+    let est = radiosity::formfactor::build_estimator(Method::Auto, scene, &tracer, &settings)
+        .expect("estimator");
+    let (m, stats) = compute(scene, est.as_ref(), &|| {});
+    let e = m.entry(0, 1).expect("F01");
+    let e = Estimate {
+        value: f64::from(e.value),
+        stderr: f64::from(e.stderr),
+        rays: stats.rays,
+        replicates: None,
+    };
+    (e, stats.rays)
+}
+
+#[test]
+fn auto_takes_exact_visibility_for_few_occluders_under_a_tight_target_only() {
+    use radiosity::formfactor::estimators::{EXACT_LOOSEST_ABSOLUTE, EXACT_MOST_OCCLUDERS};
+    let blocker = Blocker::Flat([0.0, 0.5, 0.0, 0.5], 0.5);
+    let exact = 0.75 * parallel_rectangles(1.0, 1.0, 1.0);
+    let s = scene(&[blocker]);
+    // 1e-6: no rays at all (every other pair's shaft is empty), and the exact answer.
+    let (e, rays) = auto_pass(&s, 1e-6);
+    assert_eq!(rays, 0, "auto cast rays under a 1e-6 target");
+    let stored = 0.5 * f64::from(f32::EPSILON) * exact;
+    assert!(
+        (e.value - exact).abs() <= e.stderr + stored && e.stderr <= 1e-6 + 2e-8,
+        "{} ± {:.1e} vs {exact}",
+        e.value,
+        e.stderr
+    );
+    // A loose target: projected sampling, rays cast, the value within its sampled bar.
+    let (e, rays) = auto_pass(&s, 10.0 * EXACT_LOOSEST_ABSOLUTE);
+    assert!(rays > 0, "auto cast no rays under a 1e-3 target");
+    assert!(
+        (e.value - exact).abs() <= 4.0 * e.stderr,
+        "{e:?} vs {exact}"
+    );
+    // More occluders than the rule allows (small blockers in a row): sampled again.
+    let many: Vec<Blocker> = (0..=EXACT_MOST_OCCLUDERS)
+        .map(|k| {
+            let x = 0.1 + 0.16 * k as f64;
+            Blocker::Flat([x, x + 0.08, 0.45, 0.55], 0.5)
+        })
+        .collect();
+    let (_, rays) = auto_pass(&scene(&many), 1e-6);
+    assert!(
+        rays > 0,
+        "auto took {} occluders to exact visibility",
+        many.len()
+    );
+}

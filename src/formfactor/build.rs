@@ -78,17 +78,20 @@ pub fn build_estimator<'a>(
         Method::Analytic => Box::new(Analytic::new(scene, s.quadrature)),
         Method::Hemicube => Box::new(hemicube_estimator(scene, s)?),
         Method::ExactVisibility => Box::new(exact_visibility(scene, s)),
-        Method::Auto => Box::new(Auto::new(
-            scene,
-            s.quadrature,
-            Projected::new(scene, tracer, b, s.seed)
-                .with_control_variate(s.quadrature)
-                .for_occupied_shafts(),
-            // Area sampling cannot refine toward a target: then projected takes every pair.
-            b.target
-                .is_none()
-                .then(|| AreaSampling::new(scene, tracer, b.samples, s.seed)),
-        )),
+        Method::Auto => Box::new(
+            Auto::new(
+                scene,
+                s.quadrature,
+                Projected::new(scene, tracer, b, s.seed)
+                    .with_control_variate(s.quadrature)
+                    .for_occupied_shafts(),
+                // Area sampling cannot refine toward a target: then projected takes every pair.
+                b.target
+                    .is_none()
+                    .then(|| AreaSampling::new(scene, tracer, b.samples, s.seed)),
+            )
+            .with_exact_visibility(b.target),
+        ),
     })
 }
 

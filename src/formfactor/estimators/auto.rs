@@ -13,7 +13,11 @@
 //! ([`AreaSampling`], 43 ns per sample against 0.9 µs for a projected sample in `cargo bench
 //! --bench kernels`) gives a calibrated error bar at a twentieth of the cost; those pairs are
 //! counted as `area_sampled`. With a target error every such pair goes to [`Projected`], the
-//! estimator that refines.
+//! estimator that refines, except under a target at least as tight as 1e-4 (or 0.1 %)
+//! ([`exact_visibility_pays`]): there a pair with at most [`EXACT_MOST_OCCLUDERS`] occluders
+//! in its shaft goes to [`ExactVisibility`], which reaches such targets in milliseconds where
+//! sampling needs 2²⁰ samples or cannot (docs/estimators.md). Without a target error (every
+//! bake) it is never used.
 //!
 //! When [`all_shafts_empty`] holds (an empty convex room), the pass needs no Embree scene at
 //! all: [`Auto::without_rays`] is built without a tracer.
@@ -22,9 +26,9 @@ use rayon::prelude::*;
 
 use super::analytic::exact_estimate;
 use super::projected::Projected;
-use super::AreaSampling;
+use super::{AreaSampling, ExactVisibility};
 use crate::formfactor::counters::CounterCells;
-use crate::formfactor::{cull, Counters, Estimate, Estimator, PairCull};
+use crate::formfactor::{cull, Counters, Estimate, Estimator, PairCull, TargetError};
 use crate::geometry::QuadratureOptions;
 use crate::raytrace::shaft::Shafts;
 use crate::scene::{Patch, Scene};
@@ -39,6 +43,30 @@ pub enum Route {
     /// Geometry in the shaft, close: projected sampling (or assumed unoccluded without a
     /// tracer).
     Projected,
+    /// Geometry in the shaft, a tight target error and few occluders: exact visibility.
+    ExactVisibility,
+}
+
+/// Loosest absolute target error at which `auto` gives an obstructed pair to exact
+/// visibility: at 1e-4 `projected` needs about 2²⁰ samples (1.2–2.5 s a pair, often not
+/// enough), exact visibility milliseconds (docs/estimators.md, "Time against error").
+pub const EXACT_LOOSEST_ABSOLUTE: f64 = 1e-4;
+
+/// Loosest relative target error for the same (0.1 %: 1e-4 on a form factor of 0.1).
+pub const EXACT_LOOSEST_RELATIVE: f64 = 1e-3;
+
+/// Most occluders in a pair's shaft for which `auto` prefers exact visibility: its cost
+/// grows with the events between shadows (two overlapping shadows cost 15× one at 1e-3),
+/// and on a city's pairs with tens of occluders it is seconds a pair.
+pub const EXACT_MOST_OCCLUDERS: usize = 4;
+
+/// Whether a target error is tight enough for exact visibility to be the cheaper way to it
+/// on a pair with few occluders.
+pub fn exact_visibility_pays(target: TargetError) -> bool {
+    match target {
+        TargetError::Absolute(e) => e <= EXACT_LOOSEST_ABSOLUTE,
+        TargetError::Relative(r) => r <= EXACT_LOOSEST_RELATIVE,
+    }
 }
 
 /// Analytic for empty shafts, [`Projected`] for the rest.
@@ -50,6 +78,9 @@ pub struct Auto<'a> {
     projected: Option<Projected<'a>>,
     /// For well-separated pairs with geometry in the shaft; `None` with a target error.
     area: Option<AreaSampling<'a>>,
+    /// For obstructed pairs with few occluders under a tight target error
+    /// ([`exact_visibility_pays`]); `None` otherwise.
+    exact: Option<ExactVisibility<'a>>,
     /// Bounding-sphere radius of each patch about its centroid.
     radii: Vec<f32>,
     cells: CounterCells,
@@ -94,9 +125,28 @@ impl<'a> Auto<'a> {
             quadrature,
             projected: Some(projected),
             area,
+            exact: None,
             radii: scene.patches.iter().map(radius).collect(),
             cells: CounterCells::default(),
         }
+    }
+
+    /// Gives obstructed pairs with at most [`EXACT_MOST_OCCLUDERS`] occluders to exact
+    /// visibility when `target` is tight enough ([`exact_visibility_pays`]); without a
+    /// target (every bake) nothing changes.
+    pub fn with_exact_visibility(mut self, target: Option<TargetError>) -> Self {
+        self.exact = target
+            .filter(|&t| exact_visibility_pays(t))
+            .map(|t| ExactVisibility::new(self.scene, self.quadrature, Some(t)));
+        self
+    }
+
+    /// The exact-visibility estimator if pair (i, j), whose shaft holds geometry, goes to it.
+    fn exact_for(&self, i: usize, j: usize) -> Option<&ExactVisibility<'a>> {
+        let exact = self.exact.as_ref()?;
+        let mut ids = Vec::new();
+        self.shafts.occupants(i, j, &mut ids);
+        (ids.len() <= EXACT_MOST_OCCLUDERS).then_some(exact)
     }
 
     /// The area estimator if pair (i, j) goes to it.
@@ -112,6 +162,8 @@ impl<'a> Auto<'a> {
     pub fn route(&self, i: usize, j: usize) -> Route {
         if self.shafts.is_empty(i, j) {
             Route::EmptyShaft
+        } else if self.exact_for(i, j).is_some() {
+            Route::ExactVisibility
         } else if self.area_for(i, j).is_some() {
             Route::Area
         } else {
@@ -129,6 +181,7 @@ impl<'a> Auto<'a> {
             quadrature,
             projected: None,
             area: None,
+            exact: None,
             radii: Vec::new(),
             cells: CounterCells::default(),
         }
@@ -157,6 +210,9 @@ impl Estimator for Auto<'_> {
 
     fn estimate(&self, i: usize, j: usize) -> Estimate {
         if !self.shafts.is_empty(i, j) {
+            if let Some(exact) = self.exact_for(i, j) {
+                return exact.estimate(i, j);
+            }
             if let Some(area) = self.area_for(i, j) {
                 // Student-t calibrated like the other estimators' bars (`crate::matrix::T_FACTOR`).
                 let e = area.estimate(i, j);
@@ -181,17 +237,28 @@ impl Estimator for Auto<'_> {
             .as_ref()
             .map(|p| p.counters())
             .unwrap_or_default();
+        // Exact visibility's own empty-shaft count stays 0 here: `auto` tests the shaft first.
+        let e = self
+            .exact
+            .as_ref()
+            .map(|e| e.counters())
+            .unwrap_or_default();
         Counters {
             unoccluded_without_rays: a.unoccluded_without_rays,
             assumed_unoccluded: a.assumed_unoccluded,
             area_sampled: a.area_sampled,
-            largest_stderr_left: a.largest_stderr_left.max(p.largest_stderr_left),
-            ..p
+            target_pairs: p.target_pairs + e.target_pairs,
+            target_met: p.target_met + e.target_met,
+            largest_stderr_left: a
+                .largest_stderr_left
+                .max(p.largest_stderr_left)
+                .max(e.largest_stderr_left),
         }
     }
 
     fn segments(&self, i: usize, j: usize, out: &mut Vec<crate::raytrace::Segment>) -> bool {
-        if self.projected.is_none() || self.shafts.is_empty(i, j) {
+        if self.projected.is_none() || self.shafts.is_empty(i, j) || self.exact_for(i, j).is_some()
+        {
             return true;
         }
         match (self.area_for(i, j), &self.projected) {

@@ -15,7 +15,10 @@ pub(crate) mod solid_angle;
 
 pub use analytic::Analytic;
 pub use area::AreaSampling;
-pub use auto::{all_shafts_empty, Auto, Route};
+pub use auto::{
+    all_shafts_empty, exact_visibility_pays, Auto, Route, EXACT_LOOSEST_ABSOLUTE,
+    EXACT_LOOSEST_RELATIVE, EXACT_MOST_OCCLUDERS,
+};
 pub use exact_visibility::ExactVisibility;
 pub use projected::Projected;
 pub use solid_angle::SolidAngle;
