@@ -3,12 +3,14 @@
 //! For a point `x` of the receiver `i`, the part of the source `j` it sees is `j` minus the
 //! central projections from `x` of every occluder in the pair's shaft (found by
 //! [`Shafts::occupants`], counted whichever way they face), and its form factor
-//! `F_dx→visible` is exact by Lambert's contour formula ([`visible_form_factor`]). The outer
-//! integral `F_ij = (1/A_i) ∫_i F_dx→visible dA_x` is adaptive cubature
-//! ([`integrate_over_polygon`]: Radon's degree-5 rule against the same rule on the
-//! quarters, the worst triangle split until the estimates meet the tolerance), so the
-//! entry's error bar is the quadrature's error estimate, not a sampling spread; it is
-//! combined with the f32 geometry's ([`geometry_error`]).
+//! `F_dx→visible` is exact by Lambert's contour formula
+//! ([`visible_form_factor`](crate::geometry::visible_form_factor)). The outer integral
+//! `F_ij = (1/A_i) ∫_i F_dx→visible dA_x` is adaptive cubature ([`super::shadow_cells`]:
+//! Radon's degree-5 rule against the same rule on the quarters, the worst triangle split until
+//! the estimates meet the tolerance, and every cell's estimate raised by what an occluder that
+//! casts a shadow from only some of its points could hide), so the entry's error bar is a
+//! quadrature error estimate, not a sampling spread; it is combined with the f32 geometry's
+//! ([`geometry_error`]).
 //!
 //! The integrand is continuous across the receiver except where an occluder stands on it
 //! or passes through it: on either side of such a line the occluder hides different parts
