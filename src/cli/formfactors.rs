@@ -98,7 +98,7 @@ pub fn run(args: &FormFactorArgs) -> Result<()> {
     }
     if est.method == Method::ExactVisibility {
         say!(
-            "warning      exact-visibility: error bars hold on isolated obstructed pairs; among many occluders (a city) some are too narrow (docs/estimators.md, known limit)"
+            "note         exact-visibility: error bars checked on isolated obstructed pairs; on a city they were too narrow before the cells' occluder check and are not yet measured with it (docs/estimators.md, large receivers among many occluders)"
         );
     }
     let run = RunInfo {
