@@ -3,12 +3,14 @@
 //! For a point `x` of the receiver `i`, the part of the source `j` it sees is `j` minus the
 //! central projections from `x` of every occluder in the pair's shaft (found by
 //! [`Shafts::occupants`], counted whichever way they face), and its form factor
-//! `F_dx→visible` is exact by Lambert's contour formula ([`visible_form_factor`]). The outer
-//! integral `F_ij = (1/A_i) ∫_i F_dx→visible dA_x` is adaptive cubature
-//! ([`integrate_over_polygon`]: Radon's degree-5 rule against the same rule on the
-//! quarters, the worst triangle split until the estimates meet the tolerance), so the
-//! entry's error bar is the quadrature's error estimate, not a sampling spread; it is
-//! combined with the f32 geometry's ([`geometry_error`]).
+//! `F_dx→visible` is exact by Lambert's contour formula
+//! ([`visible_form_factor`](crate::geometry::visible_form_factor)). The outer integral
+//! `F_ij = (1/A_i) ∫_i F_dx→visible dA_x` is adaptive cubature ([`super::shadow_cells`]:
+//! Radon's degree-5 rule against the same rule on the quarters, the worst triangle split until
+//! the estimates meet the tolerance, and every cell's estimate raised by what an occluder that
+//! casts a shadow from only some of its points could hide), so the entry's error bar is a
+//! quadrature error estimate, not a sampling spread; it is combined with the f32 geometry's
+//! ([`geometry_error`]).
 //!
 //! The integrand is continuous across the receiver except where an occluder stands on it
 //! or passes through it: on either side of such a line the occluder hides different parts
@@ -22,18 +24,14 @@
 //! is the absolute tolerance on `F_ij` and a relative one the relative tolerance, with a
 //! larger budget of splits ([`TARGET_SPLITS`]).
 
-use std::cell::RefCell;
-
 use glam::DVec3;
 
 use super::analytic::exact_estimate;
+use super::shadow_cells::{integrate_visible, ShadowIntegrand};
 use crate::formfactor::counters::CounterCells;
 use crate::formfactor::{Counters, Estimate, Estimator, TargetError};
 use crate::geometry::clip::clip_polygon;
-use crate::geometry::{
-    corners_f64, geometry_error, integrate_over_polygon, visible_form_factor, with_clipped,
-    QuadratureOptions, VisibleScratch,
-};
+use crate::geometry::{corners_f64, geometry_error, with_clipped, QuadratureOptions};
 use crate::raytrace::shaft::Shafts;
 use crate::scene::Scene;
 
@@ -91,11 +89,10 @@ impl<'a> ExactVisibility<'a> {
         let (ci, ni) = (&self.corners[i].0, self.corners[i].1);
         let (cj, nj) = (&self.corners[j].0, self.corners[j].1);
         let pieces = with_clipped(ci, cj[0], nj, |front| receiver_pieces(front, ni, occ));
-        let scratch = RefCell::new(VisibleScratch::default());
-        let f = |x: DVec3| visible_form_factor(x, ni, cj, nj, occ, &mut scratch.borrow_mut());
+        let f = ShadowIntegrand::new(ni, ci[0], cj, nj, occ);
         pieces
             .iter()
-            .map(|p| integrate_over_polygon(p, &self.quadrature, &f))
+            .map(|p| integrate_visible(p, &self.quadrature, &f))
             .fold((0.0, 0.0), |(v, e), (pv, pe)| (v + pv, e + pe))
     }
 }
