@@ -348,6 +348,13 @@ pub struct BenchArgs {
     /// Estimator whose rays are timed: area, projected or auto.
     #[arg(long, value_name = "M", default_value = "area")]
     pub method: radiosity::formfactor::Method,
+    /// Profile the hierarchical bake's refinement and solve instead (its phases in CPU
+    /// time, its link evaluations by kind, its rays against raw Embree).
+    #[arg(long)]
+    pub hierarchical: bool,
+    /// With `--hierarchical`: the refinement tolerance, as `bake --epsilon`.
+    #[arg(long, value_name = "E", default_value_t = 0.3)]
+    pub epsilon: f64,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,

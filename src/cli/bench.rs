@@ -9,6 +9,7 @@
 //! sampling, kernel, rays) divided into its rays; the ratio is against the fastest raw variant.
 //! Then the pass's CPU time is split into its stages, each replayed alone ([`split`]).
 
+mod hierarchical;
 mod split;
 
 use std::time::Instant;
@@ -34,6 +35,9 @@ use super::progress;
 const BATCH_SEGMENTS: usize = 3_000_000;
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.hierarchical {
+        return hierarchical::run(args);
+    }
     let scene = load_scene(&args.scene)?;
     let t = Instant::now();
     let tracer = Tracer::new(&scene).context("building the Embree scene")?;

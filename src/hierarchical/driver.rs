@@ -21,7 +21,8 @@ use super::elements::Elements;
 use super::gather::{solve_gather, FaceData, GatherOperator};
 use super::links::{Link, LinkSet, Radiosity};
 use super::node::{Node, NodeId, MAX_NODES};
-use super::oracle::{transported_error, Geometry};
+use super::oracle::{transported_error, Eval, Geometry, LinkKind};
+use super::profile::{Evaluated, PhaseClock, Profile};
 use super::{HierarchicalError, Settings, Solution, Stats};
 use crate::formfactor::covered;
 use crate::raytrace::Tracer;
@@ -53,6 +54,11 @@ struct State<'a> {
     partly_covered: Vec<bool>,
     /// Per face: closed, its links' total form factor set to 1 ([`super::closure`]).
     closed: Vec<bool>,
+    /// Cast no rays for cluster links sure to be refined ([`surely_refined`]); off only to
+    /// test that the result is the same.
+    skip_certain_rays: bool,
+    /// The CPU clock of the phases ([`super::profile`]).
+    clock: PhaseClock,
 }
 
 /// Runs the method on `scene` (see the module docs).
@@ -77,29 +83,50 @@ fn refine_and_solve(
     tracer: Option<&Tracer>,
     settings: &Settings,
 ) -> Result<Solution, HierarchicalError> {
+    refine_and_solve_with(scene, tracer, settings, true)
+}
+
+/// [`refine_and_solve`], with or without the rays of cluster links sure to be refined.
+fn refine_and_solve_with(
+    scene: &Scene,
+    tracer: Option<&Tracer>,
+    settings: &Settings,
+    skip_certain_rays: bool,
+) -> Result<Solution, HierarchicalError> {
     let t0 = Instant::now();
+    let mut clock = PhaseClock::start();
+    let mut profile = Profile::default();
     let faces = face_data(scene);
     let e_max = faces.e.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
     let scale = if e_max > 0.0 { e_max } else { 1.0 };
+    let (elements, clusters) = (Elements::roots(scene), Clusters::build(scene));
+    let geo = Geometry::new(scene, tracer, settings.rays, settings.seed, &clusters.order);
+    clock.lap(&mut profile.hierarchy_seconds);
+    let closed = match tracer {
+        Some(t) => super::closure::closed_faces(scene, t, settings.seed),
+        None => vec![false; scene.patches.len()],
+    };
+    clock.lap(&mut profile.closure_seconds);
     let mut st = State {
-        geo: Geometry::new(scene, tracer, settings.rays, settings.seed),
+        geo,
         faces,
-        elements: Elements::roots(scene),
-        clusters: Clusters::build(scene),
+        elements,
+        clusters,
         min_element: settings.min_element,
         epsilon: settings.epsilon,
         floor: 0.0,
         max_memory: settings.max_memory,
         partly_covered: Vec::new(),
-        closed: match tracer {
-            Some(t) => super::closure::closed_faces(scene, t, settings.seed),
-            None => vec![false; scene.patches.len()],
-        },
+        closed,
+        skip_certain_rays,
+        clock,
     };
     let mut b = operator(&st, &LinkSet::default()).emission();
     uncover(&mut st, &mut b, settings.seed)?;
+    st.clock.lap(&mut profile.cover_seconds);
     let mut stats = Stats {
         setup_seconds: t0.elapsed().as_secs_f64(),
+        profile,
         ..Stats::default()
     };
     let mut initial = Vec::new();
@@ -120,6 +147,7 @@ fn refine_and_solve(
         set.set_scale(super::closure::row_scale(&set, &st.elements, &st.closed));
         links = set;
         initial.clear();
+        st.clock.lap(&mut stats.profile.link_set_seconds);
         stats.refine_seconds += t.elapsed().as_secs_f64();
         stats.passes += 1;
         let t = Instant::now();
@@ -130,6 +158,7 @@ fn refine_and_solve(
             settings.rel_tol,
             settings.max_iters,
         )?;
+        st.clock.lap(&mut stats.profile.solve_seconds);
         stats.solve_seconds += t.elapsed().as_secs_f64();
         stats.iterations += info.iterations;
         if split == 0 {
@@ -180,22 +209,30 @@ fn refine(
     stats: &mut Stats,
 ) -> Result<(LinkSet, usize), HierarchicalError> {
     let mut work = links.into_links();
-    work.extend(evaluate(st, initial, stats));
+    let mut unvalued = vec![false; work.len()];
+    st.clock.lap(&mut stats.profile.link_set_seconds);
+    let (new, flags) = evaluate(st, b, initial, stats);
+    st.clock.lap(&mut stats.profile.evaluate_seconds);
+    work.extend(new);
+    unvalued.extend(flags);
     let mut kept = Vec::with_capacity(work.len());
     let mut split = 0;
     while !work.is_empty() {
         let decisions: Vec<Decision> = work.par_iter().map(|l| decide(st, b, l)).collect();
         let mut pairs = Vec::new();
-        for (l, d) in work.iter().zip(decisions) {
+        for ((l, d), &unvalued) in work.iter().zip(decisions).zip(&unvalued) {
             let r = l.receiver as usize;
+            debug_assert!(!unvalued || !matches!(d, Decision::Keep | Decision::Floor));
+            // A link left unvalued (its rays skipped, as it was sure to be refined) that
+            // cannot be refined after all is valued now, as it would have been.
             match d {
-                Decision::Keep | Decision::Floor => kept.push(*l),
+                Decision::Keep | Decision::Floor => kept.push(valued(st, l, unvalued, stats)),
                 Decision::SplitReceiver => match split_element(st, b, r)? {
                     Some(kids) => {
                         split += 1;
                         pairs.extend(kids.map(|c| (c as u32, l.source)));
                     }
-                    None => kept.push(*l),
+                    None => kept.push(valued(st, l, unvalued, stats)),
                 },
                 Decision::SplitSource => {
                     let kids: Vec<NodeId> = match l.source.node() {
@@ -206,7 +243,7 @@ fn refine(
                         },
                     };
                     if kids.is_empty() {
-                        kept.push(*l);
+                        kept.push(valued(st, l, unvalued, stats));
                     } else {
                         split += 1;
                         pairs.extend(kids.into_iter().map(|s| (l.receiver, s)));
@@ -215,7 +252,9 @@ fn refine(
             }
         }
         check_memory(st, kept.len() + work.len() + pairs.len())?;
-        work = evaluate(st, &pairs, stats);
+        st.clock.lap(&mut stats.profile.decide_seconds);
+        (work, unvalued) = evaluate(st, b, &pairs, stats);
+        st.clock.lap(&mut stats.profile.evaluate_seconds);
     }
     Ok((LinkSet::new(kept, st.elements.len()), split))
 }
@@ -313,32 +352,127 @@ fn split_element(
     Ok(Some(kids))
 }
 
-/// New links for (receiver, source) pairs, culled ones dropped, in the pairs' order.
-fn evaluate(st: &State, pairs: &[(u32, NodeId)], stats: &mut Stats) -> Vec<Link> {
-    let found: Vec<(Link, u32)> = pairs
+/// New links for (receiver, source) pairs, culled ones dropped, in the pairs' order; with
+/// each, whether it was left unvalued: a cluster link whose error bound alone will have it
+/// refined in this pass ([`surely_refined`]) casts no rays, its value never being used.
+fn evaluate(
+    st: &State,
+    b: &Radiosity,
+    pairs: &[(u32, NodeId)],
+    stats: &mut Stats,
+) -> (Vec<Link>, Vec<bool>) {
+    let done: Vec<(Option<(Link, bool)>, u32, u32)> = pairs
         .par_iter()
-        .filter_map(|&(r, s)| {
-            let p = &st.elements.items[r as usize];
-            let eval = match s.node() {
-                Node::Element(q) => st.geo.element_link(r as usize, p, q, &st.elements.items[q]),
-                Node::Cluster(k) => {
-                    st.geo
-                        .cluster_link(r as usize, p, k, &st.clusters.items[k], &st.clusters.order)
-                }
-            }?;
-            let link = Link {
-                receiver: r,
-                source: s,
-                f: eval.f,
-                df: eval.df,
-                kind: eval.kind,
-            };
-            Some((link, eval.rays))
+        .map(|&(r, s)| {
+            let start = Instant::now();
+            let found = evaluate_one(st, b, r, s);
+            let nanos = u32::try_from(start.elapsed().as_nanos()).unwrap_or(u32::MAX);
+            let rays = found.map_or(0, |(eval, _)| eval.rays);
+            let link = found.map(|(eval, unvalued)| {
+                let link = Link {
+                    receiver: r,
+                    source: s,
+                    f: eval.f,
+                    df: eval.df,
+                    kind: eval.kind,
+                };
+                (link, unvalued)
+            });
+            (link, rays, nanos)
         })
         .collect();
     stats.links_evaluated += pairs.len() as u64;
-    stats.rays += found.iter().map(|&(_, r)| r as u64).sum::<u64>();
-    found.into_iter().map(|(l, _)| l).collect()
+    let (mut links, mut unvalued) = (
+        Vec::with_capacity(done.len()),
+        Vec::with_capacity(done.len()),
+    );
+    for (found, rays, nanos) in done {
+        let kind = match found {
+            None => Evaluated::Culled,
+            Some((l, u)) => {
+                links.push(l);
+                unvalued.push(u);
+                match (l.kind, u) {
+                    (LinkKind::Unoccluded, _) => Evaluated::Unoccluded,
+                    (LinkKind::Sampled, _) => Evaluated::ShaftRays,
+                    (LinkKind::Cluster, false) => Evaluated::Cluster,
+                    (LinkKind::Cluster, true) => Evaluated::ClusterBound,
+                }
+            }
+        };
+        let k = &mut stats.profile.kinds[kind as usize];
+        k.evaluations += 1;
+        k.rays += u64::from(rays);
+        k.thread_seconds += f64::from(nanos) * 1e-9;
+        stats.rays += u64::from(rays);
+        stats.unvalued_links += u64::from(kind == Evaluated::ClusterBound);
+    }
+    (links, unvalued)
+}
+
+/// The link from `s` to element `r`, and whether it was left unvalued; `None` if culled.
+fn evaluate_one(st: &State, b: &Radiosity, r: u32, s: NodeId) -> Option<(Eval, bool)> {
+    let p = &st.elements.items[r as usize];
+    match s.node() {
+        Node::Element(q) => st
+            .geo
+            .element_link(r as usize, p, q, &st.elements.items[q])
+            .map(|eval| (eval, false)),
+        Node::Cluster(k) => {
+            let refined = |df: f32, f_max: f64| {
+                st.skip_certain_rays && surely_refined(st, b, r as usize, s, df, f_max)
+            };
+            let cl = &st.clusters.items[k];
+            st.geo.cluster_link_unless(r as usize, p, k, cl, &refined)
+        }
+    }
+}
+
+/// The link `l` with its value: if it was left `unvalued`, the full evaluation with its
+/// rays (the same seeds, so the value it would have had).
+fn valued(st: &State, l: &Link, unvalued: bool, stats: &mut Stats) -> Link {
+    let (true, Node::Cluster(k)) = (unvalued, l.source.node()) else {
+        return *l;
+    };
+    let (r, p) = (l.receiver as usize, &st.elements.items[l.receiver as usize]);
+    let cl = &st.clusters.items[k];
+    match st.geo.cluster_link(r, p, k, cl) {
+        Some(eval) => {
+            stats.rays += u64::from(eval.rays);
+            Link {
+                f: eval.f,
+                df: eval.df,
+                kind: eval.kind,
+                ..*l
+            }
+        }
+        None => *l,
+    }
+}
+
+/// True if a cluster link into `receiver` from `source` with upper bound `df` and a value
+/// of at most `f_max` will be refined ([`decide`] finds it above the tolerance) whatever its
+/// rays find: the floor of its error ([`super::oracle::cluster_error_floor`]) already
+/// exceeds the tolerance. The radiosity and tolerance are the ones [`decide`] reads later in
+/// the same pass: within a pass `b` changes only by new elements' entries.
+fn surely_refined(
+    st: &State,
+    b: &Radiosity,
+    receiver: usize,
+    source: NodeId,
+    df: f32,
+    f_max: f64,
+) -> bool {
+    let p = &st.elements.items[receiver];
+    let rho = st.faces.rho[p.face as usize];
+    let (bs, bm) = (
+        b.seen_from(source, p.centroid, &st.clusters),
+        b.max_of(source),
+    );
+    let floor = (0..3)
+        .map(|c| super::oracle::cluster_error_floor(df, f_max, rho[c], bs[c], bm[c]))
+        .fold(0.0, f64::max);
+    floor > tolerance(st, b, receiver)
 }
 
 /// The area-weighted mean over the input faces of their brightest channel's radiosity.
@@ -396,7 +530,6 @@ fn decide(st: &State, b: &Radiosity, l: &Link) -> Decision {
 
 /// Final counts: links by kind, links at the size floor, links from dark sources.
 fn count_final(st: &State, links: &LinkSet, b: &Radiosity, stats: &mut Stats) {
-    use super::oracle::LinkKind;
     for l in links.links() {
         match l.kind {
             LinkKind::Unoccluded => stats.unoccluded_links += 1,
@@ -440,6 +573,35 @@ mod tests {
             vec!["a".into(), "b".into()],
             vec![sq(0, 0.0, false, 1.0), sq(1, 1.0, true, 0.0)],
         )
+    }
+
+    /// Skipping the rays of cluster links sure to be refined changes nothing but the rays
+    /// cast: the same links, values and radiosity, bit for bit, and each skipped link saves
+    /// its rays (less those valued after all, when their receiver could not be split).
+    #[test]
+    fn links_sure_to_be_refined_cast_no_rays_and_change_nothing() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.obj");
+        let options = crate::scene::LoadOptions {
+            patch_size: Some(150.0),
+        };
+        let scene = crate::scene::load(&path, &options).expect("loads");
+        let tracer = Tracer::new(&scene).expect("embree");
+        let settings = Settings {
+            epsilon: 0.3,
+            min_element: 80.0,
+            ..Settings::for_scene(&scene)
+        };
+        let run =
+            |skip| refine_and_solve_with(&scene, Some(&tracer), &settings, skip).expect("runs");
+        let (all, skipped) = (run(false), run(true));
+        assert_eq!(all.links.links(), skipped.links.links());
+        assert_eq!(all.b.elements, skipped.b.elements);
+        assert_eq!(all.stats.links_evaluated, skipped.stats.links_evaluated);
+        assert_eq!(all.stats.unvalued_links, 0);
+        let saved = all.stats.rays - skipped.stats.rays;
+        let unvalued = skipped.stats.unvalued_links;
+        assert!(unvalued > 0 && saved > 0, "{unvalued} links, {saved} rays");
+        assert!(saved <= unvalued * u64::from(super::super::oracle::CLUSTER_RAYS));
     }
 
     #[test]

@@ -37,6 +37,7 @@ pub(crate) mod links;
 pub mod memory;
 pub(crate) mod node;
 pub(crate) mod oracle;
+pub mod profile;
 
 use crate::raytrace::Tracer;
 use crate::scene::Scene;
@@ -398,6 +399,8 @@ pub struct Stats {
     pub cluster_links: u64,
     /// Links still above ε with both ends at the size floor.
     pub floor_links: u64,
+    /// Cluster links whose error bound alone had them refined, so cast no rays.
+    pub unvalued_links: u64,
     /// Links from sources with no light, left unrefined.
     pub dark_source_links: u64,
     /// Links above ε left when the pass limit was reached.
@@ -407,6 +410,8 @@ pub struct Stats {
     pub setup_seconds: f64,
     pub refine_seconds: f64,
     pub solve_seconds: f64,
+    /// CPU time per phase and refinement's evaluations by kind ([`profile`]).
+    pub profile: profile::Profile,
 }
 
 /// The error estimate of a run's radiosity, in units of the largest emitted radiosity.

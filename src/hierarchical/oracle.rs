@@ -92,6 +92,14 @@ struct LinkEnds<'e> {
     nq: Vec3,
 }
 
+/// What a cluster link's rays need of one face: where they end.
+#[derive(Clone, Copy, Debug)]
+struct FacePoint {
+    centroid: Vec3,
+    normal: Vec3,
+    area: f64,
+}
+
 /// What the oracle needs from the scene.
 pub struct Geometry<'a> {
     pub scene: &'a Scene,
@@ -100,16 +108,40 @@ pub struct Geometry<'a> {
     /// Occlusion rays per sampled link.
     pub rays: u32,
     pub seed: u64,
+    /// The faces' centroids, normals and areas in the clusters' order
+    /// ([`super::Clusters::order`]), so that a cluster's faces are side by side in memory:
+    /// its rays pick faces at random within it, and reading them from the patches was the
+    /// cluster links' largest cost besides the rays (a cache miss per ray).
+    faces_in_order: Vec<FacePoint>,
 }
 
 impl<'a> Geometry<'a> {
-    pub fn new(scene: &'a Scene, tracer: Option<&'a Tracer>, rays: u32, seed: u64) -> Self {
+    /// The oracle for `scene`, whose clusters list their faces in `order`.
+    pub fn new(
+        scene: &'a Scene,
+        tracer: Option<&'a Tracer>,
+        rays: u32,
+        seed: u64,
+        order: &[u32],
+    ) -> Self {
+        let faces_in_order = order
+            .iter()
+            .map(|&f| {
+                let p = &scene.patches[f as usize];
+                FacePoint {
+                    centroid: p.centroid,
+                    normal: p.normal,
+                    area: p.area,
+                }
+            })
+            .collect();
         Geometry {
             scene,
             shafts: Shafts::new(scene),
             tracer,
             rays,
             seed,
+            faces_in_order,
         }
     }
 
@@ -168,7 +200,8 @@ impl<'a> Geometry<'a> {
                     .shafts
                     .is_empty_between(cp, cq, [p.face as usize, q.face as usize]) =>
             {
-                let (v, n) = self.visible_fraction(t, ip, p, np, iq, q, nq);
+                let ends = (ip, p, np, iq, q, nq);
+                let (v, n) = self.visible_fraction(ends, |x, nx, y, ny| t.occluded(x, nx, y, ny));
                 let bound = if v > 0.0 && v < 1.0 {
                     v.max(1.0 - v)
                 } else {
@@ -186,16 +219,27 @@ impl<'a> Geometry<'a> {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn visible_fraction(
+    /// Calls `cast` with the rays element `q` (index `iq`) casts to element `p` (index `ip`)
+    /// when their link is evaluated with geometry in its shaft ([`crate::raytrace::Tracer::occluded`]'s
+    /// arguments, in order), as if none were blocked.
+    pub fn element_rays(
         &self,
-        t: &Tracer,
         ip: usize,
         p: &Element,
-        np: Vec3,
         iq: usize,
         q: &Element,
-        nq: Vec3,
+        cast: &mut dyn FnMut(Vec3, Vec3, Vec3, Vec3) -> bool,
+    ) {
+        let ends = (ip, p, self.normal(p), iq, q, self.normal(q));
+        self.visible_fraction(ends, cast);
+    }
+
+    /// The kernel-weighted visible fraction between `n` stratified point pairs of `p` and
+    /// `q`, `cast(x, n_x, y, n_y)` saying whether each segment is blocked; with `n`.
+    fn visible_fraction(
+        &self,
+        (ip, p, np, iq, q, nq): (usize, &Element, Vec3, usize, &Element, Vec3),
+        mut cast: impl FnMut(Vec3, Vec3, Vec3, Vec3) -> bool,
     ) -> (f64, u32) {
         let (sp, sq) = (
             PolygonSampler::new(&p.corners),
@@ -215,7 +259,7 @@ impl<'a> Geometry<'a> {
                 continue;
             }
             total += w;
-            if !t.occluded(x, np, y, nq) {
+            if !cast(x, np, y, nq) {
                 seen += w;
             }
         }
@@ -224,14 +268,23 @@ impl<'a> Geometry<'a> {
     }
 
     /// The link from cluster `q` to element `p` (see the module docs), `None` if `F_pq = 0`.
-    pub fn cluster_link(
+    pub fn cluster_link(&self, ip: usize, p: &Element, iq: usize, q: &Cluster) -> Option<Eval> {
+        self.cluster_link_unless(ip, p, iq, q, &|_, _| false)
+            .map(|(eval, _)| eval)
+    }
+
+    /// [`Geometry::cluster_link`], except that a link which `refined(F↑, f_max)` says will
+    /// be refined whatever its rays find (its value is at most `f_max`) casts none: it is
+    /// returned valued as fully visible, with `true` (its value is then a placeholder, never
+    /// to be kept).
+    pub fn cluster_link_unless(
         &self,
         ip: usize,
         p: &Element,
         iq: usize,
         q: &Cluster,
-        order: &[u32],
-    ) -> Option<Eval> {
+        refined: &dyn Fn(f32, f64) -> bool,
+    ) -> Option<(Eval, bool)> {
         let np = self.normal(p).as_dvec3();
         let (plo, phi) = p.bounds();
         // D = box of x − y.
@@ -247,12 +300,13 @@ impl<'a> Geometry<'a> {
         let d = gap.length();
         let estimate = point_estimate(p, np, q);
         if d <= 0.0 {
-            return Some(Eval {
+            let eval = Eval {
                 f: estimate as f32,
                 df: f32::INFINITY,
                 kind: LinkKind::Cluster,
                 rays: 0,
-            });
+            };
+            return Some((eval, false));
         }
         let c = (reach / d).min(1.0);
         let up = (hi.max(DVec3::ZERO) / d).min(DVec3::ONE);
@@ -262,40 +316,58 @@ impl<'a> Geometry<'a> {
             return None;
         }
         let bound = (c * projected / (std::f64::consts::PI * d * d)).min(1.0);
+        let unvalued = self.tracer.is_some() && refined(bound as f32, estimate.min(bound));
         let (v, rays) = match self.tracer {
-            Some(t) => self.cluster_visibility(t, ip, p, iq, q, order),
-            None => (1.0, 0),
+            Some(t) if !unvalued => {
+                let cast = |x, nx, y, ny| t.occluded(x, nx, y, ny);
+                (self.cluster_visibility(ip, p, iq, q, cast), CLUSTER_RAYS)
+            }
+            _ => (1.0, 0),
         };
-        Some(Eval {
+        let eval = Eval {
             f: (v * estimate).min(bound) as f32,
             df: bound as f32,
             kind: LinkKind::Cluster,
             rays,
-        })
+        };
+        Some((eval, unvalued))
     }
 
-    /// The kernel-weighted visible fraction between points of `p` and the centroids of
-    /// [`CLUSTER_RAYS`] faces of `q` (chosen uniformly by index), each weighted by
-    /// `A_k cos θ_p cos θ_k / r²`; 1 if no chosen face faces `p`.
-    fn cluster_visibility(
+    /// Calls `cast` with the rays cluster `q` (index `iq`) casts to element `p` (index `ip`)
+    /// when their link is evaluated, as [`Geometry::element_rays`].
+    pub fn cluster_rays(
         &self,
-        t: &Tracer,
         ip: usize,
         p: &Element,
         iq: usize,
         q: &Cluster,
-        order: &[u32],
-    ) -> (f64, u32) {
+        cast: &mut dyn FnMut(Vec3, Vec3, Vec3, Vec3) -> bool,
+    ) {
+        self.cluster_visibility(ip, p, iq, q, cast);
+    }
+
+    /// The kernel-weighted visible fraction between points of `p` and the centroids of
+    /// [`CLUSTER_RAYS`] faces of `q` (chosen uniformly by index), each weighted by
+    /// `A_k cos θ_p cos θ_k / r²`, `cast(x, n_x, y, n_y)` saying whether each segment is
+    /// blocked; 1 if no chosen face faces `p`.
+    fn cluster_visibility(
+        &self,
+        ip: usize,
+        p: &Element,
+        iq: usize,
+        q: &Cluster,
+        mut cast: impl FnMut(Vec3, Vec3, Vec3, Vec3) -> bool,
+    ) -> f64 {
         let np = self.normal(p);
         let sp = PolygonSampler::new(&p.corners);
         let seed = stream_seed(self.seed, ip as u64, iq as u64, 0x434c);
-        let faces = &order[q.first as usize..(q.first + q.count) as usize];
+        let faces = &self.faces_in_order[q.first as usize..(q.first + q.count) as usize];
         let (mut seen, mut total) = (0.0, 0.0);
         for k in 0..CLUSTER_RAYS {
             let u = sobol4(k, seed);
             let x = sp.sample([u[0], u[1]]);
             let pick = ((u[2] * faces.len() as f32) as usize).min(faces.len() - 1);
-            let face = &self.scene.patches[faces[pick] as usize];
+            let face = &faces[pick];
             let d = face.centroid - x;
             let r2 = d.length_squared() as f64;
             let w =
@@ -305,12 +377,15 @@ impl<'a> Geometry<'a> {
                 continue;
             }
             total += w;
-            if !t.occluded(x, np, face.centroid, face.normal) {
+            if !cast(x, np, face.centroid, face.normal) {
                 seen += w;
             }
         }
-        let v = if total > 0.0 { seen / total } else { 1.0 };
-        (v, CLUSTER_RAYS)
+        if total > 0.0 {
+            seen / total
+        } else {
+            1.0
+        }
     }
 }
 
@@ -346,6 +421,27 @@ fn spread(a: &[DVec3], centroid: Vec3, na: DVec3, b: &[DVec3], nb: DVec3) -> f64
     hi - lo
 }
 
+/// A lower bound of [`transported_error`] of a cluster link with upper bound `df` and a
+/// value `f` in `[0, f_max]` (as f32, `f_max` before rounding), whatever its rays find:
+/// with `D = F↑ B_max`, `max(F B̄, D − F B̄)` is at least `D / 2`, and at least
+/// `D − f_max B̄` since `F ≤ f_max`, so the error is at least `ρ max(D / 2, D − f_max B̄)`.
+/// `f_max` is raised by f32's rounding and the result lowered by [`ROUNDING_MARGIN`] of `D`,
+/// which covers the f64 roundings of both (a few epsilons of `D`), so it is below every
+/// value [`transported_error`] can return.
+pub fn cluster_error_floor(df: f32, f_max: f64, rho: f64, b: f64, b_max: f64) -> f64 {
+    if b_max <= 0.0 {
+        return 0.0;
+    }
+    let d = df as f64 * b_max;
+    let f_max = f_max * (1.0 + 2.0 * f64::from(f32::EPSILON));
+    let least = (0.5 * d).max(d - f_max * b.max(0.0));
+    (rho * (least - ROUNDING_MARGIN * d)).max(0.0)
+}
+
+/// The margin of [`cluster_error_floor`], relative to `F↑ B_max`: far above the few f64
+/// roundings it covers.
+pub const ROUNDING_MARGIN: f64 = 1e-12;
+
 /// The error in radiosity a link may carry, for one channel: `ρ δF B` for element sources,
 /// `ρ max(F B̄, F↑ B_max − F B̄)` for clusters (see the module docs). Zero when the source
 /// gives no light.
@@ -357,5 +453,46 @@ pub fn transported_error(kind: LinkKind, f: f32, df: f32, rho: f64, b: f64, b_ma
     match kind {
         LinkKind::Cluster => rho * (f * b).max(df * b_max - f * b),
         _ => rho * df * b,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The floor is below the error of every value a cluster link may take (`F` from 0 to
+    /// `f_max`, including the minimiser `F B̄ = F↑ B_max / 2`), and within rounding of the
+    /// least of them, `ρ max(F↑ B_max / 2, F↑ B_max − f_max B̄)` in closed form.
+    #[test]
+    fn the_cluster_error_floor_is_the_least_error_of_any_value() {
+        let cases = [
+            (0.3f32, 0.3, 0.8, 1.0, 2.0),
+            (0.3, 0.05, 0.8, 1.0, 2.0),
+            (1e-6, 1e-6, 0.5, 3.0, 3.0),
+            (1.0, 0.2, 0.99, 0.0, 5.0),
+            (0.0625, 0.001, 0.1, 7.0, 7.5),
+        ];
+        for (df, f_max, rho, b, b_max) in cases {
+            let floor = cluster_error_floor(df, f_max, rho, b, b_max);
+            let d = f64::from(df) * b_max;
+            let least = rho * (d / 2.0).max(d - f_max * b);
+            assert!(
+                floor <= least && floor >= least * (1.0 - 1e-6),
+                "{floor} {least}"
+            );
+            let at = |f: f32| transported_error(LinkKind::Cluster, f, df, rho, b, b_max);
+            let minimiser = if b > 0.0 {
+                (d / (2.0 * b)).min(f_max)
+            } else {
+                0.0
+            } as f32;
+            let values = (0..=64).map(|k| (f_max * k as f64 / 64.0) as f32);
+            for f in values.chain([minimiser, f_max as f32]) {
+                assert!(at(f) >= floor, "F {f}: {} < {floor}", at(f));
+            }
+            // At the minimiser the error is the least, up to F's rounding to f32.
+            assert!(at(minimiser) <= least * (1.0 + 1e-6), "{}", at(minimiser));
+        }
+        assert_eq!(cluster_error_floor(0.5, 0.5, 0.9, 1.0, 0.0), 0.0);
     }
 }
