@@ -76,3 +76,63 @@ fn bench_replays_the_rays_of_the_pass_and_ends_with_the_ratio() {
         assert!(r > 0.0 && r.is_finite(), "{out}");
     }
 }
+
+/// `bench --hierarchical` profiles the hierarchy: every phase, every kind of link
+/// evaluation (their rays adding up to the refinement's), and raw Embree on its rays.
+#[test]
+fn bench_hierarchical_splits_the_run_by_phase_and_link_kind() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = dir.path().join("room.obj");
+    let path = obj.to_str().expect("utf8");
+    let o = run_cli(
+        &[
+            "generate",
+            "room-clutter",
+            "--patches",
+            "300",
+            "--out",
+            path,
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run_cli(&["bench", path, "--hierarchical", "--quiet"], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for phase in [
+        "closure rays",
+        "refinement: link evaluation",
+        "solve (gather, push-pull)",
+    ] {
+        assert!(out.contains(phase), "no phase {phase}: {out}");
+    }
+    let kinds = [
+        "culled",
+        "unoccluded exact",
+        "shaft rays",
+        "cluster rays",
+        "cluster bound only",
+    ];
+    let rays: u64 = kinds
+        .iter()
+        .map(|k| {
+            let line = out
+                .lines()
+                .find(|l| l.trim_start().starts_with(k))
+                .unwrap_or_else(|| panic!("no kind {k}: {out}"));
+            let words: Vec<&str> = line.split_whitespace().collect();
+            words[words.len() - 2].parse::<u64>().expect("rays")
+        })
+        .sum();
+    let total: u64 = out
+        .lines()
+        .find_map(|l| l.strip_prefix("rays         "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no rays line: {out}"));
+    assert_eq!(rays, total, "{out}");
+    assert!(
+        total > 0 && out.contains("raw embree   rtcOccluded1"),
+        "{out}"
+    );
+}

@@ -126,7 +126,7 @@ fn refine_and_solve_with(
     st.clock.lap(&mut profile.cover_seconds);
     let mut stats = Stats {
         setup_seconds: t0.elapsed().as_secs_f64(),
-        profile,
+        profile: Box::new(profile),
         ..Stats::default()
     };
     let mut initial = Vec::new();
@@ -361,7 +361,7 @@ fn evaluate(
     pairs: &[(u32, NodeId)],
     stats: &mut Stats,
 ) -> (Vec<Link>, Vec<bool>) {
-    let done: Vec<(Option<(Link, bool)>, u32, u32)> = pairs
+    let done: Vec<Evaluation> = pairs
         .par_iter()
         .map(|&(r, s)| {
             let start = Instant::now();
@@ -427,6 +427,10 @@ fn evaluate_one(st: &State, b: &Radiosity, r: u32, s: NodeId) -> Option<(Eval, b
         }
     }
 }
+
+/// One pair evaluated: its link (if not culled) and whether it was left unvalued, the rays
+/// it cast and the nanoseconds it took.
+type Evaluation = (Option<(Link, bool)>, u32, u32);
 
 /// The link `l` with its value: if it was left `unvalued`, the full evaluation with its
 /// rays (the same seeds, so the value it would have had).

@@ -411,7 +411,7 @@ pub struct Stats {
     pub refine_seconds: f64,
     pub solve_seconds: f64,
     /// CPU time per phase and refinement's evaluations by kind ([`profile`]).
-    pub profile: profile::Profile,
+    pub profile: Box<profile::Profile>,
 }
 
 /// The error estimate of a run's radiosity, in units of the largest emitted radiosity.

@@ -70,6 +70,7 @@ pub struct Eval {
     pub f: f32,
     pub df: f32,
     pub kind: LinkKind,
+    /// Occlusion rays cast (a point pair with zero kernel casts none).
     pub rays: u32,
 }
 
@@ -201,13 +202,18 @@ impl<'a> Geometry<'a> {
                     .is_empty_between(cp, cq, [p.face as usize, q.face as usize]) =>
             {
                 let ends = (ip, p, np, iq, q, nq);
-                let (v, n) = self.visible_fraction(ends, |x, nx, y, ny| t.occluded(x, nx, y, ny));
+                // Rays actually cast: a point pair whose kernel is zero casts none.
+                let mut cast = 0;
+                let (v, n) = self.visible_fraction(ends, |x, nx, y, ny| {
+                    cast += 1;
+                    t.occluded(x, nx, y, ny)
+                });
                 let bound = if v > 0.0 && v < 1.0 {
                     v.max(1.0 - v)
                 } else {
                     (3.0 / n as f64).min(1.0)
                 };
-                (v * f0, bound * f0, LinkKind::Sampled, n)
+                (v * f0, bound * f0, LinkKind::Sampled, cast)
             }
             _ => (f0, 0.0, LinkKind::Unoccluded, 0),
         };
@@ -319,8 +325,12 @@ impl<'a> Geometry<'a> {
         let unvalued = self.tracer.is_some() && refined(bound as f32, estimate.min(bound));
         let (v, rays) = match self.tracer {
             Some(t) if !unvalued => {
-                let cast = |x, nx, y, ny| t.occluded(x, nx, y, ny);
-                (self.cluster_visibility(ip, p, iq, q, cast), CLUSTER_RAYS)
+                let mut cast = 0;
+                let v = self.cluster_visibility(ip, p, iq, q, |x, nx, y, ny| {
+                    cast += 1;
+                    t.occluded(x, nx, y, ny)
+                });
+                (v, cast)
             }
             _ => (1.0, 0),
         };

@@ -101,7 +101,7 @@ pub struct KindProfile {
 pub struct Profile {
     /// Root elements, clusters, the shafts' hierarchy.
     pub hierarchy_seconds: f64,
-    /// The closure's rays: which faces are closed ([`super::closure`]).
+    /// The closure's rays: which faces are closed (`hierarchical::closure`).
     pub closure_seconds: f64,
     /// The cover test of every face and the splits of the partly covered ones.
     pub cover_seconds: f64,
@@ -179,5 +179,56 @@ fn rays_of(geo: &Geometry, sol: &Solution, tracer: &Tracer, l: &Link, out: &mut 
             geo.cluster_rays(r, p, k, cl, &mut push);
         }
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hierarchical::oracle::CLUSTER_RAYS;
+
+    /// The kinds account for every evaluation and every ray of the run, the phases for at
+    /// most the CPU time the run took, and the regenerated rays of the final links are at
+    /// most `rays` per link through an occupied shaft and [`CLUSTER_RAYS`] per bounded
+    /// cluster link (point pairs with zero kernel cast none), and fewer than the run cast.
+    #[test]
+    fn the_profile_accounts_for_every_evaluation_and_ray() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.obj");
+        let options = crate::scene::LoadOptions {
+            patch_size: Some(150.0),
+        };
+        let scene = crate::scene::load(&path, &options).expect("loads");
+        let tracer = Tracer::new(&scene).expect("embree");
+        let settings = Settings {
+            epsilon: 0.3,
+            min_element: 80.0,
+            ..Settings::for_scene(&scene)
+        };
+        let before = cpu_seconds().expect("/proc");
+        let sol = crate::hierarchical::solve_scene(&scene, Some(&tracer), &settings).expect("runs");
+        let cpu = cpu_seconds().expect("/proc") - before;
+        let (s, p) = (&sol.stats, &sol.stats.profile);
+        let sum = |f: fn(&KindProfile) -> u64| p.kinds.iter().map(f).sum::<u64>();
+        assert_eq!(sum(|k| k.evaluations), s.links_evaluated);
+        assert_eq!(sum(|k| k.rays), s.rays);
+        let kind = |k: Evaluated| p.kinds[k as usize];
+        assert_eq!(kind(Evaluated::ClusterBound).evaluations, s.unvalued_links);
+        assert_eq!(kind(Evaluated::ClusterBound).rays, 0);
+        assert_eq!(kind(Evaluated::Unoccluded).rays, 0);
+        assert!(kind(Evaluated::ShaftRays).evaluations >= s.sampled_links);
+        assert!(
+            p.total_seconds() > 0.0 && p.total_seconds() <= cpu + 0.05,
+            "{p:?} {cpu}"
+        );
+        let bounded = sol
+            .links
+            .links()
+            .iter()
+            .filter(|l| l.kind == super::super::oracle::LinkKind::Cluster && l.df.is_finite())
+            .count() as u64;
+        let rays = link_rays(&sol, &scene, &tracer, &settings, 1).len() as u64;
+        let sampled = s.sampled_links * u64::from(settings.rays);
+        assert!(rays > 0 && rays <= sampled + bounded * u64::from(CLUSTER_RAYS));
+        assert!(rays <= s.rays, "{rays} > {}", s.rays);
     }
 }
