@@ -45,7 +45,10 @@ fn bake_scene(dir: &Path, blocker: bool, gather: bool) -> Baked {
     config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
     config.camera.fov = Some(70.0);
     (config.camera.width, config.camera.height) = (Some(64), Some(48));
-    config.gather = gather.then_some(GatherOptions { rays: 8 });
+    config.gather = gather.then_some(GatherOptions {
+        rays: 8,
+        ..GatherOptions::default()
+    });
     bake(&config, &()).expect("bake")
 }
 
@@ -195,7 +198,10 @@ fn the_hierarchical_bake_gathers_the_closed_form_too() {
         config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
         config.camera.fov = Some(70.0);
         (config.camera.width, config.camera.height) = (Some(64), Some(48));
-        config.gather = gather.then_some(GatherOptions { rays: 8 });
+        config.gather = gather.then_some(GatherOptions {
+            rays: 8,
+            ..GatherOptions::default()
+        });
         config.method = Some(BakeMethod::Hierarchical);
         config.hierarchy = HierarchySettings {
             min_element: Some(10.0),

@@ -16,6 +16,7 @@ mod default_camera;
 mod exact_visibility;
 mod far_coordinates;
 mod formfactors;
+mod full_gather;
 mod fuzz_input;
 mod gather;
 mod generate;

@@ -3,7 +3,7 @@
 
 use super::choice::MethodChoice;
 use super::config::BakeConfig;
-use super::outputs::BakeFiles;
+use super::outputs::{BakeFiles, LeafTable};
 use super::run::{max_residual, Covered, StageSeconds};
 use crate::formfactor::FormFactorStats;
 use crate::hierarchical::{MemoryEstimate, Settings, Solution};
@@ -57,6 +57,8 @@ pub struct HierarchyRun {
     /// The leaf elements as a scene, and their radiosity.
     pub leaves: Scene,
     pub leaf_b: Vec<[f64; 3]>,
+    /// The residual passes and the error bars they gave, if they ran.
+    pub residual: Option<Box<ResidualRun>>,
     /// The hierarchy's settings as run.
     pub settings: Settings,
     pub solution: Solution,
@@ -64,6 +66,18 @@ pub struct HierarchyRun {
     pub estimate: MemoryEstimate,
     /// Seconds to load the scene, build its Embree scene and choose the camera.
     pub load_seconds: f64,
+}
+
+/// What the residual passes of a hierarchical bake found.
+pub struct ResidualRun {
+    /// The error bar of the leaves' radiosity.
+    pub leaf_bar: Vec<[f64; 3]>,
+    /// The same per input face (the area-weighted mean of its leaves' bars).
+    pub face_bar: Vec<[f64; 3]>,
+    /// Passes run, the measured contraction of the last correction, seconds.
+    pub passes: usize,
+    pub contraction: f64,
+    pub seconds: f64,
 }
 
 impl Baked {
@@ -99,8 +113,14 @@ impl Baked {
                 (&self.scene, self.b.as_slice()),
             ),
             MethodRun::Hierarchy(h) => {
-                let leaves = (&h.leaves, h.leaf_b.as_slice());
-                (&[][..], Some(leaves), leaves)
+                let mesh = (&h.leaves, h.leaf_b.as_slice());
+                let bars = h.residual.as_deref();
+                let leaves = LeafTable {
+                    leaves: &h.leaves,
+                    b: &h.leaf_b,
+                    stderr: bars.map_or(&[][..], |r| &r.leaf_bar),
+                };
+                (bars.map_or(&[][..], |r| &r.face_bar), Some(leaves), mesh)
             }
         };
         BakeFiles {

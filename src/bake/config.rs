@@ -289,8 +289,6 @@ pub enum SettingError {
     EyeWithoutTarget,
     #[error("the hierarchical bake makes no bounce layers")]
     HierarchyBounceLayers,
-    #[error("the hierarchical bake makes no error-bar layer")]
-    HierarchyStderrLayer,
     #[error("the hierarchical bake cannot limit the bounces")]
     HierarchyBounceLimit,
     #[error("the leaf elements' results need the hierarchical method: {0} makes the full matrix, which has no leaf elements")]
@@ -437,9 +435,6 @@ impl BakeConfig {
     fn check_hierarchy(&self) -> Result<(), SettingError> {
         if self.layers.bounces {
             return Err(SettingError::HierarchyBounceLayers);
-        }
-        if self.layers.stderr {
-            return Err(SettingError::HierarchyStderrLayer);
         }
         if self.solve.bounces.is_some() {
             return Err(SettingError::HierarchyBounceLimit);

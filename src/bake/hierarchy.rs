@@ -8,10 +8,11 @@
 
 use std::time::Instant;
 
-use super::baked::{Baked, HierarchyRun, MethodRun};
+use super::baked::{Baked, HierarchyRun, MethodRun, ResidualRun};
 use super::camera::choose_camera;
 use super::config::{BakeConfig, BakeError, PatchSize};
 use super::limits::default_max_memory;
+use super::residual::{correct_leaves, face_means, Corrected, ResidualSettings};
 use super::run::{gather_attribute, run_attributes, Observer};
 use crate::hierarchical::{
     check_memory_estimate, default_min_element, solve_scene, HierarchicalError, Settings,
@@ -29,6 +30,9 @@ pub struct HierarchySettings {
     pub epsilon: f64,
     /// Elements are not split below this size (`None`: [`default_min_element`]).
     pub min_element: Option<f32>,
+    /// The residual pass that gives every leaf its error bar (run for the `stderr` layer
+    /// and the full final gather).
+    pub residual: ResidualSettings,
 }
 
 impl Default for HierarchySettings {
@@ -38,6 +42,7 @@ impl Default for HierarchySettings {
         HierarchySettings {
             epsilon: 0.3,
             min_element: None,
+            residual: ResidualSettings::default(),
         }
     }
 }
@@ -79,44 +84,51 @@ pub(super) fn bake_hierarchy(
     let solution = solve_scene(&scene, Some(&tracer), &settings)?;
     observer.refine_end();
 
-    let render_start = Instant::now();
-    let (leaves, leaf_b) = solution.leaf_scene(&scene);
+    let (leaves, mut leaf_b) = solution.leaf_scene(&scene);
     let leaf_tracer = Tracer::new(&leaves).map_err(BakeError::EmbreeLeaves)?;
-    let frame = match &config.gather {
-        Some(gather) => {
-            let order = solution.leaves();
-            let direct = solution.direct_radiosity();
-            let indirect: Vec<[f64; 3]> = leaf_b
-                .iter()
-                .zip(&order)
-                .map(|(b, &e)| [0, 1, 2].map(|c| b[c] - direct[e][c]))
-                .collect();
-            let owner = order
-                .iter()
-                .map(|&e| solution.elements.items[e].face)
-                .collect();
-            render::direct::render_gathered_by(
-                &leaves,
-                &leaf_tracer,
-                &camera,
-                &config.render,
-                &[("rgb", &indirect)],
-                &scene,
-                owner,
-                gather,
-            )
-        }
-        None => render::render(
+    let residual = &config.hierarchy.residual;
+    // The bar costs a residual pass: made for the `stderr` layer (or with the passes that
+    // correct the leaves anyway); the tables carry it when it is made.
+    let corrected = (config.layers.stderr || residual.passes > 0).then(|| {
+        correct_leaves(
+            &scene,
+            &solution,
             &leaves,
             &leaf_tracer,
-            &camera,
-            &config.render,
-            &[("rgb", &leaf_b)],
-        ),
-    };
+            leaf_b.clone(),
+            residual,
+            settings.seed,
+        )
+    });
+    if let Some(c) = &corrected {
+        leaf_b.clone_from(&c.b);
+    }
+    let render_start = Instant::now();
+    let frame = render_leaves(
+        config,
+        &scene,
+        &solution,
+        (&leaves, &leaf_tracer),
+        &camera,
+        &leaf_b,
+        corrected.as_ref(),
+    );
     let render_seconds = render_start.elapsed().as_secs_f64();
     drop(leaf_tracer);
-    let b = solution.face_radiosity();
+    let b = match residual.passes {
+        0 => solution.face_radiosity(),
+        _ => face_means(&solution, &leaf_b),
+    };
+    let residual = corrected.map(|c| {
+        let leaf_bar = c.bar();
+        Box::new(ResidualRun {
+            face_bar: face_means(&solution, &leaf_bar),
+            leaf_bar,
+            passes: c.passes,
+            contraction: c.contraction,
+            seconds: c.seconds,
+        })
+    });
     let mut attributes = run_attributes(
         &scene,
         &[
@@ -140,6 +152,7 @@ pub(super) fn bake_hierarchy(
         run: MethodRun::Hierarchy(HierarchyRun {
             leaves,
             leaf_b,
+            residual,
             settings,
             solution,
             estimate,
@@ -152,4 +165,77 @@ impl From<HierarchicalError> for BakeError {
     fn from(e: HierarchicalError) -> BakeError {
         BakeError::Hierarchical(e)
     }
+}
+
+/// Renders the leaves: flat or smooth, or with the final gather (direct light per point from
+/// the input faces, and with the full gather one bounce of the leaves' light); with the
+/// leaves' bar as the `stderr` layer and the gather's sampling error as `noise` when asked.
+fn render_leaves(
+    config: &BakeConfig,
+    scene: &Scene,
+    solution: &crate::hierarchical::Solution,
+    (leaves, tracer): (&Scene, &Tracer),
+    camera: &render::Camera,
+    leaf_b: &[[f64; 3]],
+    corrected: Option<&Corrected>,
+) -> render::Frame {
+    let leaf_bar = corrected.map(Corrected::bar);
+    let stderr = leaf_bar.as_deref().filter(|_| config.layers.stderr);
+    let Some(gather) = &config.gather else {
+        let mut layers: Vec<(&str, &[[f64; 3]])> = vec![("rgb", leaf_b)];
+        layers.extend(stderr.map(|s| ("stderr", s)));
+        return render::render(leaves, tracer, camera, &config.render, &layers);
+    };
+    let order = solution.leaves();
+    let emission: Vec<[f64; 3]> = leaves
+        .patches
+        .iter()
+        .map(|p| p.emission.map(|l| std::f64::consts::PI * f64::from(l)))
+        .collect();
+    let reflected: Vec<[f64; 3]> = leaf_b
+        .iter()
+        .zip(&emission)
+        .map(|(b, e)| [0, 1, 2].map(|c| b[c] - e[c]))
+        .collect();
+    let zero = vec![[0.0; 3]; leaf_b.len()];
+    let (main, own_bar) = match gather.bounce {
+        Some(_) => (emission.clone(), zero.as_slice()),
+        None => {
+            let direct = solution.direct_radiosity();
+            let indirect: Vec<[f64; 3]> = leaf_b
+                .iter()
+                .zip(&order)
+                .map(|(b, &e)| [0, 1, 2].map(|c| b[c] - direct[e][c]))
+                .collect();
+            (indirect, stderr.unwrap_or(&zero))
+        }
+    };
+    let mut layers: Vec<(&str, &[[f64; 3]])> = vec![("rgb", &main)];
+    if stderr.is_some() {
+        layers.push(("stderr", own_bar));
+        layers.push(("noise", &zero));
+    }
+    let owner = order
+        .iter()
+        .map(|&e| solution.elements.items[e].face)
+        .collect();
+    let light =
+        render::direct::DirectLight::lighting(scene, owner, gather.rays, config.render.seed);
+    let bounce = gather.bounce.map(|rays| {
+        render::indirect::IndirectLight::new(
+            &reflected,
+            corrected.map_or((&[][..], &[][..]), |c| {
+                (c.systematic.as_slice(), c.noise.as_slice())
+            }),
+            rays,
+            config.render.seed,
+        )
+    });
+    let plan = render::GatherPlan {
+        direct: &light,
+        indirect: bounce.as_ref(),
+        stderr_layer: stderr.map(|_| 1),
+        noise_layer: stderr.map(|_| 2),
+    };
+    render::render_with(leaves, tracer, camera, &config.render, &layers, Some(&plan))
 }

@@ -20,9 +20,10 @@ mod hierarchy;
 pub mod limits;
 mod outputs;
 mod pipeline;
+mod residual;
 mod run;
 
-pub use baked::{Baked, HierarchyRun, MatrixRun, MethodRun};
+pub use baked::{Baked, HierarchyRun, MatrixRun, MethodRun, ResidualRun};
 pub use camera::{choose_camera, describe_camera, CameraChoice};
 pub use choice::{
     choose_bake_method, choose_method, describe_choice, BakeMethod, MethodChoice,
@@ -35,8 +36,11 @@ pub use config::{
 };
 pub use hierarchy::HierarchySettings;
 pub use limits::PassLimits;
-pub use outputs::{write_outputs, BakeFiles};
+pub use outputs::{write_outputs, BakeFiles, LeafTable};
 pub use pipeline::bake;
+pub use residual::{
+    check_leaves, correct_leaves, face_means, Corrected, LeafCheck, ResidualSettings,
+};
 pub use run::{
     add_error_bar, finish, light, load_whole, matrix_patches, max_residual, prepare,
     prepare_patches, uncover, wants_stderr, Covered, Found, Lit, Observer, Prepared, StageSeconds,

@@ -15,14 +15,21 @@ pub struct BakeFiles<'a> {
     pub camera: &'a Camera,
     /// Per input patch: the scene's patches, their B and B's error bars (may be empty).
     pub per_face: (&'a Scene, &'a [[f64; 3]], &'a [[f64; 3]]),
-    /// Hierarchical bakes: the leaf elements and their B.
-    pub leaves: Option<(&'a Scene, &'a [[f64; 3]])>,
+    /// Hierarchical bakes: the leaf elements, their B and its error bars.
+    pub leaves: Option<LeafTable<'a>>,
     /// The mesh whose B the glTF carries (patches, or the hierarchy's leaves).
     pub mesh: (&'a Scene, &'a [[f64; 3]]),
     /// The EXR gets the `patch.id` layer.
     pub patch_layer: bool,
     /// The glTF shares vertices where smooth shading does.
     pub smooth: bool,
+}
+
+/// The leaf elements of a hierarchical bake, their B and its error bars (may be empty).
+pub struct LeafTable<'a> {
+    pub leaves: &'a Scene,
+    pub b: &'a [[f64; 3]],
+    pub stderr: &'a [[f64; 3]],
 }
 
 /// Writes the EXR and every output in `paths`; they appear together or not at all.
@@ -43,8 +50,8 @@ pub fn write_outputs(paths: &OutputPaths, o: &BakeFiles) -> Result<(), BakeError
             let (scene, b, stderr) = o.per_face;
             write_patch_results(path, scene, b, stderr).map_err(named(path))?;
         }
-        if let (Some(path), Some((leaves, b))) = (&paths.leaves, o.leaves) {
-            write_patch_results(path, leaves, b, &[]).map_err(named(path))?;
+        if let (Some(path), Some(t)) = (&paths.leaves, &o.leaves) {
+            write_patch_results(path, t.leaves, t.b, t.stderr).map_err(named(path))?;
         }
         if let Some(path) = &paths.gltf {
             let (mesh, b) = o.mesh;

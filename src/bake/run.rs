@@ -204,13 +204,19 @@ pub(super) fn bake_matrix(
     Ok(finish(config, prepared, found, lit))
 }
 
-/// For the final gather (`config.gather`): replaces the `rgb` layer by `E + ρ·H_indirect`,
-/// the radiosity without the direct part the solve gave it, `B_p − ρ_p Σ_j F_pj E_j` (the
-/// same `F` the solve used), so that the render can add the direct light per point. `b`, the
-/// other layers and the error bar are left as they are. Nothing to do without a gather, or
-/// when only emission is kept (`bounces` 0: the image has no direct light to replace).
+/// For the final gather (`config.gather`): replaces the `rgb` layer by what the render does
+/// not gather per point. For the direct gather that is `E + ρ·H_indirect`, the radiosity
+/// without the direct part the solve gave it, `B_p − ρ_p Σ_j F_pj E_j` (the same `F` the
+/// solve used); for the full gather, the emission `E` alone, and the `stderr` layer is then
+/// zero per patch (the render adds the bar of what it gathers). With the `stderr` layer a
+/// `noise` layer is added, for the gather's sampling error. `b` and the error bar are left as
+/// they are. Nothing to do without a gather, or when only emission is kept (`bounces` 0: the
+/// image has no light to gather).
 pub fn remove_direct(config: &BakeConfig, scene: &Scene, matrix: &FormFactorMatrix, lit: &mut Lit) {
-    if config.gather.is_none() || config.solve.bounces == Some(0) {
+    let Some(gather) = config.gather else {
+        return;
+    };
+    if config.solve.bounces == Some(0) {
         return;
     }
     let e = scene.emitted_radiosity();
@@ -218,19 +224,30 @@ pub fn remove_direct(config: &BakeConfig, scene: &Scene, matrix: &FormFactorMatr
     let Some((_, rgb)) = lit.layers.first_mut() else {
         return;
     };
-    for (i, (b, patch)) in rgb.iter_mut().zip(&scene.patches).enumerate() {
-        let mut direct = [0.0f64; 3];
-        for entry in matrix.row_entries(i) {
-            let j = entry.j as usize;
-            if emitters.get(j).copied().unwrap_or(false) {
-                for ch in 0..3 {
-                    direct[ch] += f64::from(entry.value) * e[j][ch];
+    if gather.bounce.is_some() {
+        rgb.clone_from(&e);
+    } else {
+        for (i, (b, patch)) in rgb.iter_mut().zip(&scene.patches).enumerate() {
+            let mut direct = [0.0f64; 3];
+            for entry in matrix.row_entries(i) {
+                let j = entry.j as usize;
+                if emitters.get(j).copied().unwrap_or(false) {
+                    for ch in 0..3 {
+                        direct[ch] += f64::from(entry.value) * e[j][ch];
+                    }
                 }
             }
+            for ch in 0..3 {
+                b[ch] -= f64::from(patch.reflectance[ch]) * direct[ch];
+            }
         }
-        for ch in 0..3 {
-            b[ch] -= f64::from(patch.reflectance[ch]) * direct[ch];
+    }
+    if let Some((_, bar)) = lit.layers.iter_mut().find(|(n, _)| n == "stderr") {
+        if gather.bounce.is_some() {
+            bar.iter_mut().for_each(|v| *v = [0.0; 3]);
         }
+        let zero = vec![[0.0; 3]; bar.len()];
+        lit.layers.push(("noise".into(), zero));
     }
     lit.direct_removed = true;
 }
@@ -334,18 +351,7 @@ pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -
         .collect();
     let gather = config.gather.filter(|_| lit.direct_removed);
     let frame = match gather {
-        Some(gather) => {
-            let stderr_layer = refs.iter().position(|(n, _)| *n == "stderr");
-            render::render_gathered(
-                &scene,
-                &tracer,
-                &camera,
-                &config.render,
-                &refs,
-                &gather,
-                stderr_layer,
-            )
-        }
+        Some(gather) => render_gathered(config, (&scene, &tracer), &camera, &refs, &gather, &lit),
         None => render::render(&scene, &tracer, &camera, &config.render, &refs),
     };
     let render_seconds = render_start.elapsed().as_secs_f64();
@@ -369,6 +375,43 @@ pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -
             covered: found.covered,
         }),
     }
+}
+
+/// The full matrix's image with the final gather of `gather`: the direct light per point,
+/// and with the full gather one bounce of `lit`'s radiosity (`B − E` per patch, with `B`'s
+/// error bar when it was computed).
+fn render_gathered(
+    config: &BakeConfig,
+    (scene, tracer): (&Scene, &Tracer),
+    camera: &Camera,
+    refs: &[(&str, &[[f64; 3]])],
+    gather: &render::GatherOptions,
+    lit: &Lit,
+) -> render::Frame {
+    let position = |name: &str| refs.iter().position(|(n, _)| *n == name);
+    let light = render::direct::DirectLight::new(scene, gather.rays, config.render.seed);
+    let e = scene.emitted_radiosity();
+    let reflected: Vec<[f64; 3]> = lit
+        .b
+        .iter()
+        .zip(&e)
+        .map(|(b, e)| [0, 1, 2].map(|c| b[c] - e[c]))
+        .collect();
+    let bounce = gather.bounce.map(|rays| {
+        render::indirect::IndirectLight::new(
+            &reflected,
+            (lit.stderr.as_deref().unwrap_or_default(), &[]),
+            rays,
+            config.render.seed,
+        )
+    });
+    let plan = render::GatherPlan {
+        direct: &light,
+        indirect: bounce.as_ref(),
+        stderr_layer: position("stderr"),
+        noise_layer: position("noise"),
+    };
+    render::render_with(scene, tracer, camera, &config.render, refs, Some(&plan))
 }
 
 /// The form factor pass of `config` over `scene`. Rows of black patches are not needed to
@@ -476,10 +519,14 @@ pub(super) fn gather_attribute(gather: &render::GatherOptions) -> (String, Strin
     let rays = gather
         .rays
         .clamp(render::MIN_GATHER_RAYS, render::MAX_GATHER_RAYS);
-    (
-        "radiosity/gather".to_string(),
-        format!("direct, {rays} shadow rays per emitter and camera sample"),
-    )
+    let text = match gather.bounce {
+        None => format!("direct, {rays} shadow rays per emitter and camera sample"),
+        Some(n) => format!(
+            "full, {rays} shadow rays per emitter and {} bounce rays per camera sample",
+            n.clamp(render::MIN_BOUNCE_RAYS, render::MAX_BOUNCE_RAYS)
+        ),
+    };
+    ("radiosity/gather".to_string(), text)
 }
 
 /// The one list of a bake's `radiosity/*` attributes, for either method: the scene and its

@@ -167,6 +167,7 @@ impl From<ShadingArg> for radiosity::render::Shading {
 pub enum GatherArg {
     None,
     Direct,
+    Full,
 }
 
 /// Camera and image size.
@@ -251,12 +252,16 @@ pub struct BakeArgs {
     #[arg(long, default_value = "smooth")]
     pub shading: ShadingArg,
     /// Final gather: `direct` computes each emitter's direct light at every shading point
-    /// (exact form factor, shadow rays), the solution giving only the indirect light.
+    /// (exact form factor, shadow rays), the solution giving only the indirect light; `full`
+    /// also gathers the indirect light there, one bounce of the solution by cosine rays.
     #[arg(long, default_value = "none")]
     pub gather: GatherArg,
-    /// --gather direct: shadow rays per emitter and camera sample.
+    /// --gather direct|full: shadow rays per emitter and camera sample.
     #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(2..=1024))]
     pub gather_rays: u32,
+    /// --gather full: cosine rays per camera sample that gather the solution's light.
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..=4096))]
+    pub gather_bounce_rays: u32,
     /// Also write a tone-mapped sRGB PNG.
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
@@ -298,6 +303,11 @@ pub struct BakeEstimatorArgs {
     /// units; default: 1/64 of the longest side of the scene's bounding box).
     #[arg(long, value_name = "L", allow_negative_numbers = true)]
     pub min_element: Option<f32>,
+    /// --method hierarchical: correct the leaves' radiosity N times by a residual pass (one
+    /// bounce of accurate transport at points on every leaf, its residual carried through
+    /// the links); 0 keeps the hierarchy's radiosity.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=16))]
+    pub residual_passes: u32,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).
     #[arg(long, value_name = "N", default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]

@@ -11,7 +11,8 @@ use radiosity::bake::limits::{LimitNames, PassTooLarge};
 use radiosity::bake::{
     self, describe_choice, BakeConfig, BakeError, BakeMethod, Baked, CameraChoice,
     HierarchySettings, ImageDimension, Layers, MatrixRun, MethodChoice, MethodRun, Observer,
-    OutputCheck, OutputPaths, PatchSize, ResultTable, SettingError, MAX_BOUNCE_LAYERS,
+    OutputCheck, OutputPaths, PatchSize, ResidualSettings, ResultTable, SettingError,
+    MAX_BOUNCE_LAYERS,
 };
 use radiosity::formfactor::Method;
 use radiosity::render::GatherOptions;
@@ -61,12 +62,12 @@ pub(super) fn warn_row_sums(violations: &[RowSumViolation]) {
     }
 }
 
-/// `--gather direct` is for bakes on one process only.
+/// `--gather direct|full` is for bakes on one process only.
 #[cfg(feature = "mpi")]
 fn gather_on_one_process(args: &BakeArgs) -> Result<()> {
-    if args.gather == GatherArg::Direct {
+    if args.gather != GatherArg::None {
         anyhow::bail!(
-            "--gather direct needs a bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
+            "--gather needs a bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
         );
     }
     Ok(())
@@ -86,6 +87,10 @@ pub(super) fn config(args: &BakeArgs, solver: SolverKind) -> Result<BakeConfig> 
     config.hierarchy = HierarchySettings {
         epsilon: est.epsilon,
         min_element: est.min_element,
+        residual: ResidualSettings {
+            passes: est.residual_passes as usize,
+            ..ResidualSettings::default()
+        },
     };
     if let Some(l) = args.scene.patch_size {
         config.patch_size = PatchSize::Fixed(l);
@@ -105,11 +110,17 @@ pub(super) fn config(args: &BakeArgs, solver: SolverKind) -> Result<BakeConfig> 
     config.camera = camera_choice(&args.camera);
     config.render.spp = args.spp;
     config.render.shading = args.shading.into();
-    if args.gather == GatherArg::Direct {
-        config.gather = Some(GatherOptions {
+    config.gather = match args.gather {
+        GatherArg::None => None,
+        GatherArg::Direct => Some(GatherOptions {
             rays: args.gather_rays,
-        });
-    }
+            bounce: None,
+        }),
+        GatherArg::Full => Some(GatherOptions {
+            rays: args.gather_rays,
+            bounce: Some(args.gather_bounce_rays),
+        }),
+    };
     config.outputs = output_paths(args);
     Ok(config)
 }
@@ -189,9 +200,6 @@ pub(super) fn setting_in_flags(s: &SettingError) -> String {
         SettingError::EyeWithoutTarget => "--eye and --target go together".into(),
         SettingError::HierarchyBounceLayers => {
             "--layers Bounces is not available with --method hierarchical (only patch)".into()
-        }
-        SettingError::HierarchyStderrLayer => {
-            "--layers Stderr is not available with --method hierarchical (only patch)".into()
         }
         SettingError::HierarchyBounceLimit => {
             "--bounces is not available with --method hierarchical".into()

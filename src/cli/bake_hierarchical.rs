@@ -31,13 +31,41 @@ pub(super) fn print_summary(config: &BakeConfig, baked: &Baked, run: &HierarchyR
         "error        links may carry {:.2e} (area mean) / {:.2e} (worst leaf) of max E per bounce; all bounces <= {:.2e}",
         error.mean, error.max, error.all_bounces
     );
+    if let Some(r) = &run.residual {
+        let (passes, contraction, seconds) = (r.passes, r.contraction, r.seconds);
+        let applied = config.hierarchy.residual.passes;
+        let what = match applied {
+            0 => "measured the error of the hierarchy's radiosity".to_string(),
+            n => format!("corrected the leaves' radiosity {n} time(s) (last step contraction {contraction:.2})"),
+        };
+        say!("residual     {passes} pass(es) {what}: {seconds:.2} s");
+    }
+    if let Some(bar) = run.residual.as_ref().map(|r| &r.face_bar) {
+        let (mut sum_a, mut sum_b, mut sum_s) = (0.0, 0.0, 0.0);
+        for ((p, b), s) in baked.scene.patches.iter().zip(&baked.b).zip(bar) {
+            sum_a += p.area;
+            sum_b += p.area * b.iter().sum::<f64>();
+            sum_s += p.area * s.iter().sum::<f64>();
+        }
+        if sum_a > 0.0 && sum_b > 0.0 {
+            say!(
+                "error bar    {:.2} % of the radiosity (area mean of the faces' bars)",
+                100.0 * sum_s / sum_b
+            );
+        }
+    }
     say!(
-        "render       {}x{}, {} spp, {:?} shading of {} leaves: {:.2} s",
+        "render       {}x{}, {} spp, {:?} shading of {} leaves{}: {:.2} s",
         baked.camera.width,
         baked.camera.height,
         config.render.spp,
         config.render.shading,
         run.leaves.patches.len(),
+        baked
+            .attributes
+            .iter()
+            .find(|(k, _)| k == "radiosity/gather")
+            .map_or(String::new(), |(_, v)| format!(", final gather ({v})")),
         baked.render_seconds
     );
     let estimate = &run.estimate;

@@ -16,7 +16,6 @@
 
 use glam::{DVec3, Vec3};
 
-use super::{render_with, Camera, Frame, GatherOptions, RenderOptions};
 use crate::geometry::point_to_patch;
 use crate::raytrace::Tracer;
 use crate::sampling::{sobol2, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
@@ -176,23 +175,4 @@ impl DirectLight {
             .sum();
         (v, spread / (m * (m - 1.0) * mean * mean))
     }
-}
-
-/// [`super::render_gathered`] of `scene` lit by the emitters of `lights`, another scene over
-/// the same surfaces (the input faces of a hierarchy whose leaf elements `scene` holds):
-/// patch `k` of `scene` is part of face `owner[k]` of `lights`. Sampling whole emitting faces
-/// rather than their leaves keeps the shadow rays per pixel what the input has.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn render_gathered_by(
-    scene: &Scene,
-    tracer: &Tracer,
-    camera: &Camera,
-    opts: &RenderOptions,
-    layers: &[(&str, &[[f64; 3]])],
-    lights: &Scene,
-    owner: Vec<u32>,
-    gather: &GatherOptions,
-) -> Frame {
-    let light = DirectLight::lighting(lights, owner, gather.rays, opts.seed);
-    render_with(scene, tracer, camera, opts, layers, Some((&light, None)))
 }

@@ -10,10 +10,13 @@
 //!
 //! [`render_gathered`] is the final gather: layer 0 then holds only the emitted and indirect
 //! part of the radiosity, and each hit adds its patch's reflectance times the direct light at
-//! the hit point itself (`direct`), exact where an emitter is wholly visible or hidden.
+//! the hit point itself (`direct`), exact where an emitter is wholly visible or hidden. The
+//! full gather (`GatherOptions::bounce`) also gathers the indirect light at the hit point, one
+//! bounce of the solution by cosine rays (`indirect`); layer 0 then holds only the emission.
 
 pub mod camera;
 pub(crate) mod direct;
+pub(crate) mod indirect;
 pub(crate) mod shading;
 pub mod view;
 
@@ -24,6 +27,7 @@ pub use camera::{
     camera_file_beside, frame_bounds, frame_bounds_along, load_camera_file, Camera, CameraError,
 };
 pub use direct::{MAX_GATHER_RAYS, MIN_GATHER_RAYS};
+pub use indirect::{MAX_BOUNCE_RAYS, MIN_BOUNCE_RAYS};
 pub use shading::corner_radiance;
 pub use view::{choose_view, survey, ViewNote, ViewSurvey};
 
@@ -31,6 +35,7 @@ use crate::raytrace::Tracer;
 use crate::scene::{Patch, Scene};
 use camera::Basis;
 use direct::DirectLight;
+use indirect::IndirectLight;
 use shading::{Scratch, Shader};
 
 /// Most samples per pixel (the limit of `sobol_burley`'s sample index).
@@ -71,12 +76,31 @@ pub struct GatherOptions {
     /// Shadow rays per emitter and camera sample, clamped to
     /// `MIN_GATHER_RAYS..=MAX_GATHER_RAYS`.
     pub rays: u32,
+    /// The full gather: cosine rays per camera sample that gather one bounce of the
+    /// solution at the shading point (clamped to `MIN_BOUNCE_RAYS..=MAX_BOUNCE_RAYS`);
+    /// `None`: the direct light only, the indirect light from the solution per patch.
+    pub bounce: Option<u32>,
 }
 
 impl Default for GatherOptions {
     fn default() -> Self {
-        GatherOptions { rays: 4 }
+        GatherOptions {
+            rays: 4,
+            bounce: None,
+        }
     }
+}
+
+/// What the final gather adds at every front-face hit, and where its error goes.
+pub(crate) struct GatherPlan<'a> {
+    pub direct: &'a DirectLight,
+    /// The full gather's bounce (else the direct light only).
+    pub indirect: Option<&'a IndirectLight<'a>>,
+    /// The layer that gains the gather's error bar: its sampling error in quadrature, the
+    /// solution's error seen through the bounce linearly.
+    pub stderr_layer: Option<usize>,
+    /// The layer that gets the sampling error alone (independent between pixels).
+    pub noise_layer: Option<usize>,
 }
 
 /// A rendered image: linear radiance layers and a patch-id buffer, rows top to bottom.
@@ -138,24 +162,24 @@ pub fn render_gathered(
     stderr_layer: Option<usize>,
 ) -> Frame {
     let light = DirectLight::new(scene, gather.rays, opts.seed);
-    render_with(
-        scene,
-        tracer,
-        camera,
-        opts,
-        layers,
-        Some((&light, stderr_layer)),
-    )
+    let plan = GatherPlan {
+        direct: &light,
+        indirect: None,
+        stderr_layer,
+        noise_layer: None,
+    };
+    render_with(scene, tracer, camera, opts, layers, Some(&plan))
 }
 
-fn render_with(
+pub(crate) fn render_with(
     scene: &Scene,
     tracer: &Tracer,
     camera: &Camera,
     opts: &RenderOptions,
     layers: &[(&str, &[[f64; 3]])],
-    direct: Option<(&DirectLight, Option<usize>)>,
+    gather: Option<&GatherPlan>,
 ) -> Frame {
+    let layer = |l: Option<usize>| l.filter(|&s| s > 0 && s < layers.len());
     let ctx = Context {
         scene,
         tracer,
@@ -164,10 +188,10 @@ fn render_with(
         spp: opts.spp.clamp(1, MAX_SPP),
         seed: opts.seed,
         width: camera.width,
-        direct: direct.map(|(light, _)| light),
-        stderr_layer: direct
-            .and_then(|(_, s)| s)
-            .filter(|&s| s > 0 && s < layers.len()),
+        direct: gather.map(|g| g.direct),
+        indirect: gather.and_then(|g| g.indirect),
+        stderr_layer: layer(gather.and_then(|g| g.stderr_layer)),
+        noise_layer: layer(gather.and_then(|g| g.noise_layer)),
     };
     let rows: Vec<Row> = (0..camera.height)
         .into_par_iter()
@@ -193,8 +217,12 @@ struct Context<'a> {
     width: u32,
     /// The final gather's direct light, added to layer 0.
     direct: Option<&'a DirectLight>,
-    /// The layer that gains the direct light's sampling error.
+    /// The full gather's bounce, added to layer 0.
+    indirect: Option<&'a IndirectLight<'a>>,
+    /// The layer that gains the gather's error bar.
     stderr_layer: Option<usize>,
+    /// The layer that gets the gather's sampling error alone.
+    noise_layer: Option<usize>,
 }
 
 impl Context<'_> {
@@ -217,10 +245,17 @@ impl Context<'_> {
             }
             let inv = 1.0 / f64::from(self.spp);
             if let Some(l) = self.stderr_layer {
-                // The mean of spp independent estimates: variances add, over spp².
+                // The mean of spp independent estimates: variances add, over spp²; the
+                // layer's own bar (and the bounce's systematic part) is the same error in
+                // every sample, so it is averaged.
                 for ch in 0..3 {
                     let mean = acc[l][ch] * inv;
                     acc[l][ch] = (mean * mean + variance[ch] * inv * inv).sqrt() / inv;
+                }
+            }
+            if let Some(l) = self.noise_layer {
+                for ch in 0..3 {
+                    acc[l][ch] = variance[ch].sqrt();
                 }
             }
             for (out, a) in pixels.iter_mut().zip(&acc) {
@@ -261,16 +296,49 @@ impl Context<'_> {
             };
             self.shader
                 .add(hit.patch as usize, patch, point, scratch, acc);
-            if let (Some(light), Some(main)) = (self.direct, acc.first_mut()) {
-                if patch.reflectance.iter().any(|&r| r > 0.0) {
-                    let h = light.at(self.tracer, hit.patch, point, patch.normal, pixel, sample);
-                    for ch in 0..3 {
-                        let rho = f64::from(patch.reflectance[ch]);
-                        main[ch] += rho * h.value[ch];
-                        variance[ch] += rho * rho * h.variance[ch];
-                    }
+            if self.direct.is_some() && patch.reflectance.iter().any(|&r| r > 0.0) {
+                self.gather(hit.patch, patch, point, (pixel, sample), acc, variance);
+            }
+        }
+    }
+
+    /// Adds the final gather at `point` on `patch` (id `id`) to layer 0, its sampling
+    /// variance to `variance` and the solution's error seen through the bounce to the
+    /// stderr layer.
+    fn gather(
+        &self,
+        id: u32,
+        patch: &Patch,
+        point: Vec3,
+        (pixel, sample): (u64, u32),
+        acc: &mut [[f64; 3]],
+        variance: &mut [f64; 3],
+    ) {
+        let Some(light) = self.direct else {
+            return;
+        };
+        let h = light.at(self.tracer, id, point, patch.normal, pixel, sample);
+        let bounce = self.indirect.map(|ind| {
+            ind.at(
+                self.scene,
+                self.tracer,
+                point,
+                patch.normal,
+                (pixel, u64::from(sample)),
+            )
+        });
+        for ch in 0..3 {
+            let rho = f64::from(patch.reflectance[ch]);
+            let (mut value, mut var) = (h.value[ch], h.variance[ch]);
+            if let Some(b) = &bounce {
+                value += b.value[ch];
+                var += b.variance[ch];
+                if let Some(l) = self.stderr_layer {
+                    acc[l][ch] += rho * b.systematic[ch];
                 }
             }
+            acc[0][ch] += rho * value;
+            variance[ch] += rho * rho * var;
         }
     }
 
