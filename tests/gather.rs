@@ -45,12 +45,10 @@ fn bake_scene(dir: &Path, blocker: bool, gather: bool) -> Baked {
     config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
     config.camera.fov = Some(70.0);
     (config.camera.width, config.camera.height) = (Some(64), Some(48));
-    config.gather = gather
-        .then_some(GatherOptions {
-            rays: 8,
-            ..GatherOptions::default()
-        })
-        .into();
+    config.gather = gather.then_some(GatherOptions {
+        rays: 8,
+        ..GatherOptions::default()
+    });
     bake(&config, &()).expect("bake")
 }
 
@@ -200,35 +198,18 @@ fn the_hierarchical_bake_gathers_the_closed_form_too() {
         config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
         config.camera.fov = Some(70.0);
         (config.camera.width, config.camera.height) = (Some(64), Some(48));
-        config.gather = gather
-            .then_some(GatherOptions {
-                rays: 8,
-                ..GatherOptions::default()
-            })
-            .into();
+        config.gather = gather.then_some(GatherOptions {
+            rays: 8,
+            ..GatherOptions::default()
+        });
         config.method = Some(BakeMethod::Hierarchical);
         config.hierarchy = HierarchySettings {
             min_element: Some(10.0),
             ..HierarchySettings::default()
         };
-        // The direct gather on the hierarchy's own leaves (residual passes replace the
-        // links' direct light, so the two do not go together).
-        config.hierarchy.residual.passes = 0;
         bake(&config, &()).expect("hierarchical bake")
     };
     let (with, without) = (run(true), run(false));
-    let mut refused = BakeConfig::new(scene.clone(), dir.path().join("r.exr"));
-    refused.method = Some(BakeMethod::Hierarchical);
-    refused.gather = Some(GatherOptions::default()).into();
-    assert!(
-        matches!(
-            bake(&refused, &()),
-            Err(radiosity::bake::BakeError::Invalid(
-                radiosity::bake::SettingError::DirectGatherWithPasses
-            ))
-        ),
-        "the direct gather with the default residual passes is refused"
-    );
     let leaves = &with.hierarchy().expect("the hierarchy ran").leaves;
     let floor = leaves
         .patches

@@ -67,8 +67,8 @@ pub fn choose_bake_method(patches: u64) -> BakeMethod {
 /// The method chosen for a bake that names none, and why.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MethodChoice {
-    /// The configuration asks for what only the full matrix makes (a bounce limit or bounce
-    /// layers): the default estimator.
+    /// The configuration asks for what only the full matrix makes (a bounce limit, bounce or
+    /// error-bar layers): the default estimator.
     NeedsMatrix(Method),
     /// Chosen by the patch count at the full matrix's patch size.
     ByPatches { method: BakeMethod, patches: u64 },
@@ -88,7 +88,7 @@ impl MethodChoice {
 /// (split in count only, no patches are made, at the patch size the full matrix would use).
 pub fn choose_method(config: &BakeConfig, whole: &Scene) -> MethodChoice {
     let (layers, solve) = (&config.layers, &config.solve);
-    if solve.bounces.is_some() || layers.bounces {
+    if solve.bounces.is_some() || layers.bounces || layers.stderr {
         return MethodChoice::NeedsMatrix(Method::default());
     }
     let size = config.patch_size.resolve(whole);
@@ -108,7 +108,7 @@ pub fn choose_method(config: &BakeConfig, whole: &Scene) -> MethodChoice {
 pub fn expected_error(method: BakeMethod) -> &'static str {
     match method {
         BakeMethod::Hierarchical => {
-            "about 1 % per 32x32 block (measured 0.43 % on the Cornell box, 0.87 % on a 50,200-face interior, with its default full gather and residual passes)"
+            "about 3 % per 32x32 block (measured 2.6 % on a lamp-lit room, 4.6 % on the Cornell box)"
         }
         BakeMethod::Matrix(_) => {
             "about 1 % per 32x32 block (measured 0.9 % on the Cornell box, 1.4 % on a lamp-lit room)"

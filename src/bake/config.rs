@@ -202,51 +202,10 @@ pub struct BakeConfig {
     pub layers: Layers,
     pub camera: CameraChoice,
     pub render: RenderOptions,
-    /// The final gather: light computed per shading point at render time (by default the
-    /// full gather for the hierarchy and none for the full matrix; bakes on one process only,
-    /// see `docs/final-gather.md`).
-    pub gather: Gather,
+    /// The final gather: direct light computed per shading point at render time (off by
+    /// default; full-matrix bakes on one process only, see `docs/final-gather.md`).
+    pub gather: Option<GatherOptions>,
     pub outputs: OutputPaths,
-}
-
-/// Which final gather a bake renders with.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Gather {
-    /// The measured default of each method (`docs/final-gather.md`): the full gather
-    /// ([`GatherOptions::full`]) for the hierarchy, whose leaves' light it smooths and whose
-    /// residual passes it needs for honest bars; none for the full matrix, whose patches the
-    /// image shows well enough for the gather's render time (30 s on the Cornell box).
-    #[default]
-    ByMethod,
-    /// No gather: the image shows the solution's patches or leaves.
-    Off,
-    /// This gather for either method.
-    On(GatherOptions),
-}
-
-impl Gather {
-    /// The gather of a full-matrix bake.
-    pub fn for_matrix(self) -> Option<GatherOptions> {
-        match self {
-            Gather::On(g) => Some(g),
-            Gather::ByMethod | Gather::Off => None,
-        }
-    }
-    /// The gather of a hierarchical bake.
-    pub fn for_hierarchy(self) -> Option<GatherOptions> {
-        match self {
-            Gather::On(g) => Some(g),
-            Gather::ByMethod => Some(GatherOptions::full()),
-            Gather::Off => None,
-        }
-    }
-}
-
-impl From<Option<GatherOptions>> for Gather {
-    /// `None` is no gather, `Some(g)` that gather.
-    fn from(g: Option<GatherOptions>) -> Gather {
-        g.map_or(Gather::Off, Gather::On)
-    }
 }
 
 impl BakeConfig {
@@ -275,7 +234,7 @@ impl BakeConfig {
                 shading: Shading::Smooth,
                 ..RenderOptions::default()
             },
-            gather: Gather::ByMethod,
+            gather: None,
             outputs: OutputPaths {
                 exr: exr.into(),
                 ..OutputPaths::default()
@@ -332,8 +291,6 @@ pub enum SettingError {
     HierarchyBounceLayers,
     #[error("the hierarchical bake cannot limit the bounces")]
     HierarchyBounceLimit,
-    #[error("the direct gather takes the links' direct light out of the leaves, which residual passes replace: use the full gather, or no residual passes")]
-    DirectGatherWithPasses,
     #[error("the leaf elements' results need the hierarchical method: {0} makes the full matrix, which has no leaf elements")]
     LeavesNeedHierarchy(Method),
     #[error("the leaf elements' results need the hierarchical method: the method chosen is the full matrix, which has no leaf elements")]
@@ -481,13 +438,6 @@ impl BakeConfig {
         }
         if self.solve.bounces.is_some() {
             return Err(SettingError::HierarchyBounceLimit);
-        }
-        let direct_only = self
-            .gather
-            .for_hierarchy()
-            .is_some_and(|g| g.bounce.is_none());
-        if direct_only && self.hierarchy.residual.passes > 0 {
-            return Err(SettingError::DirectGatherWithPasses);
         }
         Ok(())
     }

@@ -140,7 +140,7 @@ pub(super) fn bake_hierarchy(
         ],
         &camera,
     );
-    attributes.extend(config.gather.for_hierarchy().as_ref().map(gather_attribute));
+    attributes.extend(config.gather.as_ref().map(gather_attribute));
     Ok(Baked {
         scene,
         camera,
@@ -181,7 +181,7 @@ fn render_leaves(
 ) -> render::Frame {
     let leaf_bar = corrected.map(Corrected::bar);
     let stderr = leaf_bar.as_deref().filter(|_| config.layers.stderr);
-    let Some(gather) = &config.gather.for_hierarchy() else {
+    let Some(gather) = &config.gather else {
         let mut layers: Vec<(&str, &[[f64; 3]])> = vec![("rgb", leaf_b)];
         layers.extend(stderr.map(|s| ("stderr", s)));
         return render::render(leaves, tracer, camera, &config.render, &layers);

@@ -51,16 +51,10 @@ pub struct ResidualSettings {
     pub shadow_rays: u32,
 }
 
-/// Residual passes of a hierarchical bake by default. Two, measured against the path tracer
-/// (`docs/final-gather.md`): with the full gather they take the Cornell box's median 32×32
-/// block from 3.3 % to 0.43 % and the 50,200-face interior's from 2.5 % to 0.87 %; a third
-/// adds little, and after one the bars over-state the error 3×.
-pub const DEFAULT_RESIDUAL_PASSES: usize = 2;
-
 impl Default for ResidualSettings {
     fn default() -> Self {
         ResidualSettings {
-            passes: DEFAULT_RESIDUAL_PASSES,
+            passes: 0,
             points: 8,
             bounce_rays: 16,
             shadow_rays: 4,

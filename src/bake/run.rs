@@ -213,7 +213,7 @@ pub(super) fn bake_matrix(
 /// they are. Nothing to do without a gather, or when only emission is kept (`bounces` 0: the
 /// image has no light to gather).
 pub fn remove_direct(config: &BakeConfig, scene: &Scene, matrix: &FormFactorMatrix, lit: &mut Lit) {
-    let Some(gather) = config.gather.for_matrix() else {
+    let Some(gather) = config.gather else {
         return;
     };
     if config.solve.bounces == Some(0) {
@@ -349,7 +349,7 @@ pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -
         .iter()
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
-    let gather = config.gather.for_matrix().filter(|_| lit.direct_removed);
+    let gather = config.gather.filter(|_| lit.direct_removed);
     let frame = match gather {
         Some(gather) => render_gathered(config, (&scene, &tracer), &camera, &refs, &gather, &lit),
         None => render::render(&scene, &tracer, &camera, &config.render, &refs),

@@ -165,8 +165,6 @@ impl From<ShadingArg> for radiosity::render::Shading {
 /// `--gather`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum GatherArg {
-    /// `full` for the hierarchy, `none` for the full matrix (measured, docs/final-gather.md).
-    Auto,
     None,
     Direct,
     Full,
@@ -255,9 +253,8 @@ pub struct BakeArgs {
     pub shading: ShadingArg,
     /// Final gather: `direct` computes each emitter's direct light at every shading point
     /// (exact form factor, shadow rays), the solution giving only the indirect light; `full`
-    /// also gathers the indirect light there, one bounce of the solution by cosine rays;
-    /// `auto`: `full` for the hierarchy, `none` for the full matrix.
-    #[arg(long, default_value = "auto")]
+    /// also gathers the indirect light there, one bounce of the solution by cosine rays.
+    #[arg(long, default_value = "none")]
     pub gather: GatherArg,
     /// --gather direct|full: shadow rays per emitter and camera sample.
     #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(2..=1024))]
@@ -309,7 +306,7 @@ pub struct BakeEstimatorArgs {
     /// --method hierarchical: correct the leaves' radiosity N times by a residual pass (one
     /// bounce of accurate transport at points on every leaf, its residual carried through
     /// the links); 0 keeps the hierarchy's radiosity.
-    #[arg(long, value_name = "N", default_value_t = radiosity::bake::DEFAULT_RESIDUAL_PASSES as u32, value_parser = clap::value_parser!(u32).range(0..=16))]
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=16))]
     pub residual_passes: u32,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).

@@ -8,7 +8,6 @@ use anyhow::Result;
 use indicatif::ProgressBar;
 
 use radiosity::bake::limits::{LimitNames, PassTooLarge};
-use radiosity::bake::Gather;
 use radiosity::bake::{
     self, describe_choice, BakeConfig, BakeError, BakeMethod, Baked, CameraChoice,
     HierarchySettings, ImageDimension, Layers, MatrixRun, MethodChoice, MethodRun, Observer,
@@ -66,7 +65,7 @@ pub(super) fn warn_row_sums(violations: &[RowSumViolation]) {
 /// `--gather direct|full` is for bakes on one process only.
 #[cfg(feature = "mpi")]
 fn gather_on_one_process(args: &BakeArgs) -> Result<()> {
-    if matches!(args.gather, GatherArg::Direct | GatherArg::Full) {
+    if args.gather != GatherArg::None {
         anyhow::bail!(
             "--gather needs a bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
         );
@@ -112,13 +111,12 @@ pub(super) fn config(args: &BakeArgs, solver: SolverKind) -> Result<BakeConfig> 
     config.render.spp = args.spp;
     config.render.shading = args.shading.into();
     config.gather = match args.gather {
-        GatherArg::Auto => Gather::ByMethod,
-        GatherArg::None => Gather::Off,
-        GatherArg::Direct => Gather::On(GatherOptions {
+        GatherArg::None => None,
+        GatherArg::Direct => Some(GatherOptions {
             rays: args.gather_rays,
             bounce: None,
         }),
-        GatherArg::Full => Gather::On(GatherOptions {
+        GatherArg::Full => Some(GatherOptions {
             rays: args.gather_rays,
             bounce: Some(args.gather_bounce_rays),
         }),
@@ -205,9 +203,6 @@ pub(super) fn setting_in_flags(s: &SettingError) -> String {
         }
         SettingError::HierarchyBounceLimit => {
             "--bounces is not available with --method hierarchical".into()
-        }
-        SettingError::DirectGatherWithPasses => {
-            "--gather direct takes the links' direct light out of the hierarchy's leaves, which --residual-passes replace: use --gather full, or --residual-passes 0".into()
         }
         SettingError::LeavesNeedHierarchy(m) => format!(
             "--leaves-out needs --method hierarchical: --method {m} makes the full matrix, which has no leaf elements"

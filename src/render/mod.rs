@@ -82,17 +82,6 @@ pub struct GatherOptions {
     pub bounce: Option<u32>,
 }
 
-impl GatherOptions {
-    /// The full gather at the command line's defaults: 4 shadow rays per emitter and 16
-    /// bounce rays per camera sample.
-    pub fn full() -> GatherOptions {
-        GatherOptions {
-            rays: 4,
-            bounce: Some(16),
-        }
-    }
-}
-
 impl Default for GatherOptions {
     fn default() -> Self {
         GatherOptions {
