@@ -210,6 +210,20 @@ fn the_hierarchical_bake_gathers_the_closed_form_too() {
         bake(&config, &()).expect("hierarchical bake")
     };
     let (with, without) = (run(true), run(false));
+    // Residual passes replace the links' direct light that the direct gather takes out.
+    let mut refused = BakeConfig::new(scene.clone(), dir.path().join("r.exr"));
+    refused.method = Some(BakeMethod::Hierarchical);
+    refused.gather = Some(GatherOptions::default());
+    refused.hierarchy.residual.passes = 2;
+    assert!(
+        matches!(
+            bake(&refused, &()),
+            Err(radiosity::bake::BakeError::Invalid(
+                radiosity::bake::SettingError::DirectGatherWithPasses
+            ))
+        ),
+        "the direct gather with residual passes is refused"
+    );
     let leaves = &with.hierarchy().expect("the hierarchy ran").leaves;
     let floor = leaves
         .patches

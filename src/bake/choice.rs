@@ -67,8 +67,8 @@ pub fn choose_bake_method(patches: u64) -> BakeMethod {
 /// The method chosen for a bake that names none, and why.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MethodChoice {
-    /// The configuration asks for what only the full matrix makes (a bounce limit, bounce or
-    /// error-bar layers): the default estimator.
+    /// The configuration asks for what only the full matrix makes (a bounce limit or bounce
+    /// layers): the default estimator.
     NeedsMatrix(Method),
     /// Chosen by the patch count at the full matrix's patch size.
     ByPatches { method: BakeMethod, patches: u64 },
@@ -88,7 +88,7 @@ impl MethodChoice {
 /// (split in count only, no patches are made, at the patch size the full matrix would use).
 pub fn choose_method(config: &BakeConfig, whole: &Scene) -> MethodChoice {
     let (layers, solve) = (&config.layers, &config.solve);
-    if solve.bounces.is_some() || layers.bounces || layers.stderr {
+    if solve.bounces.is_some() || layers.bounces {
         return MethodChoice::NeedsMatrix(Method::default());
     }
     let size = config.patch_size.resolve(whole);

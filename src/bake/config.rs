@@ -291,6 +291,8 @@ pub enum SettingError {
     HierarchyBounceLayers,
     #[error("the hierarchical bake cannot limit the bounces")]
     HierarchyBounceLimit,
+    #[error("the direct gather takes the links' direct light out of the leaves, which residual passes replace: use the full gather, or no residual passes")]
+    DirectGatherWithPasses,
     #[error("the leaf elements' results need the hierarchical method: {0} makes the full matrix, which has no leaf elements")]
     LeavesNeedHierarchy(Method),
     #[error("the leaf elements' results need the hierarchical method: the method chosen is the full matrix, which has no leaf elements")]
@@ -438,6 +440,10 @@ impl BakeConfig {
         }
         if self.solve.bounces.is_some() {
             return Err(SettingError::HierarchyBounceLimit);
+        }
+        let direct_only = self.gather.is_some_and(|g| g.bounce.is_none());
+        if direct_only && self.hierarchy.residual.passes > 0 {
+            return Err(SettingError::DirectGatherWithPasses);
         }
         Ok(())
     }

@@ -204,6 +204,9 @@ pub(super) fn setting_in_flags(s: &SettingError) -> String {
         SettingError::HierarchyBounceLimit => {
             "--bounces is not available with --method hierarchical".into()
         }
+        SettingError::DirectGatherWithPasses => {
+            "--gather direct takes the links' direct light out of the hierarchy's leaves, which --residual-passes replace: use --gather full, or --residual-passes 0".into()
+        }
         SettingError::LeavesNeedHierarchy(m) => format!(
             "--leaves-out needs --method hierarchical: --method {m} makes the full matrix, which has no leaf elements"
         ),
