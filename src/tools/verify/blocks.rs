@@ -133,6 +133,19 @@ fn shared_part(total: f64, noise: f64) -> f64 {
     }
 }
 
+/// Refuses a bake and a reference of different sizes, naming both.
+pub(super) fn same_size(bake: &Image, reference: &Image) -> Result<(), VerifyError> {
+    match (bake.width, bake.height) == (reference.width, reference.height) {
+        true => Ok(()),
+        false => Err(VerifyError::Size {
+            bake: bake.path.clone(),
+            bake_size: (bake.width, bake.height),
+            reference: reference.path.clone(),
+            reference_size: (reference.width, reference.height),
+        }),
+    }
+}
+
 /// The median of the values that are not NaN (NaN if none is).
 fn median(values: impl Iterator<Item = f64>) -> f64 {
     let mut v: Vec<f64> = values.filter(|e| !e.is_nan()).collect();
@@ -155,14 +168,7 @@ pub fn compare(
     reference: &Image,
     opts: &VerifyOptions,
 ) -> Result<Verification, VerifyError> {
-    if (bake.width, bake.height) != (reference.width, reference.height) {
-        return Err(VerifyError::Size {
-            bake: bake.path.clone(),
-            bake_size: (bake.width, bake.height),
-            reference: reference.path.clone(),
-            reference_size: (reference.width, reference.height),
-        });
-    }
+    same_size(bake, reference)?;
     if opts.block == 0 || !(opts.k > 0.0 && opts.k.is_finite()) {
         return Err(VerifyError::Block {
             block: opts.block,

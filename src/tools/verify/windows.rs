@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::blocks::luminance;
+use super::blocks::{luminance, same_size};
 use super::read::Image;
 use super::VerifyError;
 
@@ -80,14 +80,7 @@ pub fn window_stat(
     reference: &Image,
     window: &Window,
 ) -> Result<WindowStat, VerifyError> {
-    if (bake.width, bake.height) != (reference.width, reference.height) {
-        return Err(VerifyError::Size {
-            bake: bake.path.clone(),
-            bake_size: (bake.width, bake.height),
-            reference: reference.path.clone(),
-            reference_size: (reference.width, reference.height),
-        });
-    }
+    same_size(bake, reference)?;
     let (x1, y1) = (window.x1.min(bake.width), window.y1.min(bake.height));
     let (mut pixels, mut sum_bake, mut sum_ref) = (0usize, 0.0f64, 0.0f64);
     let (mut independent, mut shared) = (0.0f64, 0.0f64);
