@@ -26,9 +26,9 @@ pub struct Shafts<'a> {
 
 /// A plane `n·p ≤ d` bounding the shaft (outside where `n·p > d`).
 #[derive(Clone, Copy, Debug)]
-struct Face {
-    n: DVec3,
-    d: f64,
+pub(crate) struct Face {
+    pub n: DVec3,
+    pub d: f64,
 }
 
 impl<'a> Shafts<'a> {
@@ -150,7 +150,8 @@ thread_local! {
 
 /// The supporting planes of the convex hull of two convex polygons (outward normals), written
 /// into `faces` (cleared first).
-fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64, faces: &mut Vec<Face>) {
+/// A plane is kept when every corner is on its inner side within `tol` (a length).
+pub(crate) fn hull_faces(a: &[DVec3], b: &[DVec3], tol: f64, faces: &mut Vec<Face>) {
     faces.clear();
     let all = || a.iter().chain(b.iter());
     let mut try_plane = |n: DVec3, p: DVec3| {

@@ -25,6 +25,7 @@ use glam::DVec3;
 use crate::geometry::clip::clip_polygon;
 use crate::geometry::quadrature::{bisect, is_sliver, quarter, rule};
 use crate::geometry::{point_to_polygon, visible_form_factor, QuadratureOptions, VisibleScratch};
+use crate::raytrace::shaft::hull_faces;
 
 /// The integrand of one pair: the receiver's normal, the source, the occluders, and what the
 /// cell being evaluated has seen so far.
@@ -110,7 +111,7 @@ impl<'a> ShadowIntegrand<'a> {
             }
             (s.casting.clone(), s.points)
         };
-        let faces = hull_faces(t, &self.front);
+        let faces = hull_planes(t, &self.front);
         let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length();
         let probes = probes(t);
         let mut bound = 0.0;
@@ -158,53 +159,18 @@ fn probes(t: &[DVec3; 3]) -> [DVec3; 7] {
     ]
 }
 
-/// The supporting planes `n·v ≤ d` of the convex hull of two convex polygons: through an edge
-/// of one and a corner of the other, or a polygon's own plane, wherever every corner of both
-/// lies on one side. Missing a plane only enlarges the hull (more occluders counted as
-/// possible events), so rounding errs on the safe side.
-fn hull_faces(a: &[DVec3], b: &[DVec3]) -> Vec<(DVec3, f64)> {
-    let all: Vec<DVec3> = a.iter().chain(b.iter()).copied().collect();
-    let (lo, hi) = all.iter().fold(
+/// The outward planes `(n, d)` of the convex hull of `a` and `b` (the shaft's own, from
+/// [`hull_faces`]), each pushed out by a tolerance of `1e-9 ×` their size so corners on a
+/// plane stay inside.
+fn hull_planes(a: &[DVec3], b: &[DVec3]) -> Vec<(DVec3, f64)> {
+    let (lo, hi) = a.iter().chain(b).fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), v| (lo.min(*v), hi.max(*v)),
     );
     let tol = 1e-9 * (hi - lo).length();
-    let mut faces: Vec<(DVec3, f64)> = Vec::new();
-    let mut try_plane = |n: DVec3, p: DVec3| {
-        let len = n.length();
-        if len == 0.0 {
-            return;
-        }
-        let (n, d) = (n / len, n.dot(p) / len);
-        let (mut above, mut below) = (false, false);
-        for q in &all {
-            let s = n.dot(*q) - d;
-            above |= s > tol;
-            below |= s < -tol;
-        }
-        if above && below {
-            return;
-        }
-        // Outward normal, pushed out by the tolerance so corners on the plane stay in.
-        let face = if above { (-n, -d + tol) } else { (n, d + tol) };
-        if !faces
-            .iter()
-            .any(|g| g.0.dot(face.0) > 1.0 - 1e-12 && (g.1 - face.1).abs() <= tol)
-        {
-            faces.push(face);
-        }
-    };
-    for (p, q) in [(a, b), (b, a)] {
-        let m = p.len();
-        try_plane((p[1] - p[0]).cross(p[2] - p[0]), p[0]);
-        for k in 0..m {
-            let (e0, e1) = (p[k], p[(k + 1) % m]);
-            for v in q {
-                try_plane((e1 - e0).cross(*v - e0), e0);
-            }
-        }
-    }
-    faces
+    let mut faces = Vec::new();
+    hull_faces(a, b, tol, &mut faces);
+    faces.iter().map(|f| (f.n, f.d + tol)).collect()
 }
 
 /// A triangle with its refined pieces' values and its error estimate (the rules' difference
