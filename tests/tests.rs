@@ -34,6 +34,7 @@ mod pathtrace;
 mod perf;
 mod render;
 mod report;
+mod residual_bars;
 mod scene_input;
 mod solve;
 mod stress;
