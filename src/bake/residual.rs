@@ -273,7 +273,7 @@ fn gather_leaf(
     let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
     for i in 0..points {
         let y = sampler.sample(sobol2(i, 0, point_seed));
-        let h = light.at(tracer, k as u32, y, patch.normal, k as u64, i);
+        let h = light.at(leaves, tracer, k as u32, y, patch.normal, k as u64, i);
         let b = bounce.at(leaves, tracer, y, patch.normal, (k as u64, u64::from(i)));
         for c in 0..3 {
             let v = h.value[c] + b.value[c];

@@ -137,7 +137,10 @@ impl Integrator<'_> {
             return DVec3::ZERO;
         }
         *rays += 1;
-        if self.tracer.occluded(x, n, light.point, emitter.normal) {
+        if self
+            .tracer
+            .blocked(self.scene, x, n, light.point, emitter.normal)
+        {
             return DVec3::ZERO;
         }
         let pdf_light = light.pdf_area * r2 / cos_y;

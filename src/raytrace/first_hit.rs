@@ -1,13 +1,15 @@
-//! The camera ray's first hit, made independent of which of Embree's kernels answered.
+//! A ray's first hit, made independent of which of Embree's kernels answered.
 //!
 //! Embree's closest-hit query is exact up to f32 rounding, and that rounding depends on the
 //! kernel the CPU selects (SSE, AVX2, AVX-512 compute the ray–triangle test with different
 //! instructions): its `t` differs in the last bits, and a ray that passes within rounding of
-//! a shared edge, a corner or a coplanar duplicate may be given either face. So the hit
-//! Embree reports is only a candidate. [`Surfaces::resolve`] recomputes the distance to that
-//! patch's plane in f64, gathers every patch whose own f64 intersection with the ray lies
-//! within [`Surfaces::tolerance`] of it (inside its polygon, up to the same tolerance), and
-//! returns the one with the lowest id. That answer depends on the scene and the ray only,
+//! a shared edge, a corner or a coplanar duplicate may be given either face, or slip between
+//! two. So the hit Embree reports on the grown triangles (`super::grown`) is only a
+//! candidate. [`Surfaces::resolve`] recomputes the distance to that patch's plane in f64,
+//! gathers every patch whose own f64 intersection with the ray lies within
+//! [`Surfaces::tolerance`] of it (inside its polygon up to [`Surfaces::rim`], within the
+//! caller's range of `t`), and returns the one with the lowest id, or rejects the candidate
+//! so that the caller casts on past it. That answer depends on the scene and the ray only,
 //! not on which candidate Embree found first, so images are bit-identical across CPUs
 //! (docs/numerics.md, "Reproducibility").
 
@@ -65,6 +67,14 @@ impl Surfaces {
         64.0 * f64::from(f32::EPSILON) * point.abs().max_element().max(scale)
     }
 
+    /// How far outside its polygon a hit still counts: 8 f32 rounding steps, as
+    /// [`Surfaces::tolerance`]. Above the kernels' disagreement on which side of an edge a
+    /// ray passes, and a quarter of the triangles' growth (`grown::margin`), so every hit it
+    /// accepts lies well inside a grown triangle.
+    pub fn rim(point: DVec3, scale: f64) -> f64 {
+        8.0 * f64::from(f32::EPSILON) * point.abs().max_element().max(scale)
+    }
+
     /// `origin + t·dir` on patch `p`'s plane, if the ray is not parallel to it.
     fn plane_t(&self, p: usize, origin: DVec3, dir: DVec3) -> Option<f64> {
         let n = self.normals[p];
@@ -90,53 +100,91 @@ impl Surfaces {
         })
     }
 
-    /// The first hit of `origin + t·dir` given the patch Embree reported (see the module doc),
-    /// or `None` if the ray is parallel to that patch's plane in f64 (the caller keeps
-    /// Embree's answer).
+    /// The first hit of `origin + t·dir` within `range` (of `t`) given the patch Embree
+    /// reported (see the module doc).
+    ///
+    /// Every patch the ray meets within [`Surfaces::tolerance`] of the candidate's f64
+    /// intersection, inside its polygon up to [`Surfaces::rim`] and with `t` inside `range`,
+    /// is a hit; the lowest id wins. If none is, the candidate is `Rejected` and the caller
+    /// casts on from `past`, the end of the window examined. `Parallel` if the ray lies in
+    /// the candidate's plane in f64 (the caller keeps Embree's answer).
     pub fn resolve(
         &self,
         candidate: u32,
         origin: Vec3,
         dir: Vec3,
         scale: f64,
+        range: (f64, f64),
         stack: &mut Vec<usize>,
-    ) -> Option<Resolved> {
+    ) -> Resolution {
         let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
-        let t = self.plane_t(candidate as usize, o, d)?;
+        let Some(t) = self.plane_t(candidate as usize, o, d) else {
+            return Resolution::Parallel;
+        };
         let point = o + d * t;
         let tol = Surfaces::tolerance(point, scale);
+        let rim = Surfaces::rim(point, scale);
+        let dir_len = d.length();
+        let accepts = |q: usize, tq: f64, xq: DVec3| {
+            tq > range.0 && tq < range.1 && self.contains(q, xq, rim)
+        };
+        let mut best = accepts(candidate as usize, t, point).then_some(Resolved {
+            patch: candidate,
+            t,
+            point,
+        });
         let reach = Aabb {
             lo: point - DVec3::splat(tol),
             hi: point + DVec3::splat(tol),
         };
-        let mut best = Resolved {
-            patch: candidate,
-            t,
-            point,
-        };
-        let dir_len = d.length();
         self.bvh.any(
             stack,
             &|b: &Aabb| b.lo.cmple(reach.hi).all() && reach.lo.cmple(b.hi).all(),
             &mut |q| {
-                if q as u32 >= best.patch {
+                if best.is_some_and(|b| q as u32 >= b.patch) || q as u32 == candidate {
                     return false;
                 }
                 let Some(tq) = self.plane_t(q, o, d) else {
                     return false;
                 };
                 let xq = o + d * tq;
-                if tq > 0.0 && ((tq - t) * dir_len).abs() <= tol && self.contains(q, xq, tol) {
-                    best = Resolved {
+                if ((tq - t) * dir_len).abs() <= tol && accepts(q, tq, xq) {
+                    best = Some(Resolved {
                         patch: q as u32,
                         t: tq,
                         point: xq,
-                    };
+                    });
                 }
                 false
             },
         );
-        Some(best)
+        match best {
+            Some(r) => Resolution::Hit(r),
+            None => Resolution::Rejected {
+                past: t + tol / dir_len,
+            },
+        }
+    }
+}
+
+/// What [`Surfaces::resolve`] made of a candidate.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Resolution {
+    /// The first hit.
+    Hit(Resolved),
+    /// No patch near the candidate is hit inside its polygon and range: cast on from `past`.
+    Rejected { past: f64 },
+    /// The ray lies in the candidate's plane in f64.
+    Parallel,
+}
+
+impl Resolution {
+    #[cfg(test)]
+    fn patch(self) -> Option<u32> {
+        match self {
+            Resolution::Hit(r) => Some(r.patch),
+            _ => None,
+        }
     }
 }
 
@@ -168,9 +216,9 @@ mod tests {
         let mut stack = Vec::new();
         let (o, d) = (Vec3::new(1.0, 0.5, 3.0), Vec3::new(0.0, 0.0, -1.0));
         for candidate in 0..3 {
-            let r = s
-                .resolve(candidate, o, d, 2.0, &mut stack)
-                .expect("not parallel");
+            let Resolution::Hit(r) = s.resolve(candidate, o, d, 2.0, ANY, &mut stack) else {
+                panic!("candidate {candidate} is hit");
+            };
             assert_eq!(r.patch, 0, "candidate {candidate}");
             assert_eq!(r.t, 3.0);
         }
@@ -179,17 +227,29 @@ mod tests {
         let o = Vec3::new(1.5, 0.5, 3.0);
         for candidate in 1..3 {
             assert_eq!(
-                s.resolve(candidate, o, d, 2.0, &mut stack).map(|r| r.patch),
+                s.resolve(candidate, o, d, 2.0, ANY, &mut stack).patch(),
                 Some(1)
             );
         }
         // A ray well inside one square keeps it.
         let o = Vec3::new(0.25, 0.5, 3.0);
-        assert_eq!(
-            s.resolve(0, o, d, 2.0, &mut stack).map(|r| r.patch),
-            Some(0)
-        );
+        assert_eq!(s.resolve(0, o, d, 2.0, ANY, &mut stack).patch(), Some(0));
+        // A candidate found in its grown rim, outside every polygon by more than the
+        // tolerance, is rejected and the caller casts on past it.
+        let o = Vec3::new(-1e-3, 0.5, 3.0);
+        match s.resolve(0, o, d, 2.0, ANY, &mut stack) {
+            Resolution::Rejected { past } => assert!(past > 3.0 && past < 3.0 + 1e-4, "{past}"),
+            r => panic!("{r:?}"),
+        }
+        // A hit outside the range is rejected too.
+        let o = Vec3::new(0.25, 0.5, 3.0);
+        assert!(s
+            .resolve(0, o, d, 2.0, (0.0, 2.9), &mut stack)
+            .patch()
+            .is_none());
     }
+
+    const ANY: (f64, f64) = (0.0, f64::INFINITY);
 
     #[test]
     fn the_hit_point_is_computed_in_f64_on_the_patch_plane() {
@@ -197,9 +257,9 @@ mod tests {
         let s = Surfaces::new(&scene);
         let o = Vec3::new(0.3, 0.7, 0.1);
         let d = Vec3::new(0.1, -0.2, -0.3);
-        let r = s
-            .resolve(0, o, d, 1.0, &mut Vec::new())
-            .expect("not parallel");
+        let Resolution::Hit(r) = s.resolve(0, o, d, 1.0, ANY, &mut Vec::new()) else {
+            panic!("a hit");
+        };
         let t = f64::from(0.1f32) / f64::from(0.3f32);
         assert!((r.t - t).abs() <= 1e-15 * t);
         assert!(r.point.z.abs() <= 1e-16, "{}", r.point.z);

@@ -91,9 +91,12 @@ impl DirectLight {
     }
 
     /// The direct light at `x` (normal `n`) on patch `patch`, for camera sample `sample` of
-    /// pixel `pixel` (the keys of its random streams).
+    /// pixel `pixel` (the keys of its random streams); `tracer` traces `scene`, the scene `x`
+    /// lies in.
+    #[allow(clippy::too_many_arguments)]
     pub fn at(
         &self,
+        scene: &Scene,
         tracer: &Tracer,
         patch: u32,
         x: Vec3,
@@ -116,7 +119,7 @@ impl DirectLight {
                 continue;
             }
             let seed = stream_seed(self.seed, pixel, u64::from(sample), k as u64);
-            let (v, var) = self.visible_fraction(tracer, face, x, n, seed);
+            let (v, var) = self.visible_fraction(scene, tracer, face, x, n, seed);
             for ch in 0..3 {
                 let scale = face.radiance[ch] * f;
                 out.value[ch] += scale * v;
@@ -129,6 +132,7 @@ impl DirectLight {
     /// The kernel-weighted visible fraction of `face` from `x` and its variance.
     fn visible_fraction(
         &self,
+        scene: &Scene,
         tracer: &Tracer,
         face: &Face,
         x: Vec3,
@@ -148,7 +152,11 @@ impl DirectLight {
                 continue;
             }
             g.push(cos_x * cos_e / (r2 * r2));
-            seen.push(!tracer.occluded(x, n, y, ne));
+            let bl = tracer.blocked(scene, x, n, y, ne);
+            if (x.x - 283.8271).abs() < 1e-3 && (x.z - 98.318).abs() < 1e-3 {
+                eprintln!("DBG3 x {:?} y {:?} blocked {bl}", x, y);
+            }
+            seen.push(!bl);
         }
         let total: f64 = g.iter().sum();
         if g.is_empty() || total <= 0.0 || !total.is_finite() {

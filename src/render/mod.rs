@@ -83,10 +83,21 @@ pub struct GatherOptions {
 }
 
 impl Default for GatherOptions {
+    /// The direct gather, 4 shadow rays per emitter and camera sample.
     fn default() -> Self {
         GatherOptions {
             rays: 4,
             bounce: None,
+        }
+    }
+}
+
+impl GatherOptions {
+    /// The full gather: 4 shadow rays per emitter and 16 cosine rays per camera sample.
+    pub fn full() -> GatherOptions {
+        GatherOptions {
+            rays: 4,
+            bounce: Some(16),
         }
     }
 }
@@ -317,7 +328,15 @@ impl Context<'_> {
         let Some(light) = self.direct else {
             return;
         };
-        let h = light.at(self.tracer, id, point, patch.normal, pixel, sample);
+        let h = light.at(
+            self.scene,
+            self.tracer,
+            id,
+            point,
+            patch.normal,
+            pixel,
+            sample,
+        );
         let bounce = self.indirect.map(|ind| {
             ind.at(
                 self.scene,
