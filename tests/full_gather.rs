@@ -90,7 +90,7 @@ fn the_full_gather_of_the_furnace_is_e_over_one_minus_rho_in_every_pixel() {
     let scene = write_box(dir.path(), 0.5, [1.0 / PI; 6]);
     for method in [None, Some(BakeMethod::Hierarchical)] {
         let mut config = box_config(scene.clone(), dir.path());
-        config.gather = full_gather();
+        config.gather = full_gather().into();
         config.method = method;
         let baked = bake(&config, &()).expect("bake");
         let rgb = baked.frame.layer("rgb").expect("rgb");
@@ -129,7 +129,7 @@ fn the_full_gather_and_the_residual_pass_are_identical_on_one_and_two_threads() 
             let scene = write_box(dir.path(), 0.8, radiance);
             let mut config = box_config(scene, dir.path());
             config.method = Some(BakeMethod::Hierarchical);
-            config.gather = full_gather();
+            config.gather = full_gather().into();
             config.hierarchy.residual.passes = 1;
             let baked = bake(&config, &()).expect("bake");
             (baked.frame, baked.b)

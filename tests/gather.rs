@@ -45,10 +45,12 @@ fn bake_scene(dir: &Path, blocker: bool, gather: bool) -> Baked {
     config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
     config.camera.fov = Some(70.0);
     (config.camera.width, config.camera.height) = (Some(64), Some(48));
-    config.gather = gather.then_some(GatherOptions {
-        rays: 8,
-        ..GatherOptions::default()
-    });
+    config.gather = gather
+        .then_some(GatherOptions {
+            rays: 8,
+            ..GatherOptions::default()
+        })
+        .into();
     bake(&config, &()).expect("bake")
 }
 
@@ -198,22 +200,26 @@ fn the_hierarchical_bake_gathers_the_closed_form_too() {
         config.camera.target = Some(Vec3::new(0.0, 0.0, 0.0));
         config.camera.fov = Some(70.0);
         (config.camera.width, config.camera.height) = (Some(64), Some(48));
-        config.gather = gather.then_some(GatherOptions {
-            rays: 8,
-            ..GatherOptions::default()
-        });
+        config.gather = gather
+            .then_some(GatherOptions {
+                rays: 8,
+                ..GatherOptions::default()
+            })
+            .into();
         config.method = Some(BakeMethod::Hierarchical);
         config.hierarchy = HierarchySettings {
             min_element: Some(10.0),
             ..HierarchySettings::default()
         };
+        // The direct gather replaces the links' direct light, which residual passes add back.
+        config.hierarchy.residual.passes = 0;
         bake(&config, &()).expect("hierarchical bake")
     };
     let (with, without) = (run(true), run(false));
     // Residual passes replace the links' direct light that the direct gather takes out.
     let mut refused = BakeConfig::new(scene.clone(), dir.path().join("r.exr"));
     refused.method = Some(BakeMethod::Hierarchical);
-    refused.gather = Some(GatherOptions::default());
+    refused.gather = Some(GatherOptions::default()).into();
     refused.hierarchy.residual.passes = 2;
     assert!(
         matches!(

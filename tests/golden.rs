@@ -115,6 +115,8 @@ const CASES: &[Case] = &[
         args: &[
             "bake",
             "scenes/cornell-box.obj",
+            "--method",
+            "auto",
             "--patch-size",
             "100",
             "--seed",

@@ -518,28 +518,32 @@ fn the_noise_floor_predicts_the_difference_of_two_independent_references() {
     );
 }
 
-/// More effort buys per-pixel accuracy with both methods on the parallel squares, whose
+/// More effort buys per-pixel accuracy with the full matrix on the parallel squares, whose
 /// receiver's radiosity falls from its centre to its corners (point form factor 0.24 at the
 /// centre against about 0.14 at a corner), so patch-sized constants cannot show it: four
-/// patches a face (fraction 2, or the hierarchy at ε = 1) against 64 (fraction 8, ε = 0.03).
-/// Measured with the reference's floor taken out: 9.7 % to 4.5 % for both; half again (0.7×)
-/// is the bound, far outside the reference's noise, which is common to both runs.
+/// patches a face (fraction 2) against 64 (fraction 8). Measured with the reference's floor
+/// taken out: 9.7 % to 4.5 %; half again (0.7×) is the bound, far outside the reference's
+/// noise, which is common to both runs. The hierarchy's default bake gathers the direct light
+/// at every pixel, so its coarsest setting (ε = 1, 8 elements) already beats the coarse
+/// matrix by the same margin (measured 4.2 %, its own gather's noise).
 #[test]
-fn per_pixel_error_falls_with_effort_for_both_methods() {
+fn per_pixel_error_falls_with_matrix_effort_and_the_gather_beats_a_coarse_matrix() {
     let reference = small_reference("parallel-squares", 256, 0);
     let path = scene_path("parallel-squares");
-    for (method, low, high) in [
-        (ImageMethod::Matrix, 2.0, 8.0),
-        (ImageMethod::Hierarchical, 1.0, 0.03),
-    ] {
-        let coarse = measure_one(&path, &reference, method, low, 0).expect("coarse bake");
-        let fine = measure_one(&path, &reference, method, high, 0).expect("fine bake");
-        let (e0, e1) = (coarse.errors.pixel_excess_rel, fine.errors.pixel_excess_rel);
-        assert!(
-            fine.elements > coarse.elements && e1 < 0.7 * e0,
-            "{method:?}: {e0} ({} elements) -> {e1} ({} elements)",
-            coarse.elements,
-            fine.elements
-        );
-    }
+    let error = |method, value| {
+        measure_one(&path, &reference, method, value, 0)
+            .expect("bake")
+            .errors
+            .pixel_excess_rel
+    };
+    let (coarse, fine) = (
+        error(ImageMethod::Matrix, 2.0),
+        error(ImageMethod::Matrix, 8.0),
+    );
+    assert!(fine < 0.7 * coarse, "matrix: {coarse} -> {fine}");
+    let gathered = error(ImageMethod::Hierarchical, 1.0);
+    assert!(
+        gathered < 0.7 * coarse,
+        "hierarchy at ε = 1: {gathered} against the coarse matrix's {coarse}"
+    );
 }

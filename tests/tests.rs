@@ -12,6 +12,7 @@ mod calibration;
 mod cli;
 mod compare;
 mod covered;
+mod default_bake;
 mod default_camera;
 mod exact_visibility;
 mod far_coordinates;

@@ -1,26 +1,29 @@
 //! Which method a bake uses when none is asked for: the full form factor matrix while its N²
-//! pass is affordable, the hierarchy above a patch count.
+//! pass takes seconds, the hierarchy (with its full final gather and two residual passes)
+//! above a patch count.
 //!
 //! The count is of patches after splitting at the size the full matrix would use (the
 //! configured patch size, or its default), because that is the N whose square the matrix's
-//! time and memory grow with; the hierarchy's cost grows with the input faces and ε instead, and stays
-//! at seconds where the matrix takes minutes. The threshold is measured (see
-//! `docs/hierarchical.md`): below it the full `auto` matrix bakes within about a minute on 2
-//! cores and is the more accurate per second on the Cornell box (2,464 patches); above it
-//! the matrix's time passes a minute and grows as N², while the hierarchy's grows with the
-//! faces. Measured against the path tracer at the hierarchy's default ε = 0.3
-//! (`docs/hierarchical.md`), the full matrix is the more accurate on the Cornell box (median
-//! 32×32 block 0.9 % in 166 s against 4.6 % in 3.7 s) and on `generate room-clutter
-//! --patches 2500` (1.4 % in 76 s against 2.6 % in 31 s), so it stays the choice up to the
-//! threshold. The line printed names the error each is expected to make
-//! ([`expected_error`]).
+//! time and memory grow with. Measured against the path tracer (`radiosity verify`, median
+//! 32×32 block; `docs/hierarchical.md`, "Bake's default"):
+//! - the unit box at 384 patches: the full `auto` matrix 0.16 % off in 1.2 s, the hierarchy
+//!   0.09 % in 5.0 s; at 1,536 patches the matrix 0.05 % in 18.5 s;
+//! - the Cornell box (2,464 patches) at 128×128: the matrix 0.92 % in 166 s, the hierarchy
+//!   0.20 % in 5.7 s, every window (floor, ceiling, walls, both blocks' fronts) within 0.8 %;
+//! - `generate room-clutter --patches 2500` (2,509 patches) at 192×128: the matrix 1.4 % in
+//!   76 s, the hierarchy 0.16 % in 28 s, mean ratio 0.9995.
+//!
+//! Below [`AUTO_HIERARCHICAL_ABOVE`] both are within a fraction of a percent and the matrix
+//! takes seconds; above it the matrix's time grows into minutes as N² and it is the less
+//! accurate on every scene measured. The line printed names the error each is expected to
+//! make ([`expected_error`]).
 
 use super::config::BakeConfig;
 use crate::formfactor::Method;
 use crate::scene::{patch_count, Scene};
 
 /// Above this many patches `bake` without `--method` chooses the hierarchy.
-pub const AUTO_HIERARCHICAL_ABOVE: u64 = 4_000;
+pub const AUTO_HIERARCHICAL_ABOVE: u64 = 1_000;
 
 /// How a bake computes the light: the full form factor matrix by one of its estimators, or
 /// hierarchical radiosity with clustering (no full matrix).
@@ -108,16 +111,16 @@ pub fn choose_method(config: &BakeConfig, whole: &Scene) -> MethodChoice {
 pub fn expected_error(method: BakeMethod) -> &'static str {
     match method {
         BakeMethod::Hierarchical => {
-            "about 3 % per 32x32 block (measured 2.6 % on a lamp-lit room, 4.6 % on the Cornell box)"
+            "about 0.5 % per 32x32 block (measured 0.2 % on the Cornell box and on a lamp-lit room, 0.9 % on a 50,000-face hall)"
         }
         BakeMethod::Matrix(_) => {
-            "about 1 % per 32x32 block (measured 0.9 % on the Cornell box, 1.4 % on a lamp-lit room)"
+            "about 0.2 % per 32x32 block at this size (measured 0.16 % on the unit box at 384 patches)"
         }
     }
 }
 
 /// Why `method` was chosen for `patches` patches and the error it is expected to make, e.g.
-/// `auto-selected: 12,000 patches > 4,000, expect about 3 % per 32x32 block (…)`.
+/// `auto-selected: 12,000 patches > 1,000, expect about 0.5 % per 32x32 block (…)`.
 pub fn describe_choice(method: BakeMethod, patches: u64) -> String {
     let cmp = match method {
         BakeMethod::Hierarchical => ">",
@@ -150,8 +153,9 @@ mod tests {
 
     #[test]
     fn the_threshold_separates_the_methods() {
-        // The Cornell box at bake's default patch size has 2,464 patches: the full matrix.
-        assert_eq!(choose_bake_method(2_464), BakeMethod::Matrix(Method::Auto));
+        // The Cornell box at bake's default patch size has 2,464 patches: the hierarchy.
+        assert_eq!(choose_bake_method(2_464), BakeMethod::Hierarchical);
+        assert_eq!(choose_bake_method(384), BakeMethod::Matrix(Method::Auto));
         assert_eq!(choose_bake_method(0), BakeMethod::Matrix(Method::Auto));
         assert_eq!(
             choose_bake_method(AUTO_HIERARCHICAL_ABOVE),
@@ -167,9 +171,9 @@ mod tests {
     #[test]
     fn the_line_names_the_count_and_the_threshold() {
         let s = describe_choice(BakeMethod::Hierarchical, 12_000);
-        assert!(s.starts_with("auto-selected: 12,000 patches > 4,000, expect about 3 %"));
-        let s = describe_choice(BakeMethod::Matrix(Method::Auto), 2_464);
-        assert!(s.starts_with("auto-selected: 2,464 patches <= 4,000, expect about 1 %"));
+        assert!(s.starts_with("auto-selected: 12,000 patches > 1,000, expect about 0.5 %"));
+        let s = describe_choice(BakeMethod::Matrix(Method::Auto), 384);
+        assert!(s.starts_with("auto-selected: 384 patches <= 1,000, expect about 0.2 %"));
         assert_eq!(thousands(1_000_707), "1,000,707");
         assert_eq!(thousands(999), "999");
     }

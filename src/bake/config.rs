@@ -202,10 +202,49 @@ pub struct BakeConfig {
     pub layers: Layers,
     pub camera: CameraChoice,
     pub render: RenderOptions,
-    /// The final gather: direct light computed per shading point at render time (off by
-    /// default; full-matrix bakes on one process only, see `docs/final-gather.md`).
-    pub gather: Option<GatherOptions>,
+    /// The final gather: direct light computed per shading point at render time
+    /// (`docs/final-gather.md`). By default the method's own ([`Gather::ByMethod`], the full
+    /// gather for the hierarchy).
+    pub gather: Gather,
     pub outputs: OutputPaths,
+}
+
+/// Which final gather a bake runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gather {
+    /// The method's own: this full gather for the hierarchy, whose leaves alone are measured
+    /// 4.6 % off the path tracer per 32×32 block on the Cornell box and 0.2–0.4 % with it;
+    /// none for the full matrix, whose patches carry the light.
+    ByMethod(GatherOptions),
+    /// No final gather: the image shows the solution's radiosity.
+    Off,
+    /// This gather, whichever the method.
+    With(GatherOptions),
+}
+
+impl Default for Gather {
+    /// [`Gather::ByMethod`] with [`GatherOptions::full`].
+    fn default() -> Gather {
+        Gather::ByMethod(GatherOptions::full())
+    }
+}
+
+impl Gather {
+    /// The gather a bake by `method` runs.
+    pub fn for_method(self, method: BakeMethod) -> Option<GatherOptions> {
+        match (self, method) {
+            (Gather::ByMethod(g), BakeMethod::Hierarchical) => Some(g),
+            (Gather::ByMethod(_), BakeMethod::Matrix(_)) | (Gather::Off, _) => None,
+            (Gather::With(g), _) => Some(g),
+        }
+    }
+}
+
+impl From<Option<GatherOptions>> for Gather {
+    /// `Some(g)` is [`Gather::With`], `None` is [`Gather::Off`].
+    fn from(g: Option<GatherOptions>) -> Gather {
+        g.map_or(Gather::Off, Gather::With)
+    }
 }
 
 impl BakeConfig {
@@ -234,7 +273,7 @@ impl BakeConfig {
                 shading: Shading::Smooth,
                 ..RenderOptions::default()
             },
-            gather: None,
+            gather: Gather::default(),
             outputs: OutputPaths {
                 exr: exr.into(),
                 ..OutputPaths::default()
@@ -441,7 +480,10 @@ impl BakeConfig {
         if self.solve.bounces.is_some() {
             return Err(SettingError::HierarchyBounceLimit);
         }
-        let direct_only = self.gather.is_some_and(|g| g.bounce.is_none());
+        let direct_only = self
+            .gather
+            .for_method(BakeMethod::Hierarchical)
+            .is_some_and(|g| g.bounce.is_none());
         if direct_only && self.hierarchy.residual.passes > 0 {
             return Err(SettingError::DirectGatherWithPasses);
         }
@@ -524,4 +566,40 @@ fn check_writable(path: &Path) -> Result<(), OutputCheck> {
         return Err(OutputCheck::IsDirectory { path });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_gather_is_the_full_one_for_the_hierarchy_and_none_for_the_matrix() {
+        let config = BakeConfig::new("s.obj", "o.exr");
+        let full = GatherOptions::full();
+        assert_eq!(full.bounce, Some(16));
+        assert_eq!(
+            config.gather.for_method(BakeMethod::Hierarchical),
+            Some(full)
+        );
+        let matrix = BakeMethod::Matrix(Method::Auto);
+        assert_eq!(config.gather.for_method(matrix), None);
+        assert_eq!(Gather::Off.for_method(BakeMethod::Hierarchical), None);
+        let direct = GatherOptions::default();
+        assert_eq!(Gather::With(direct).for_method(matrix), Some(direct));
+        assert_eq!(config.hierarchy.residual.passes, 2);
+        assert_eq!(config.hierarchy.epsilon, 0.2);
+    }
+
+    #[test]
+    fn the_direct_gather_with_the_default_passes_is_refused_and_without_them_is_not() {
+        let mut config = BakeConfig::new("s.obj", "o.exr");
+        config.method = Some(BakeMethod::Hierarchical);
+        config.gather = Gather::With(GatherOptions::default());
+        assert!(matches!(
+            config.check_hierarchy(),
+            Err(SettingError::DirectGatherWithPasses)
+        ));
+        config.hierarchy.residual.passes = 0;
+        assert!(config.check_hierarchy().is_ok());
+    }
 }

@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use super::baked::{Baked, HierarchyRun, MethodRun, ResidualRun};
 use super::camera::choose_camera;
+use super::choice::BakeMethod;
 use super::config::{BakeConfig, BakeError, PatchSize};
 use super::limits::default_max_memory;
 use super::residual::{correct_leaves, face_means, Corrected, ResidualSettings};
@@ -20,6 +21,12 @@ use crate::hierarchical::{
 use crate::raytrace::Tracer;
 use crate::render;
 use crate::scene::Scene;
+
+/// The hierarchy's default ε. Chosen by measurement against the path tracer on the Cornell
+/// box with the full gather and two residual passes (docs/hierarchical.md, "Bake's default"):
+/// at 0.2 every window is within 0.8 % of the reference, at 0.3 the short block's front is
+/// 2.2 % off.
+pub const DEFAULT_EPSILON: f64 = 0.2;
 
 /// What the hierarchy needs beyond the [`BakeConfig`] (whose seed, tolerances, iteration
 /// limit and memory limit it shares).
@@ -36,11 +43,11 @@ pub struct HierarchySettings {
 }
 
 impl Default for HierarchySettings {
-    /// `ε = 0.3` (see [`crate::hierarchical::Settings::epsilon`]), elements down to the
-    /// default size.
+    /// `ε =` [`DEFAULT_EPSILON`] (see [`crate::hierarchical::Settings::epsilon`]), elements
+    /// down to the default size, [`ResidualSettings::default`] (two residual passes).
     fn default() -> Self {
         HierarchySettings {
-            epsilon: 0.3,
+            epsilon: DEFAULT_EPSILON,
             min_element: None,
             residual: ResidualSettings::default(),
         }
@@ -140,7 +147,8 @@ pub(super) fn bake_hierarchy(
         ],
         &camera,
     );
-    attributes.extend(config.gather.as_ref().map(gather_attribute));
+    let gather = config.gather.for_method(BakeMethod::Hierarchical);
+    attributes.extend(gather.as_ref().map(gather_attribute));
     Ok(Baked {
         scene,
         camera,
@@ -181,7 +189,7 @@ fn render_leaves(
 ) -> render::Frame {
     let leaf_bar = corrected.map(Corrected::bar);
     let stderr = leaf_bar.as_deref().filter(|_| config.layers.stderr);
-    let Some(gather) = &config.gather else {
+    let Some(gather) = &config.gather.for_method(BakeMethod::Hierarchical) else {
         let mut layers: Vec<(&str, &[[f64; 3]])> = vec![("rgb", leaf_b)];
         layers.extend(stderr.map(|s| ("stderr", s)));
         return render::render(leaves, tracer, camera, &config.render, &layers);

@@ -30,16 +30,17 @@ pub use choice::{
     AUTO_HIERARCHICAL_ABOVE,
 };
 pub use config::{
-    BakeConfig, BakeError, ImageDimension, Layers, OutputCheck, OutputPaths, PatchSize,
+    BakeConfig, BakeError, Gather, ImageDimension, Layers, OutputCheck, OutputPaths, PatchSize,
     ResultTable, SettingError, SolveSettings, BAKE_QUADRATURE, DEFAULT_BOUNCE_LAYERS,
     DEFAULT_PATCH_FRACTION, DEFAULT_SAMPLES, MAX_BOUNCE_LAYERS,
 };
-pub use hierarchy::HierarchySettings;
+pub use hierarchy::{HierarchySettings, DEFAULT_EPSILON};
 pub use limits::PassLimits;
 pub use outputs::{write_outputs, BakeFiles, LeafTable};
 pub use pipeline::bake;
 pub use residual::{
     check_leaves, correct_leaves, face_means, Corrected, LeafCheck, ResidualSettings,
+    DEFAULT_RESIDUAL_PASSES,
 };
 pub use run::{
     add_error_bar, finish, light, load_whole, matrix_patches, max_residual, prepare,

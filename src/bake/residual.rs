@@ -36,8 +36,16 @@ use crate::sampling::{sobol2, stream_seed, PolygonSampler};
 use crate::scene::Scene;
 use crate::solve::Operator;
 
+/// Residual passes a hierarchical bake runs by default. Measured against the path tracer
+/// (docs/hierarchical.md, "Bake's default"): two passes bring the Cornell box's median 32×32
+/// block from 4.6 % to 0.2–0.4 % and the 50,200-face interior's mean from 1.023 to 1.007; a
+/// third changes the leaves by less than their bar (the second's contraction is about 0.4).
+pub const DEFAULT_RESIDUAL_PASSES: usize = 2;
+
 /// How many points per leaf and rays per point the residual pass gathers with, and how many
 /// times its correction is applied.
+///
+/// By default two passes correct the leaves ([`DEFAULT_RESIDUAL_PASSES`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ResidualSettings {
     /// Residual passes whose correction `d` is added to the leaves' radiosity (0: the
@@ -54,7 +62,7 @@ pub struct ResidualSettings {
 impl Default for ResidualSettings {
     fn default() -> Self {
         ResidualSettings {
-            passes: 0,
+            passes: DEFAULT_RESIDUAL_PASSES,
             points: 8,
             bounce_rays: 16,
             shadow_rays: 4,

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use super::baked::{Baked, MatrixRun, MethodRun};
 use super::camera::{choose_camera, describe_camera};
-use super::choice::MethodChoice;
+use super::choice::{BakeMethod, MethodChoice};
 use super::config::{BakeConfig, BakeError, DEFAULT_BOUNCE_LAYERS};
 use super::limits::check_pass;
 use crate::formfactor::{run_pass, FormFactorStats, Method, Pass, PassOptions};
@@ -213,7 +213,7 @@ pub(super) fn bake_matrix(
 /// they are. Nothing to do without a gather, or when only emission is kept (`bounces` 0: the
 /// image has no light to gather).
 pub fn remove_direct(config: &BakeConfig, scene: &Scene, matrix: &FormFactorMatrix, lit: &mut Lit) {
-    let Some(gather) = config.gather else {
+    let Some(gather) = matrix_gather(config) else {
         return;
     };
     if config.solve.bounces == Some(0) {
@@ -337,6 +337,13 @@ pub struct Found {
 }
 
 /// Renders the layers of `lit` and describes the run: the finished bake.
+/// The full matrix's final gather: the one `config` names (by default none).
+fn matrix_gather(config: &BakeConfig) -> Option<render::GatherOptions> {
+    config
+        .gather
+        .for_method(BakeMethod::Matrix(Method::default()))
+}
+
 pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -> Baked {
     let Prepared {
         scene,
@@ -349,7 +356,7 @@ pub fn finish(config: &BakeConfig, prepared: Prepared, found: Found, lit: Lit) -
         .iter()
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
-    let gather = config.gather.filter(|_| lit.direct_removed);
+    let gather = matrix_gather(config).filter(|_| lit.direct_removed);
     let frame = match gather {
         Some(gather) => render_gathered(config, (&scene, &tracer), &camera, &refs, &gather, &lit),
         None => render::render(&scene, &tracer, &camera, &config.render, &refs),

@@ -165,6 +165,8 @@ impl From<ShadingArg> for radiosity::render::Shading {
 /// `--gather`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum GatherArg {
+    /// The method's own: `full` for the hierarchy, `none` for the full matrix.
+    Auto,
     None,
     Direct,
     Full,
@@ -253,8 +255,9 @@ pub struct BakeArgs {
     pub shading: ShadingArg,
     /// Final gather: `direct` computes each emitter's direct light at every shading point
     /// (exact form factor, shadow rays), the solution giving only the indirect light; `full`
-    /// also gathers the indirect light there, one bounce of the solution by cosine rays.
-    #[arg(long, default_value = "none")]
+    /// also gathers the indirect light there, one bounce of the solution by cosine rays;
+    /// `auto`: `full` for the hierarchy, `none` for the full matrix.
+    #[arg(long, default_value = "auto")]
     pub gather: GatherArg,
     /// --gather direct|full: shadow rays per emitter and camera sample.
     #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(2..=1024))]
@@ -287,7 +290,7 @@ pub use radiosity::bake::BakeMethod;
 pub struct BakeEstimatorArgs {
     /// Form factor method for the full matrix (area, solid-angle, projected, analytic, auto,
     /// hemicube), or hierarchical: links refined to --epsilon, no full matrix (default: auto
-    /// up to 4,000 patches, hierarchical above).
+    /// up to 1,000 patches, hierarchical with the full gather and two residual passes above).
     #[arg(long)]
     pub method: Option<BakeMethod>,
     /// --method hierarchical: refine every link whose transported radiosity may be off by
@@ -295,7 +298,7 @@ pub struct BakeEstimatorArgs {
     #[arg(
         long,
         value_name = "E",
-        default_value_t = 0.3,
+        default_value_t = radiosity::bake::DEFAULT_EPSILON,
         allow_negative_numbers = true
     )]
     pub epsilon: f64,
@@ -305,9 +308,9 @@ pub struct BakeEstimatorArgs {
     pub min_element: Option<f32>,
     /// --method hierarchical: correct the leaves' radiosity N times by a residual pass (one
     /// bounce of accurate transport at points on every leaf, its residual carried through
-    /// the links); 0 keeps the hierarchy's radiosity.
-    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=16))]
-    pub residual_passes: u32,
+    /// the links); 0 keeps the hierarchy's radiosity [default: 2, or 0 with --gather direct].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=16))]
+    pub residual_passes: Option<u32>,
     /// Samples per patch pair (32: with auto most pairs are exact and the rest use
     /// projected sampling, so the bake stays under a minute on 2 cores).
     #[arg(long, value_name = "N", default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]

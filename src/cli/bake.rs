@@ -9,10 +9,10 @@ use indicatif::ProgressBar;
 
 use radiosity::bake::limits::{LimitNames, PassTooLarge};
 use radiosity::bake::{
-    self, describe_choice, BakeConfig, BakeError, BakeMethod, Baked, CameraChoice,
+    self, describe_choice, BakeConfig, BakeError, BakeMethod, Baked, CameraChoice, Gather,
     HierarchySettings, ImageDimension, Layers, MatrixRun, MethodChoice, MethodRun, Observer,
     OutputCheck, OutputPaths, PatchSize, ResidualSettings, ResultTable, SettingError,
-    MAX_BOUNCE_LAYERS,
+    DEFAULT_RESIDUAL_PASSES, MAX_BOUNCE_LAYERS,
 };
 use radiosity::formfactor::Method;
 use radiosity::render::GatherOptions;
@@ -65,7 +65,7 @@ pub(super) fn warn_row_sums(violations: &[RowSumViolation]) {
 /// `--gather direct|full` is for bakes on one process only.
 #[cfg(feature = "mpi")]
 fn gather_on_one_process(args: &BakeArgs) -> Result<()> {
-    if args.gather != GatherArg::None {
+    if matches!(args.gather, GatherArg::Direct | GatherArg::Full) {
         anyhow::bail!(
             "--gather needs a bake on one process, not an MPI bake (leave out --gather, or run without mpirun)"
         );
@@ -88,7 +88,14 @@ pub(super) fn config(args: &BakeArgs, solver: SolverKind) -> Result<BakeConfig> 
         epsilon: est.epsilon,
         min_element: est.min_element,
         residual: ResidualSettings {
-            passes: est.residual_passes as usize,
+            // The direct gather replaces the links' direct light, which passes would add back.
+            passes: est.residual_passes.map_or(
+                match args.gather {
+                    GatherArg::Direct => 0,
+                    _ => DEFAULT_RESIDUAL_PASSES,
+                },
+                |n| n as usize,
+            ),
             ..ResidualSettings::default()
         },
     };
@@ -110,16 +117,18 @@ pub(super) fn config(args: &BakeArgs, solver: SolverKind) -> Result<BakeConfig> 
     config.camera = camera_choice(&args.camera);
     config.render.spp = args.spp;
     config.render.shading = args.shading.into();
+    let full = GatherOptions {
+        rays: args.gather_rays,
+        bounce: Some(args.gather_bounce_rays),
+    };
     config.gather = match args.gather {
-        GatherArg::None => None,
-        GatherArg::Direct => Some(GatherOptions {
+        GatherArg::Auto => Gather::ByMethod(full),
+        GatherArg::None => Gather::Off,
+        GatherArg::Direct => Gather::With(GatherOptions {
             rays: args.gather_rays,
             bounce: None,
         }),
-        GatherArg::Full => Some(GatherOptions {
-            rays: args.gather_rays,
-            bounce: Some(args.gather_bounce_rays),
-        }),
+        GatherArg::Full => Gather::With(full),
     };
     config.outputs = output_paths(args);
     Ok(config)
@@ -264,7 +273,7 @@ fn why(choice: MethodChoice) -> String {
     let method = choice.method();
     match choice {
         MethodChoice::NeedsMatrix(_) => {
-            format!("{method} (--bounces and --layers bounces|stderr need the full matrix)")
+            format!("{method} (--bounces and --layers bounces need the full matrix)")
         }
         MethodChoice::ByPatches { patches, .. } => {
             let other = match method {
