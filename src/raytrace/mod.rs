@@ -137,7 +137,7 @@ impl Tracer {
     /// scene the tracer was built from.
     ///
     /// The segment is blocked if a patch crosses it inside its polygon (up to the f64
-    /// tolerance of `first_hit`) and more than [`end_margin`] from either end. The grown
+    /// tolerance of `first_hit`) and more than `end_margin` from either end. The grown
     /// triangles' any-hit query clears most free segments at once; a blocked one is confirmed
     /// candidate by candidate in f64.
     pub fn blocked(&self, scene: &Scene, x: Vec3, nx: Vec3, y: Vec3, ny: Vec3) -> bool {

@@ -13,6 +13,10 @@
 //! hidden (`v = 0`), consistent in the penumbra with a bias of order `1/rays` there. Its
 //! sampling variance is the delta-method one, `Σ g_k² (V_k − v)² / (rays (rays − 1) ḡ²)`
 //! (zero outside the penumbra).
+//!
+//! A point facing more than [`MAX_EMITTERS_PER_POINT`] emitters gets that many of them,
+//! drawn by their unoccluded contribution `L_e F_{x→e}` (`DirectLight::drawn`), so that the
+//! cost per point does not grow with an emitter's face count.
 
 use glam::{DVec3, Vec3};
 
@@ -20,6 +24,15 @@ use crate::geometry::point_to_patch;
 use crate::raytrace::Tracer;
 use crate::sampling::{sobol2, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
 use crate::scene::Scene;
+
+/// Above this many emitters facing a shading point, the gather draws this many of them by
+/// their unoccluded contribution instead of tracing every one ([`DirectLight::at`]): a lamp
+/// or a sky made of hundreds of faces (the generated hall's seven lamps are 448 faces, the
+/// city's sky 2,401) would otherwise cost `rays` shadow rays per face at every point.
+pub const MAX_EMITTERS_PER_POINT: usize = 8;
+
+/// The stream key of the draw among emitters (far above any emitter index).
+const DRAW_KEY: u64 = 1 << 40;
 
 /// Fewest and most shadow rays per emitter and camera sample.
 pub const MIN_GATHER_RAYS: u32 = 2;
@@ -104,27 +117,89 @@ impl DirectLight {
         pixel: u64,
         sample: u32,
     ) -> Irradiance {
-        let mut out = Irradiance::default();
         let (xd, nd) = (x.as_dvec3(), n.as_dvec3());
         let own = match &self.owner {
             Some(o) => o.get(patch as usize).copied().unwrap_or(u32::MAX),
             None => patch,
         };
-        for (k, face) in self.faces.iter().enumerate() {
-            if face.id == own {
-                continue;
+        // Every emitter facing x, with its unoccluded contribution `L_e F_{x→e}`.
+        let lit: Vec<(usize, [f64; 3])> = self
+            .faces
+            .iter()
+            .enumerate()
+            .filter(|(_, face)| face.id != own)
+            .filter_map(|(k, face)| {
+                let f = point_to_patch(xd, nd, &face.corners, face.normal);
+                (f > 0.0 && f.is_finite()).then(|| (k, face.radiance.map(|l| l * f)))
+            })
+            .collect();
+        let visible = |k: usize, key: u64| {
+            let seed = stream_seed(self.seed, pixel, u64::from(sample), key);
+            self.visible_fraction(scene, tracer, &self.faces[k], x, n, seed)
+        };
+        let mut out = Irradiance::default();
+        if lit.len() <= MAX_EMITTERS_PER_POINT {
+            for &(k, w) in &lit {
+                let (v, var) = visible(k, k as u64);
+                for (ch, wc) in w.iter().enumerate() {
+                    out.value[ch] += wc * v;
+                    out.variance[ch] += wc * wc * var;
+                }
             }
-            let f = point_to_patch(xd, nd, &face.corners, face.normal);
-            if f <= 0.0 || !f.is_finite() {
-                continue;
-            }
-            let seed = stream_seed(self.seed, pixel, u64::from(sample), k as u64);
-            let (v, var) = self.visible_fraction(scene, tracer, face, x, n, seed);
-            for ch in 0..3 {
-                let scale = face.radiance[ch] * f;
-                out.value[ch] += scale * v;
-                out.variance[ch] += scale * scale * var;
-            }
+            return out;
+        }
+        self.drawn(&lit, pixel, sample, visible)
+    }
+
+    /// [`DirectLight::at`] among more than [`MAX_EMITTERS_PER_POINT`] emitters `lit` (index,
+    /// unoccluded contribution): that many are drawn, stratified, with probability `p_e`
+    /// proportional to their contribution (summed over channels), each estimated as
+    /// `L_e F_{x→e} v(x, e) / p_e`, and the estimates averaged. Unbiased (up to the visible
+    /// fraction's own ratio bias); exact when every emitter is wholly visible and of one
+    /// colour.
+    fn drawn(
+        &self,
+        lit: &[(usize, [f64; 3])],
+        pixel: u64,
+        sample: u32,
+        visible: impl Fn(usize, u64) -> (f64, f64),
+    ) -> Irradiance {
+        let mut cdf = Vec::with_capacity(lit.len());
+        let mut total = 0.0f64;
+        for (_, w) in lit {
+            total += w.iter().sum::<f64>();
+            cdf.push(total);
+        }
+        let mut out = Irradiance::default();
+        if total <= 0.0 || !total.is_finite() {
+            return out;
+        }
+        let draws = MAX_EMITTERS_PER_POINT;
+        let seed = stream_seed(self.seed, pixel, u64::from(sample), DRAW_KEY);
+        // (the draw's point in [0, 1), its estimate): one point in each 1/draws stratum.
+        let mut estimates = Vec::with_capacity(draws);
+        for j in 0..draws as u32 {
+            let u = sobol2(j, 0, seed)[0];
+            let at = f64::from(u) * total;
+            let pick = cdf.partition_point(|&c| c <= at).min(lit.len() - 1);
+            let (k, w) = lit[pick];
+            let p = w.iter().sum::<f64>() / total;
+            let key = DRAW_KEY + 1 + u64::from(j) * self.faces.len() as u64 + k as u64;
+            let (v, _) = visible(k, key);
+            estimates.push((u, w.map(|c| c * v / p)));
+        }
+        // The stratified draw's variance from neighbouring strata, paired in the order of
+        // their points: (1/m²) Σ (e_2l − e_2l+1)², which holds the choice of emitter and each
+        // one's visibility and does not count the spread the strata remove.
+        estimates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let m = draws as f64;
+        for ch in 0..3 {
+            out.value[ch] = estimates.iter().map(|e| e.1[ch]).sum::<f64>() / m;
+            let pairs: f64 = estimates
+                .chunks_exact(2)
+                .map(|p| (p[0].1[ch] - p[1].1[ch]) * (p[0].1[ch] - p[1].1[ch]))
+                .sum();
+            out.variance[ch] = pairs / (m * m);
         }
         out
     }
@@ -152,11 +227,7 @@ impl DirectLight {
                 continue;
             }
             g.push(cos_x * cos_e / (r2 * r2));
-            let bl = tracer.blocked(scene, x, n, y, ne);
-            if (x.x - 283.8271).abs() < 1e-3 && (x.z - 98.318).abs() < 1e-3 {
-                eprintln!("DBG3 x {:?} y {:?} blocked {bl}", x, y);
-            }
-            seen.push(!bl);
+            seen.push(!tracer.blocked(scene, x, n, y, ne));
         }
         let total: f64 = g.iter().sum();
         if g.is_empty() || total <= 0.0 || !total.is_finite() {
@@ -182,5 +253,95 @@ impl DirectLight {
             })
             .sum();
         (v, spread / (m * (m - 1.0) * mean * mean))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Patch;
+
+    /// `[x0, x1] × [z0, z1]` at height `y`, facing down if `down`.
+    fn square(id: u32, x: [f32; 2], z: [f32; 2], y: f32, down: bool, le: f32) -> Patch {
+        let mut v = vec![
+            Vec3::new(x[0], y, z[0]),
+            Vec3::new(x[0], y, z[1]),
+            Vec3::new(x[1], y, z[1]),
+            Vec3::new(x[1], y, z[0]),
+        ];
+        if down {
+            v.reverse();
+        }
+        Patch::new(id, 0, id, v, [0.5; 3], [le; 3]).expect("square")
+    }
+
+    /// A floor, an 8 × 8 lamp of 64 faces (`[-1, 1]²` at height 1, facing down) and, if
+    /// `blocker`, a plate at height ½ over `x < 0.15` that hides the lamp's `x < 0.3` from the
+    /// origin (across a column of faces, so that some faces are partly hidden).
+    fn scene(blocker: bool) -> Scene {
+        let mut patches = vec![square(0, [-4.0, 4.0], [-4.0, 4.0], 0.0, false, 0.0)];
+        for i in 0..8 {
+            for j in 0..8 {
+                let (x, z) = (-1.0 + 0.25 * i as f32, -1.0 + 0.25 * j as f32);
+                let id = patches.len() as u32;
+                patches.push(square(id, [x, x + 0.25], [z, z + 0.25], 1.0, true, 2.0));
+            }
+        }
+        if blocker {
+            let id = patches.len() as u32;
+            patches.push(square(id, [-3.0, 0.15], [-3.0, 3.0], 0.5, true, 0.0));
+        }
+        Scene::from_patches("lamp", vec!["o".into()], patches)
+    }
+
+    /// `L F` of the whole lamp, or of its part `x > 0.3`, at the origin: one polygon each.
+    fn exact(half: bool) -> f64 {
+        let x0 = if half { 0.3 } else { -1.0 };
+        let corners = [
+            DVec3::new(1.0, 1.0, -1.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(x0, 1.0, 1.0),
+            DVec3::new(x0, 1.0, -1.0),
+        ];
+        2.0 * point_to_patch(DVec3::ZERO, DVec3::Y, &corners, -DVec3::Y)
+    }
+
+    #[test]
+    fn a_many_faced_lamp_in_full_view_is_drawn_exactly() {
+        let scene = scene(false);
+        let tracer = Tracer::new(&scene).expect("embree");
+        let light = DirectLight::new(&scene, 4, 3);
+        let h = light.at(&scene, &tracer, 0, Vec3::ZERO, Vec3::Y, 0, 0);
+        let e = exact(false);
+        assert!((h.value[0] - e).abs() < 1e-12 * e, "{} vs {e}", h.value[0]);
+        assert!(h.variance[0] < 1e-20, "{}", h.variance[0]);
+    }
+
+    #[test]
+    fn a_half_hidden_many_faced_lamp_is_drawn_without_bias_and_with_an_honest_variance() {
+        let scene = scene(true);
+        let tracer = Tracer::new(&scene).expect("embree");
+        let light = DirectLight::new(&scene, 4, 3);
+        let n = 256;
+        let runs: Vec<Irradiance> = (0..n)
+            .map(|pixel| light.at(&scene, &tracer, 0, Vec3::ZERO, Vec3::Y, pixel, 0))
+            .collect();
+        let values: Vec<f64> = runs.iter().map(|h| h.value[0]).collect();
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let spread = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        let reported = runs.iter().map(|h| h.variance[0]).sum::<f64>() / n as f64;
+        let e = exact(true);
+        let bar = (spread / n as f64).sqrt();
+        eprintln!("mean {mean}, exact {e}, bar {bar}, seen {spread:e}, reported {reported:e}");
+        assert!(spread > 0.0, "the draw is random");
+        assert!((mean - e).abs() < 4.0 * bar, "{mean} vs {e} ± {bar}");
+        // The reported variance is the one the estimates show: a 256-sample variance is
+        // within ±20 % at 2.5σ, and pairing neighbouring strata overstates a step across a
+        // stratum (measured 2.5×, 1.6× in the bar; without the pairing 9.3×).
+        let ratio = reported / spread;
+        assert!(
+            (0.8..3.0).contains(&ratio),
+            "reported {reported}, seen {spread}"
+        );
     }
 }
