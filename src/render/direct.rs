@@ -45,7 +45,35 @@ struct Face {
     radiance: [f64; 3],
     corners: Vec<DVec3>,
     normal: DVec3,
+    area: f64,
+    centroid: DVec3,
     sampler: PolygonSampler,
+}
+
+impl Face {
+    /// True if `x` (normal `n`) may see this face's front: `x` in front of its plane and a
+    /// corner above `x`'s tangent plane (else `F_{x→e} = 0`).
+    fn may_light(&self, x: DVec3, n: DVec3) -> bool {
+        (x - self.corners[0]).dot(self.normal) > 0.0
+            && self.corners.iter().any(|c| (*c - x).dot(n) > 0.0)
+    }
+
+    /// A cheap stand-in for `L_e F_{x→e}` summed over channels, the face seen as a point at
+    /// its centroid, softened near (`+ A`) and at grazing angles (`+ 0.05`) so that it is
+    /// positive wherever the face may light `x`: the draw's weight.
+    fn weight(&self, x: DVec3, n: DVec3) -> f64 {
+        let d = self.centroid - x;
+        let r2 = d.length_squared();
+        let r = r2.sqrt();
+        if r == 0.0 || !r.is_finite() {
+            return self.area;
+        }
+        let cos_x = n.dot(d) / r;
+        let cos_e = -self.normal.dot(d) / r;
+        let luminance: f64 = self.radiance.iter().sum();
+        luminance * self.area * (cos_x.max(0.0) + 0.05) * (cos_e.max(0.0) + 0.05)
+            / (std::f64::consts::PI * r2 + self.area)
+    }
 }
 
 /// The emitters of a scene, ready to light any point.
@@ -81,6 +109,8 @@ impl DirectLight {
                 radiance: p.emission.map(f64::from),
                 corners: p.vertices.iter().map(|v| v.as_dvec3()).collect(),
                 normal: p.normal.as_dvec3(),
+                area: p.area,
+                centroid: p.centroid.as_dvec3(),
                 sampler: PolygonSampler::new(&p.vertices),
             })
             .collect();
@@ -122,24 +152,26 @@ impl DirectLight {
             Some(o) => o.get(patch as usize).copied().unwrap_or(u32::MAX),
             None => patch,
         };
-        // Every emitter facing x, with its unoccluded contribution `L_e F_{x→e}`.
-        let lit: Vec<(usize, [f64; 3])> = self
-            .faces
-            .iter()
-            .enumerate()
-            .filter(|(_, face)| face.id != own)
-            .filter_map(|(k, face)| {
-                let f = point_to_patch(xd, nd, &face.corners, face.normal);
-                (f > 0.0 && f.is_finite()).then(|| (k, face.radiance.map(|l| l * f)))
-            })
+        // Every emitter that may light x.
+        let facing: Vec<usize> = (0..self.faces.len())
+            .filter(|&k| self.faces[k].id != own && self.faces[k].may_light(xd, nd))
             .collect();
         let visible = |k: usize, key: u64| {
             let seed = stream_seed(self.seed, pixel, u64::from(sample), key);
             self.visible_fraction(scene, tracer, &self.faces[k], x, n, seed)
         };
+        // `L_e F_{x→e}`, the emitter's unoccluded contribution.
+        let contribution = |k: usize| {
+            let face = &self.faces[k];
+            let f = point_to_patch(xd, nd, &face.corners, face.normal);
+            (f > 0.0 && f.is_finite()).then(|| face.radiance.map(|l| l * f))
+        };
         let mut out = Irradiance::default();
-        if lit.len() <= MAX_EMITTERS_PER_POINT {
-            for &(k, w) in &lit {
+        if facing.len() <= MAX_EMITTERS_PER_POINT {
+            for &k in &facing {
+                let Some(w) = contribution(k) else {
+                    continue;
+                };
                 let (v, var) = visible(k, k as u64);
                 for (ch, wc) in w.iter().enumerate() {
                     out.value[ch] += wc * v;
@@ -148,26 +180,32 @@ impl DirectLight {
             }
             return out;
         }
-        self.drawn(&lit, pixel, sample, visible)
+        let weights: Vec<f64> = facing
+            .iter()
+            .map(|&k| self.faces[k].weight(xd, nd))
+            .collect();
+        self.drawn(&facing, &weights, (pixel, sample), |k, key| {
+            contribution(k).map(|w| (w, visible(k, key).0))
+        })
     }
 
-    /// [`DirectLight::at`] among more than [`MAX_EMITTERS_PER_POINT`] emitters `lit` (index,
-    /// unoccluded contribution): that many are drawn, stratified, with probability `p_e`
-    /// proportional to their contribution (summed over channels), each estimated as
-    /// `L_e F_{x→e} v(x, e) / p_e`, and the estimates averaged. Unbiased (up to the visible
-    /// fraction's own ratio bias); exact when every emitter is wholly visible and of one
-    /// colour.
+    /// [`DirectLight::at`] among more than [`MAX_EMITTERS_PER_POINT`] emitters `facing`
+    /// (indices into the faces) of draw weights `weights`: that many are drawn, stratified,
+    /// with probability `p_e` proportional to the weight, each estimated as
+    /// `L_e F_{x→e} v(x, e) / p_e` (`light(k, key)` gives `L_e F_{x→e}` and `v`), and the
+    /// estimates averaged. Unbiased (up to the visible fraction's own ratio bias): every
+    /// emitter that may light the point has a positive weight.
     fn drawn(
         &self,
-        lit: &[(usize, [f64; 3])],
-        pixel: u64,
-        sample: u32,
-        visible: impl Fn(usize, u64) -> (f64, f64),
+        facing: &[usize],
+        weights: &[f64],
+        (pixel, sample): (u64, u32),
+        light: impl Fn(usize, u64) -> Option<([f64; 3], f64)>,
     ) -> Irradiance {
-        let mut cdf = Vec::with_capacity(lit.len());
+        let mut cdf = Vec::with_capacity(weights.len());
         let mut total = 0.0f64;
-        for (_, w) in lit {
-            total += w.iter().sum::<f64>();
+        for w in weights {
+            total += w;
             cdf.push(total);
         }
         let mut out = Irradiance::default();
@@ -181,12 +219,15 @@ impl DirectLight {
         for j in 0..draws as u32 {
             let u = sobol2(j, 0, seed)[0];
             let at = f64::from(u) * total;
-            let pick = cdf.partition_point(|&c| c <= at).min(lit.len() - 1);
-            let (k, w) = lit[pick];
-            let p = w.iter().sum::<f64>() / total;
+            let pick = cdf.partition_point(|&c| c <= at).min(facing.len() - 1);
+            let k = facing[pick];
+            let p = weights[pick] / total;
             let key = DRAW_KEY + 1 + u64::from(j) * self.faces.len() as u64 + k as u64;
-            let (v, _) = visible(k, key);
-            estimates.push((u, w.map(|c| c * v / p)));
+            let e = match light(k, key) {
+                Some((w, v)) => w.map(|c| c * v / p),
+                None => [0.0; 3],
+            };
+            estimates.push((u, e));
         }
         // The stratified draw's variance from neighbouring strata, paired in the order of
         // their points: (1/m²) Σ (e_2l − e_2l+1)², which holds the choice of emitter and each
@@ -306,20 +347,12 @@ mod tests {
         2.0 * point_to_patch(DVec3::ZERO, DVec3::Y, &corners, -DVec3::Y)
     }
 
-    #[test]
-    fn a_many_faced_lamp_in_full_view_is_drawn_exactly() {
-        let scene = scene(false);
-        let tracer = Tracer::new(&scene).expect("embree");
-        let light = DirectLight::new(&scene, 4, 3);
-        let h = light.at(&scene, &tracer, 0, Vec3::ZERO, Vec3::Y, 0, 0);
-        let e = exact(false);
-        assert!((h.value[0] - e).abs() < 1e-12 * e, "{} vs {e}", h.value[0]);
-        assert!(h.variance[0] < 1e-20, "{}", h.variance[0]);
-    }
-
-    #[test]
-    fn a_half_hidden_many_faced_lamp_is_drawn_without_bias_and_with_an_honest_variance() {
-        let scene = scene(true);
+    /// Over 256 pixels' draws at the origin: the mean against `exact` within 4 bars of the
+    /// draws' own spread, and the reported variance against that spread. A 256-sample
+    /// variance is within ±20 % at 2.5σ; pairing neighbouring strata overstates a step
+    /// across a stratum, so up to 3× (measured below) is allowed, not less than 0.8×.
+    fn check_draws(blocker: bool, exact: f64) {
+        let scene = scene(blocker);
         let tracer = Tracer::new(&scene).expect("embree");
         let light = DirectLight::new(&scene, 4, 3);
         let n = 256;
@@ -330,18 +363,27 @@ mod tests {
         let mean = values.iter().sum::<f64>() / n as f64;
         let spread = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
         let reported = runs.iter().map(|h| h.variance[0]).sum::<f64>() / n as f64;
-        let e = exact(true);
         let bar = (spread / n as f64).sqrt();
-        eprintln!("mean {mean}, exact {e}, bar {bar}, seen {spread:e}, reported {reported:e}");
+        eprintln!("mean {mean}, exact {exact}, bar {bar}, seen {spread:e}, reported {reported:e}");
         assert!(spread > 0.0, "the draw is random");
-        assert!((mean - e).abs() < 4.0 * bar, "{mean} vs {e} ± {bar}");
-        // The reported variance is the one the estimates show: a 256-sample variance is
-        // within ±20 % at 2.5σ, and pairing neighbouring strata overstates a step across a
-        // stratum (measured 2.5×, 1.6× in the bar; without the pairing 9.3×).
+        assert!(
+            (mean - exact).abs() < 4.0 * bar,
+            "{mean} vs {exact} ± {bar}"
+        );
         let ratio = reported / spread;
         assert!(
             (0.8..3.0).contains(&ratio),
             "reported {reported}, seen {spread}"
         );
+    }
+
+    #[test]
+    fn a_many_faced_lamp_in_full_view_is_drawn_without_bias() {
+        check_draws(false, exact(false));
+    }
+
+    #[test]
+    fn a_partly_hidden_many_faced_lamp_is_drawn_without_bias() {
+        check_draws(true, exact(true));
     }
 }
