@@ -239,11 +239,10 @@ impl Tracer {
 /// for `first_hit`, as missing everything): far more than any real ray meets in rims.
 const MAX_CANDIDATES: usize = 256;
 
-/// How close to a ray's ends a crossing is not counted: 8 f32 rounding steps at the end's
-/// magnitude or the scene's size, below the kernels' disagreement on `t` there and below the
-/// self-intersection offset's floor.
+/// How close to a ray's ends a crossing is not counted: [`Surfaces::rim`] at the end, below
+/// the kernels' disagreement on `t` there and below the self-intersection offset's floor.
 fn end_margin(p: Vec3, scale: f64) -> f64 {
-    8.0 * f64::from(f32::EPSILON) * f64::from(p.abs().max_element()).max(scale)
+    Surfaces::rim(p.as_dvec3(), scale)
 }
 
 /// The `tnear` to cast on from after rejecting a candidate at `t` whose window ends at

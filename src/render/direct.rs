@@ -45,6 +45,8 @@ struct Face {
     radiance: [f64; 3],
     corners: Vec<DVec3>,
     normal: DVec3,
+    /// `L_e` summed over channels, for the draw's weight.
+    luminance: f64,
     area: f64,
     centroid: DVec3,
     sampler: PolygonSampler,
@@ -70,8 +72,7 @@ impl Face {
         }
         let cos_x = n.dot(d) / r;
         let cos_e = -self.normal.dot(d) / r;
-        let luminance: f64 = self.radiance.iter().sum();
-        luminance * self.area * (cos_x.max(0.0) + 0.05) * (cos_e.max(0.0) + 0.05)
+        self.luminance * self.area * (cos_x.max(0.0) + 0.05) * (cos_e.max(0.0) + 0.05)
             / (std::f64::consts::PI * r2 + self.area)
     }
 }
@@ -109,6 +110,7 @@ impl DirectLight {
                 radiance: p.emission.map(f64::from),
                 corners: p.vertices.iter().map(|v| v.as_dvec3()).collect(),
                 normal: p.normal.as_dvec3(),
+                luminance: p.emission.iter().map(|&l| f64::from(l)).sum(),
                 area: p.area,
                 centroid: p.centroid.as_dvec3(),
                 sampler: PolygonSampler::new(&p.vertices),
