@@ -233,7 +233,7 @@ fn render_leaves(
         render::indirect::IndirectLight::new(
             &reflected,
             corrected.map_or((&[][..], &[][..]), |c| {
-                (c.systematic.as_slice(), c.noise.as_slice())
+                (c.trend.as_slice(), c.noise.as_slice())
             }),
             rays,
             config.render.seed,

@@ -118,6 +118,10 @@ pub struct Corrected {
     pub systematic: Vec<[f64; 3]>,
     /// Per leaf: the sampling part (independent between leaves).
     pub noise: Vec<[f64; 3]>,
+    /// Per leaf, signed: the error `b` is still expected to have, `c d` (the last
+    /// correction scaled by the contraction). Its noise is `noise`; what a gather averages
+    /// over many leaves keeps its sign, so that errors of opposite sign cancel there.
+    pub trend: Vec<[f64; 3]>,
     /// Passes run (one, only measuring, when none is applied).
     pub passes: usize,
     /// The measured contraction of the last correction (1 with fewer than two passes).
@@ -184,6 +188,11 @@ pub fn correct_leaves(
     Corrected {
         b: leaf_b,
         systematic: check.systematic(contraction),
+        trend: check
+            .correction
+            .iter()
+            .map(|d| d.map(|v| contraction * v))
+            .collect(),
         noise: check.noise.clone(),
         passes: settings.passes.max(1),
         contraction,

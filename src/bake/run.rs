@@ -407,6 +407,7 @@ fn render_gathered(
     let bounce = gather.bounce.map(|rays| {
         render::indirect::IndirectLight::new(
             &reflected,
+            // B's bar has no known sign: as a positive trend it adds linearly.
             (lit.stderr.as_deref().unwrap_or_default(), &[]),
             rays,
             config.render.seed,

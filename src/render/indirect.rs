@@ -8,9 +8,11 @@
 //! faces bring nothing. With density `cos θ / π` the irradiance `H(x) = ∫ L cos θ dω` is
 //! `π · mean(R_q / π) = mean(R_q)`, so the estimate of `H/π` is `mean(R_q) / π`, unbiased
 //! given the solution. Its sampling variance is the sample variance of the rays over `N`
-//! (an upper estimate for stratified points). The solution's own error enters as
-//! `mean(σ_q) / π`, `σ_q` the error bar of `R_q`: the same for every pixel that sees `q`
-//! (correlated), so it is added linearly, not in quadrature.
+//! (an upper estimate for stratified points). The solution's own error enters in two
+//! parts, both the same for every pixel that sees `q` (so they go to the pixel's shared
+//! bar): its expected error `t_q`, signed, as `mean(t_q) / π` (errors of opposite sign on
+//! the patches a point sees cancel in its gather, as they do in the true error), and its
+//! noise `ν_q`, independent between patches, as the variance `Σ ν_q² / (N π)²`.
 
 use glam::Vec3;
 
@@ -29,9 +31,9 @@ const STREAM_KEY: u64 = u64::MAX;
 pub(crate) struct IndirectLight<'a> {
     /// Per patch of the scene traced: its reflected radiosity `B − E`.
     reflected: &'a [[f64; 3]],
-    /// Per patch: the error bar of `reflected` (empty: no bar), its systematic part (shared
-    /// by neighbours) and its sampling part (independent between patches).
-    bar: &'a [[f64; 3]],
+    /// Per patch: the error of `reflected` (empty: no bar), its expected part, signed
+    /// (smooth, shared by neighbours), and its sampling part (independent between patches).
+    trend: &'a [[f64; 3]],
     noise: &'a [[f64; 3]],
     rays: u32,
     seed: u64,
@@ -45,24 +47,25 @@ pub(crate) struct Bounce {
     pub value: [f64; 3],
     /// The sampling variance of `value`.
     pub variance: [f64; 3],
-    /// `(mean(σ_q) + √(Σ ν_q²) / N) / π`: the solution's error seen through the bounce, its
-    /// systematic parts `σ_q` added linearly, its independent parts `ν_q` in quadrature.
-    pub systematic: [f64; 3],
+    /// `mean(t_q) / π`: the solution's expected error seen through the bounce, signed.
+    pub trend: [f64; 3],
+    /// `Σ ν_q² / (N π)²`: the variance the solution's noise brings through the bounce.
+    pub solution_variance: [f64; 3],
 }
 
 impl<'a> IndirectLight<'a> {
-    /// The bounce of `reflected` (per patch, `B − E`) with bars `(systematic, noise)` (per
+    /// The bounce of `reflected` (per patch, `B − E`) with errors `(trend, noise)` (per
     /// patch, or empty), `rays` gather rays per point (clamped to
     /// `MIN_BOUNCE_RAYS..=MAX_BOUNCE_RAYS`).
     pub fn new(
         reflected: &'a [[f64; 3]],
-        (bar, noise): (&'a [[f64; 3]], &'a [[f64; 3]]),
+        (trend, noise): (&'a [[f64; 3]], &'a [[f64; 3]]),
         rays: u32,
         seed: u64,
     ) -> IndirectLight<'a> {
         IndirectLight {
             reflected,
-            bar,
+            trend,
             noise,
             rays: rays
                 .clamp(MIN_BOUNCE_RAYS, MAX_BOUNCE_RAYS)
@@ -91,7 +94,7 @@ impl<'a> IndirectLight<'a> {
                 continue;
             };
             let r = self.reflected.get(q).copied().unwrap_or_default();
-            let s = self.bar.get(q).copied().unwrap_or_default();
+            let s = self.trend.get(q).copied().unwrap_or_default();
             let v = self.noise.get(q).copied().unwrap_or_default();
             for c in 0..3 {
                 sum[c] += r[c];
@@ -108,7 +111,8 @@ impl<'a> IndirectLight<'a> {
             let var = ((sum2[c] / m - mean * mean) * m / (m - 1.0)).max(0.0);
             out.value[c] = mean / pi;
             out.variance[c] = var / m / (pi * pi);
-            out.systematic[c] = (sys[c] + independent[c].sqrt()) / m / pi;
+            out.trend[c] = sys[c] / m / pi;
+            out.solution_variance[c] = independent[c] / (m * m * pi * pi);
         }
         out
     }

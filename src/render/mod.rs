@@ -245,23 +245,34 @@ impl Context<'_> {
         let mut scratch = Scratch::default();
         for x in 0..self.width {
             acc.iter_mut().for_each(|a| *a = [0.0; 3]);
-            let mut variance = [0.0f64; 3];
+            let mut errors = Errors::default();
             let index = u64::from(y) * u64::from(self.width) + u64::from(x);
             let seed = pixel_seed(self.seed, index);
+            let mut spread = Spread::default();
             for s in 0..self.spp {
                 let u = sobol_burley::sample(s, 0, seed);
                 let v = sobol_burley::sample(s, 1, seed);
                 let at = (x as f32 + u, y as f32 + v);
-                self.sample(at, (index, s), &mut scratch, &mut acc, &mut variance);
+                let before = acc[0];
+                self.sample(at, (index, s), &mut scratch, &mut acc, &mut errors);
+                spread.add([0, 1, 2].map(|c| acc[0][c] - before[c]));
             }
+            if let Some(seen) = spread.variance_of_sum() {
+                // Over two or more camera samples, the pixel's sampling error is measured
+                // from their spread, which also holds what the model below does not: the
+                // radiance varying over the pixel's footprint (an edge, a lamp's rim).
+                errors.sampling = seen;
+            }
+            let variance = errors.sampling;
             let inv = 1.0 / f64::from(self.spp);
             if let Some(l) = self.stderr_layer {
                 // The mean of spp independent estimates: variances add, over spp²; the
-                // layer's own bar (and the bounce's systematic part) is the same error in
-                // every sample, so it is averaged.
+                // layer's own bar and the bounce's signed trend are the same error in every
+                // sample, so they are averaged, and the solution's noise seen through all
+                // the samples' bounce rays adds in quadrature, as independent leaves do.
                 for ch in 0..3 {
-                    let mean = acc[l][ch] * inv;
-                    acc[l][ch] = (mean * mean + variance[ch] * inv * inv).sqrt() / inv;
+                    let shared = (acc[l][ch] * inv).abs() + errors.solution[ch].sqrt() * inv;
+                    acc[l][ch] = (shared * shared + variance[ch] * inv * inv).sqrt() / inv;
                 }
             }
             if let Some(l) = self.noise_layer {
@@ -278,15 +289,15 @@ impl Context<'_> {
     }
 
     /// Adds the radiance seen along the ray through image position `(x, y)` to `acc`, and
-    /// the variance of its sampled direct light to `variance`; `(pixel, sample)` key the
-    /// direct light's random streams.
+    /// the variances of its gather to `errors`; `(pixel, sample)` key the gather's random
+    /// streams.
     fn sample(
         &self,
         (x, y): (f32, f32),
         (pixel, sample): (u64, u32),
         scratch: &mut Scratch,
         acc: &mut [[f64; 3]],
-        variance: &mut [f64; 3],
+        errors: &mut Errors,
     ) {
         let (origin, dir) = self.basis.ray(x, y);
         if !dir.is_finite() {
@@ -308,14 +319,14 @@ impl Context<'_> {
             self.shader
                 .add(hit.patch as usize, patch, point, scratch, acc);
             if self.direct.is_some() && patch.reflectance.iter().any(|&r| r > 0.0) {
-                self.gather(hit.patch, patch, point, (pixel, sample), acc, variance);
+                self.gather(hit.patch, patch, point, (pixel, sample), acc, errors);
             }
         }
     }
 
     /// Adds the final gather at `point` on `patch` (id `id`) to layer 0, its sampling
-    /// variance to `variance` and the solution's error seen through the bounce to the
-    /// stderr layer.
+    /// variance and the solution's noise seen through the bounce to `errors`, and the
+    /// solution's signed trend seen through the bounce to the stderr layer.
     fn gather(
         &self,
         id: u32,
@@ -323,7 +334,7 @@ impl Context<'_> {
         point: Vec3,
         (pixel, sample): (u64, u32),
         acc: &mut [[f64; 3]],
-        variance: &mut [f64; 3],
+        errors: &mut Errors,
     ) {
         let Some(light) = self.direct else {
             return;
@@ -346,18 +357,19 @@ impl Context<'_> {
                 (pixel, u64::from(sample)),
             )
         });
-        for ch in 0..3 {
-            let rho = f64::from(patch.reflectance[ch]);
+        for (ch, &r) in patch.reflectance.iter().enumerate() {
+            let rho = f64::from(r);
             let (mut value, mut var) = (h.value[ch], h.variance[ch]);
             if let Some(b) = &bounce {
                 value += b.value[ch];
                 var += b.variance[ch];
                 if let Some(l) = self.stderr_layer {
-                    acc[l][ch] += rho * b.systematic[ch];
+                    acc[l][ch] += rho * b.trend[ch];
                 }
+                errors.solution[ch] += rho * rho * b.solution_variance[ch];
             }
             acc[0][ch] += rho * value;
-            variance[ch] += rho * rho * var;
+            errors.sampling[ch] += rho * rho * var;
         }
     }
 
@@ -369,6 +381,45 @@ impl Context<'_> {
         self.tracer
             .first_hit(self.scene, origin, dir)
             .map_or(u32::MAX, |h| h.patch)
+    }
+}
+
+/// What one pixel's gather accumulates of its error, per channel.
+#[derive(Default)]
+struct Errors {
+    /// The variance of the sum of the samples' gathers (their sampling).
+    sampling: [f64; 3],
+    /// The variance the solution's noise brings through every sample's bounce.
+    solution: [f64; 3],
+}
+
+/// The spread of one pixel's camera samples of layer 0.
+#[derive(Default)]
+struct Spread {
+    n: u32,
+    sum: [f64; 3],
+    sum2: [f64; 3],
+}
+
+impl Spread {
+    fn add(&mut self, v: [f64; 3]) {
+        self.n += 1;
+        for (c, x) in v.iter().enumerate() {
+            self.sum[c] += x;
+            self.sum2[c] += x * x;
+        }
+    }
+
+    /// The variance of the samples' sum, `n s²` (`s²` their sample variance), when there
+    /// are at least two.
+    fn variance_of_sum(&self) -> Option<[f64; 3]> {
+        let n = f64::from(self.n);
+        (self.n >= 2).then(|| {
+            [0, 1, 2].map(|c| {
+                let mean = self.sum[c] / n;
+                (n * (self.sum2[c] / n - mean * mean) * n / (n - 1.0)).max(0.0)
+            })
+        })
     }
 }
 
