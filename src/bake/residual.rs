@@ -94,6 +94,17 @@ impl LeafCheck {
             .collect()
     }
 
+    /// Per leaf, [`LeafCheck::systematic`] with the sign of `d`: the part of the error that
+    /// is expected to remain, signed, without the correction's noise (which the noise part
+    /// counts).
+    fn trend(&self, c: f64) -> Vec<[f64; 3]> {
+        self.systematic(c)
+            .iter()
+            .zip(&self.correction)
+            .map(|(s, d)| [0, 1, 2].map(|k| s[k].copysign(d[k])))
+            .collect()
+    }
+
     /// `Σ A · max(d² − σ_d², 0)` over leaves of area `area` and channels: the squared size
     /// of the correction without its noise.
     fn signal(&self, area: &[f64]) -> f64 {
@@ -118,9 +129,9 @@ pub struct Corrected {
     pub systematic: Vec<[f64; 3]>,
     /// Per leaf: the sampling part (independent between leaves).
     pub noise: Vec<[f64; 3]>,
-    /// Per leaf, signed: the error `b` is still expected to have, `c d` (the last
-    /// correction scaled by the contraction). Its noise is `noise`; what a gather averages
-    /// over many leaves keeps its sign, so that errors of opposite sign cancel there.
+    /// Per leaf, signed: the error `b` is still expected to have, `systematic` with the sign
+    /// of the last correction `d`. Its noise is `noise`; what a gather averages over many
+    /// leaves keeps its sign, so that errors of opposite sign cancel there.
     pub trend: Vec<[f64; 3]>,
     /// Passes run (one, only measuring, when none is applied).
     pub passes: usize,
@@ -188,11 +199,7 @@ pub fn correct_leaves(
     Corrected {
         b: leaf_b,
         systematic: check.systematic(contraction),
-        trend: check
-            .correction
-            .iter()
-            .map(|d| d.map(|v| contraction * v))
-            .collect(),
+        trend: check.trend(contraction),
         noise: check.noise.clone(),
         passes: settings.passes.max(1),
         contraction,

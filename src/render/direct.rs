@@ -15,14 +15,16 @@
 //! (zero outside the penumbra).
 //!
 //! A point facing more than [`MAX_EMITTERS_PER_POINT`] emitters gets that many of them,
-//! drawn by their unoccluded contribution `L_e F_{x→e}` (`DirectLight::drawn`), so that the
-//! cost per point does not grow with an emitter's face count.
+//! drawn by a cheap stand-in for their unoccluded contribution `L_e F_{x→e}` through a tree
+//! over the emitters (`super::emitters`), so that the cost per point does not grow with an
+//! emitter's face count.
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 
+use super::emitters::{EmitterTree, Face};
 use crate::geometry::point_to_patch;
 use crate::raytrace::Tracer;
-use crate::sampling::{sobol2, stream_seed, PolygonSampler, MAX_STREAM_SAMPLES};
+use crate::sampling::{sobol2, stream_seed, MAX_STREAM_SAMPLES};
 use crate::scene::Scene;
 
 /// Above this many emitters facing a shading point, the gather draws this many of them by
@@ -34,52 +36,18 @@ pub const MAX_EMITTERS_PER_POINT: usize = 8;
 /// The stream key of the draw among emitters (far above any emitter index).
 const DRAW_KEY: u64 = 1 << 40;
 
+/// Stratified draws in each of the two replicates of a draw among emitters (together
+/// [`MAX_EMITTERS_PER_POINT`]).
+const REPLICATE: u32 = MAX_EMITTERS_PER_POINT as u32 / 2;
+
 /// Fewest and most shadow rays per emitter and camera sample.
 pub const MIN_GATHER_RAYS: u32 = 2;
 pub const MAX_GATHER_RAYS: u32 = 1024;
 
-/// One emitting face.
-struct Face {
-    id: u32,
-    /// Emitted radiance `L_e` per channel.
-    radiance: [f64; 3],
-    corners: Vec<DVec3>,
-    normal: DVec3,
-    /// `L_e` summed over channels, for the draw's weight.
-    luminance: f64,
-    area: f64,
-    centroid: DVec3,
-    sampler: PolygonSampler,
-}
-
-impl Face {
-    /// True if `x` (normal `n`) may see this face's front: `x` in front of its plane and a
-    /// corner above `x`'s tangent plane (else `F_{x→e} = 0`).
-    fn may_light(&self, x: DVec3, n: DVec3) -> bool {
-        (x - self.corners[0]).dot(self.normal) > 0.0
-            && self.corners.iter().any(|c| (*c - x).dot(n) > 0.0)
-    }
-
-    /// A cheap stand-in for `L_e F_{x→e}` summed over channels, the face seen as a point at
-    /// its centroid, softened near (`+ A`) and at grazing angles (`+ 0.05`) so that it is
-    /// positive wherever the face may light `x`: the draw's weight.
-    fn weight(&self, x: DVec3, n: DVec3) -> f64 {
-        let d = self.centroid - x;
-        let r2 = d.length_squared();
-        let r = r2.sqrt();
-        if r == 0.0 || !r.is_finite() {
-            return self.area;
-        }
-        let cos_x = n.dot(d) / r;
-        let cos_e = -self.normal.dot(d) / r;
-        self.luminance * self.area * (cos_x.max(0.0) + 0.05) * (cos_e.max(0.0) + 0.05)
-            / (std::f64::consts::PI * r2 + self.area)
-    }
-}
-
 /// The emitters of a scene, ready to light any point.
 pub(crate) struct DirectLight {
     faces: Vec<Face>,
+    tree: EmitterTree,
     rays: u32,
     seed: u64,
     /// When the lights are the faces of another scene than the one rendered (the input
@@ -101,23 +69,16 @@ impl DirectLight {
     /// The emitting patches of `scene` (nonzero emission and area), sampled with `rays`
     /// shadow rays each (clamped to `MIN_GATHER_RAYS..=MAX_GATHER_RAYS`).
     pub fn new(scene: &Scene, rays: u32, seed: u64) -> DirectLight {
-        let faces = scene
+        let faces: Vec<Face> = scene
             .patches
             .iter()
             .filter(|p| p.is_emitter() && p.area > 0.0)
-            .map(|p| Face {
-                id: p.id,
-                radiance: p.emission.map(f64::from),
-                corners: p.vertices.iter().map(|v| v.as_dvec3()).collect(),
-                normal: p.normal.as_dvec3(),
-                luminance: p.emission.iter().map(|&l| f64::from(l)).sum(),
-                area: p.area,
-                centroid: p.centroid.as_dvec3(),
-                sampler: PolygonSampler::new(&p.vertices),
-            })
+            .map(Face::new)
             .collect();
+        let tree = EmitterTree::new(&faces);
         DirectLight {
             faces,
+            tree,
             rays: rays
                 .clamp(MIN_GATHER_RAYS, MAX_GATHER_RAYS)
                 .min(MAX_STREAM_SAMPLES),
@@ -154,10 +115,10 @@ impl DirectLight {
             Some(o) => o.get(patch as usize).copied().unwrap_or(u32::MAX),
             None => patch,
         };
-        // Every emitter that may light x.
-        let facing: Vec<usize> = (0..self.faces.len())
-            .filter(|&k| self.faces[k].id != own && self.faces[k].may_light(xd, nd))
-            .collect();
+        // Every emitter that may light x, if there are few.
+        let facing = self
+            .tree
+            .facing(&self.faces, xd, nd, own, MAX_EMITTERS_PER_POINT);
         let visible = |k: usize, key: u64| {
             let seed = stream_seed(self.seed, pixel, u64::from(sample), key);
             self.visible_fraction(scene, tracer, &self.faces[k], x, n, seed)
@@ -169,7 +130,7 @@ impl DirectLight {
             (f > 0.0 && f.is_finite()).then(|| face.radiance.map(|l| l * f))
         };
         let mut out = Irradiance::default();
-        if facing.len() <= MAX_EMITTERS_PER_POINT {
+        if let Some(facing) = facing {
             for &k in &facing {
                 let Some(w) = contribution(k) else {
                     continue;
@@ -182,69 +143,52 @@ impl DirectLight {
             }
             return out;
         }
-        let weights: Vec<f64> = facing
-            .iter()
-            .map(|&k| self.faces[k].weight(xd, nd))
-            .collect();
-        self.drawn(&facing, &weights, (pixel, sample), |k, key| {
-            contribution(k).map(|w| (w, visible(k, key).0))
-        })
+        self.drawn(
+            |u| self.tree.draw(&self.faces, xd, nd, own, u),
+            (pixel, sample),
+            |k, key| contribution(k).map(|w| (w, visible(k, key).0)),
+        )
     }
 
-    /// [`DirectLight::at`] among more than [`MAX_EMITTERS_PER_POINT`] emitters `facing`
-    /// (indices into the faces) of draw weights `weights`: that many are drawn, stratified,
-    /// with probability `p_e` proportional to the weight, each estimated as
-    /// `L_e F_{x→e} v(x, e) / p_e` (`light(k, key)` gives `L_e F_{x→e}` and `v`), and the
-    /// estimates averaged. Unbiased (up to the visible fraction's own ratio bias): every
-    /// emitter that may light the point has a positive weight.
+    /// [`DirectLight::at`] among more than [`MAX_EMITTERS_PER_POINT`] emitters: that many
+    /// are drawn (`pick(u)` gives the face drawn from `u ∈ [0, 1)` and its probability
+    /// `p_e`), each estimated as `L_e F_{x→e} v(x, e) / p_e` (`light(k, key)` gives
+    /// `L_e F_{x→e}` and `v`), and the estimates averaged. Unbiased (up to the visible
+    /// fraction's own ratio bias): every emitter that may light the point can be drawn.
+    ///
+    /// The draws are two independently scrambled replicates of [`REPLICATE`] stratified
+    /// points each, so that their two means `a`, `b` give an unbiased variance of the
+    /// estimate, `(a − b)² / 4`, without taking the strata's gain for noise or their
+    /// trend for spread.
     fn drawn(
         &self,
-        facing: &[usize],
-        weights: &[f64],
+        pick: impl Fn(f64) -> Option<(usize, f64)>,
         (pixel, sample): (u64, u32),
         light: impl Fn(usize, u64) -> Option<([f64; 3], f64)>,
     ) -> Irradiance {
-        let mut cdf = Vec::with_capacity(weights.len());
-        let mut total = 0.0f64;
-        for w in weights {
-            total += w;
-            cdf.push(total);
+        let mut means = [[0.0f64; 3]; 2];
+        for (r, mean) in means.iter_mut().enumerate() {
+            let seed = stream_seed(self.seed, pixel, u64::from(sample), DRAW_KEY - 1 - r as u64);
+            for i in 0..REPLICATE {
+                let j = r as u64 * u64::from(REPLICATE) + u64::from(i);
+                let u = sobol2(i, 0, seed)[0];
+                let e = pick(f64::from(u))
+                    .filter(|(_, p)| *p > 0.0)
+                    .and_then(|(k, p)| {
+                        let key = DRAW_KEY + 1 + j * self.faces.len() as u64 + k as u64;
+                        light(k, key).map(|(w, v)| w.map(|c| c * v / p))
+                    })
+                    .unwrap_or([0.0; 3]);
+                for c in 0..3 {
+                    mean[c] += e[c] / f64::from(REPLICATE);
+                }
+            }
         }
-        let mut out = Irradiance::default();
-        if total <= 0.0 || !total.is_finite() {
-            return out;
+        let [a, b] = means;
+        Irradiance {
+            value: [0, 1, 2].map(|c| 0.5 * (a[c] + b[c])),
+            variance: [0, 1, 2].map(|c| 0.25 * (a[c] - b[c]) * (a[c] - b[c])),
         }
-        let draws = MAX_EMITTERS_PER_POINT;
-        let seed = stream_seed(self.seed, pixel, u64::from(sample), DRAW_KEY);
-        // (the draw's point in [0, 1), its estimate): one point in each 1/draws stratum.
-        let mut estimates = Vec::with_capacity(draws);
-        for j in 0..draws as u32 {
-            let u = sobol2(j, 0, seed)[0];
-            let at = f64::from(u) * total;
-            let pick = cdf.partition_point(|&c| c <= at).min(facing.len() - 1);
-            let k = facing[pick];
-            let p = weights[pick] / total;
-            let key = DRAW_KEY + 1 + u64::from(j) * self.faces.len() as u64 + k as u64;
-            let e = match light(k, key) {
-                Some((w, v)) => w.map(|c| c * v / p),
-                None => [0.0; 3],
-            };
-            estimates.push((u, e));
-        }
-        // The stratified draw's variance from neighbouring strata, paired in the order of
-        // their points: (1/m²) Σ (e_2l − e_2l+1)², which holds the choice of emitter and each
-        // one's visibility and does not count the spread the strata remove.
-        estimates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let m = draws as f64;
-        for ch in 0..3 {
-            out.value[ch] = estimates.iter().map(|e| e.1[ch]).sum::<f64>() / m;
-            let pairs: f64 = estimates
-                .chunks_exact(2)
-                .map(|p| (p[0].1[ch] - p[1].1[ch]) * (p[0].1[ch] - p[1].1[ch]))
-                .sum();
-            out.variance[ch] = pairs / (m * m);
-        }
-        out
     }
 
     /// The kernel-weighted visible fraction of `face` from `x` and its variance.
@@ -303,6 +247,7 @@ impl DirectLight {
 mod tests {
     use super::*;
     use crate::scene::Patch;
+    use glam::DVec3;
 
     /// `[x0, x1] × [z0, z1]` at height `y`, facing down if `down`.
     fn square(id: u32, x: [f32; 2], z: [f32; 2], y: f32, down: bool, le: f32) -> Patch {
@@ -350,9 +295,10 @@ mod tests {
     }
 
     /// Over 256 pixels' draws at the origin: the mean against `exact` within 4 bars of the
-    /// draws' own spread, and the reported variance against that spread. A 256-sample
-    /// variance is within ±20 % at 2.5σ; pairing neighbouring strata overstates a step
-    /// across a stratum, so up to 3× (measured below) is allowed, not less than 0.8×.
+    /// draws' own spread, and the reported variance against that spread. The reported
+    /// variance is unbiased, the mean of 256 one-degree-of-freedom estimates (relative
+    /// spread √2/16 ≈ 9 %), against a 256-sample variance (≈ 9 % too): their ratio is
+    /// within 0.7–1.4 at about 2.5σ.
     fn check_draws(blocker: bool, exact: f64) {
         let scene = scene(blocker);
         let tracer = Tracer::new(&scene).expect("embree");
@@ -374,7 +320,7 @@ mod tests {
         );
         let ratio = reported / spread;
         assert!(
-            (0.8..3.0).contains(&ratio),
+            (0.7..1.4).contains(&ratio),
             "reported {reported}, seen {spread}"
         );
     }

@@ -16,6 +16,7 @@
 
 pub mod camera;
 pub(crate) mod direct;
+mod emitters;
 pub(crate) mod indirect;
 pub(crate) mod shading;
 pub mod view;
