@@ -94,9 +94,15 @@ fn the_default_bake_of_the_cornell_box_agrees_with_the_path_tracer_in_every_wind
     // (measured 100 % and 2.4×; with each leaf's error bar added up over a pixel's bounce
     // rays as if fully correlated it was 4.9×).
     let within = number_in(&report, "blocks within 3 σ", ")");
-    assert!(within >= 95.0, "{within} % of blocks within 3 bars\n{report}");
+    assert!(
+        within >= 95.0,
+        "{within} % of blocks within 3 bars\n{report}"
+    );
     let bar = number_in(&report, "block error bar", "median");
     let over = number_in(&report, "block error bar", "(");
     eprintln!("median block bar {bar} %, {over}x the median error, {within} % within 3 bars");
-    assert!(over <= 3.0, "the bar overstates the error {over}x\n{report}");
+    assert!(
+        over <= 3.0,
+        "the bar overstates the error {over}x\n{report}"
+    );
 }
