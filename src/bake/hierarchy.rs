@@ -238,6 +238,7 @@ fn render_leaves(
             rays,
             config.render.seed,
         )
+        .with_trend_noise(corrected.map_or(0.0, |c| c.contraction))
     });
     let plan = render::GatherPlan {
         direct: &light,

@@ -94,15 +94,12 @@ impl LeafCheck {
             .collect()
     }
 
-    /// Per leaf, [`LeafCheck::systematic`] with the sign of `d`: the part of the error that
-    /// is expected to remain, signed, without the correction's noise (which the noise part
-    /// counts).
+    /// Per leaf, signed, `c d`: the error expected to remain after the last correction `d`.
+    /// Not stripped of its noise per leaf: an error shared by many leaves but below each
+    /// one's noise (links that carry a face's light a little short) survives the gather's
+    /// mean over many leaves, where the noise cancels.
     fn trend(&self, c: f64) -> Vec<[f64; 3]> {
-        self.systematic(c)
-            .iter()
-            .zip(&self.correction)
-            .map(|(s, d)| [0, 1, 2].map(|k| s[k].copysign(d[k])))
-            .collect()
+        self.correction.iter().map(|d| d.map(|v| c * v)).collect()
     }
 
     /// `Σ A · max(d² − σ_d², 0)` over leaves of area `area` and channels: the squared size
@@ -129,13 +126,17 @@ pub struct Corrected {
     pub systematic: Vec<[f64; 3]>,
     /// Per leaf: the sampling part (independent between leaves).
     pub noise: Vec<[f64; 3]>,
-    /// Per leaf, signed: the error `b` is still expected to have, `systematic` with the sign
-    /// of the last correction `d`. Its noise is `noise`; what a gather averages over many
-    /// leaves keeps its sign, so that errors of opposite sign cancel there.
+    /// Per leaf, signed: the error `b` is still expected to have, `c d` (the last correction
+    /// scaled by the contraction). What a gather averages over many leaves keeps its sign,
+    /// so that errors of opposite sign cancel there as the true errors do.
     pub trend: Vec<[f64; 3]>,
     /// Passes run (one, only measuring, when none is applied).
     pub passes: usize,
-    /// The measured contraction of the last correction (1 with fewer than two passes).
+    /// The measured contraction of the last correction (1 with fewer than two passes): the
+    /// error left is taken as `c` times that correction (so `trend`'s noise is `c` times
+    /// `noise`). The geometric tail `c / (1 − c)` of every correction still to come was
+    /// tried: it made the Cornell box's median 32×32 bar 3.4× its median error (2.4× with
+    /// `c`), and it has no value where `c` is measured near 1.
     pub contraction: f64,
     pub seconds: f64,
 }

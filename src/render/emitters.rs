@@ -137,18 +137,17 @@ impl EmitterTree {
         EmitterTree { nodes, order }
     }
 
-    /// False if no face under `node` may light `x` (normal `n`).
+    /// False if no face under `node` may light `x` (normal `n`): its box's highest corner
+    /// over `x`'s tangent plane, `(centre − x)·n + Σ half_i |n_i|`, not above it (with a
+    /// rounding margin, so that the test stays conservative), or `x` behind every face's
+    /// plane.
     fn may_light(&self, node: usize, x: DVec3, n: DVec3) -> bool {
         let nd = &self.nodes[node];
-        let above = (0..8).any(|k| {
-            let c = DVec3::new(
-                if k & 1 == 0 { nd.lo.x } else { nd.hi.x },
-                if k & 2 == 0 { nd.lo.y } else { nd.hi.y },
-                if k & 4 == 0 { nd.lo.z } else { nd.hi.z },
-            );
-            (c - x).dot(n) > 0.0
-        });
-        above && nd.plane.is_none_or(|(ne, least)| x.dot(ne) > least)
+        let (centre, half) = ((nd.lo + nd.hi) * 0.5, (nd.hi - nd.lo) * 0.5);
+        let offset = centre - x;
+        let highest = offset.dot(n) + half.dot(n.abs());
+        let margin = 1e-12 * (offset.abs().element_sum() + half.element_sum());
+        highest > -margin && nd.plane.is_none_or(|(ne, least)| x.dot(ne) > least)
     }
 
     /// The draw weight of inner node `node` at `x` (0 where none of its faces may light
@@ -244,19 +243,25 @@ impl EmitterTree {
         }
         let nd = &self.nodes[node];
         let members = &self.order[nd.start..nd.end];
-        let weight = |k: usize| match faces[k].id != own && faces[k].may_light(x, n) {
-            true => faces[k].weight(x, n),
-            false => 0.0,
-        };
-        let total: f64 = members.iter().map(|&k| weight(k)).sum();
+        debug_assert!(
+            members.len() <= CLUSTER,
+            "a node of one face or at most CLUSTER"
+        );
+        let mut weights = [0.0f64; CLUSTER];
+        let mut total = 0.0;
+        for (w, &k) in weights.iter_mut().zip(members) {
+            if faces[k].id != own && faces[k].may_light(x, n) {
+                *w = faces[k].weight(x, n);
+                total += *w;
+            }
+        }
         if total <= 0.0 || !total.is_finite() {
             return None;
         }
         let at = u * total;
         let mut below = 0.0;
         let mut last = None;
-        for &k in members {
-            let w = weight(k);
+        for (&w, &k) in weights.iter().zip(members) {
             if w <= 0.0 {
                 continue;
             }

@@ -35,6 +35,8 @@ pub(crate) struct IndirectLight<'a> {
     /// (smooth, shared by neighbours), and its sampling part (independent between patches).
     trend: &'a [[f64; 3]],
     noise: &'a [[f64; 3]],
+    /// The noise of `trend` as a multiple of `noise` (0: the trend is noiseless).
+    trend_noise: f64,
     rays: u32,
     seed: u64,
 }
@@ -51,6 +53,9 @@ pub(crate) struct Bounce {
     pub trend: [f64; 3],
     /// `Σ ν_q² / (N π)²`: the variance the solution's noise brings through the bounce.
     pub solution_variance: [f64; 3],
+    /// The variance of `trend` from its own noise: `solution_variance` times the square of
+    /// the trend's noise multiple.
+    pub trend_variance: [f64; 3],
 }
 
 impl<'a> IndirectLight<'a> {
@@ -67,10 +72,20 @@ impl<'a> IndirectLight<'a> {
             reflected,
             trend,
             noise,
+            trend_noise: 0.0,
             rays: rays
                 .clamp(MIN_BOUNCE_RAYS, MAX_BOUNCE_RAYS)
                 .min(MAX_STREAM_SAMPLES),
             seed,
+        }
+    }
+
+    /// The same bounce, its trend's noise being `k` times `noise` (a trend `c d` made from
+    /// a correction `d` whose noise is `noise`).
+    pub fn with_trend_noise(self, k: f64) -> IndirectLight<'a> {
+        IndirectLight {
+            trend_noise: k,
+            ..self
         }
     }
 
@@ -113,6 +128,7 @@ impl<'a> IndirectLight<'a> {
             out.variance[c] = var / m / (pi * pi);
             out.trend[c] = sys[c] / m / pi;
             out.solution_variance[c] = independent[c] / (m * m * pi * pi);
+            out.trend_variance[c] = self.trend_noise.powi(2) * out.solution_variance[c];
         }
         out
     }

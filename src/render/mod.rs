@@ -270,9 +270,14 @@ impl Context<'_> {
                 // The mean of spp independent estimates: variances add, over spp²; the
                 // layer's own bar and the bounce's signed trend are the same error in every
                 // sample, so they are averaged, and the solution's noise seen through all
-                // the samples' bounce rays adds in quadrature, as independent leaves do.
+                // the samples' bounce rays adds in quadrature, as independent leaves do. The
+                // trend's mean holds its own noise, whose variance is taken out of its
+                // square: what remains is the part the rays' leaves share.
                 for ch in 0..3 {
-                    let shared = (acc[l][ch] * inv).abs() + errors.solution[ch].sqrt() * inv;
+                    let trend = acc[l][ch] * inv;
+                    let held = errors.trend[ch] * inv * inv;
+                    let shared =
+                        (trend * trend - held).max(0.0).sqrt() + errors.solution[ch].sqrt() * inv;
                     acc[l][ch] = (shared * shared + variance[ch] * inv * inv).sqrt() / inv;
                 }
             }
@@ -368,6 +373,7 @@ impl Context<'_> {
                     acc[l][ch] += rho * b.trend[ch];
                 }
                 errors.solution[ch] += rho * rho * b.solution_variance[ch];
+                errors.trend[ch] += rho * rho * b.trend_variance[ch];
             }
             acc[0][ch] += rho * value;
             errors.sampling[ch] += rho * rho * var;
@@ -392,6 +398,8 @@ struct Errors {
     sampling: [f64; 3],
     /// The variance the solution's noise brings through every sample's bounce.
     solution: [f64; 3],
+    /// The variance of the solution's trend from its own noise, through every bounce.
+    trend: [f64; 3],
 }
 
 /// The spread of one pixel's camera samples of layer 0.
