@@ -15,6 +15,11 @@ const WINDOWS: &[&str] = &[
     "tall=42,56,64,100",
 ];
 
+/// An 8×8 pixel window across the lamp's rim: at 16 samples per pixel its coverage is known
+/// to several percent only (−9 % off here), which the bar must say: without the camera
+/// samples' spread in the bake's noise it was 5.7 bars off.
+const LAMP_RIM: &str = "lamp_rim=56,8,64,16";
+
 /// The first number after `after` (skipping words such as `median`) in the first line of
 /// `report` that holds `line`.
 fn number_in(report: &str, line: &str, after: &str) -> f64 {
@@ -68,14 +73,16 @@ fn the_default_bake_of_the_cornell_box_agrees_with_the_path_tracer_in_every_wind
     let o = run_cli(&args, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mut args = vec!["verify", baked.as_str(), "--reference", reference.as_str()];
-    for w in WINDOWS {
+    for w in WINDOWS.iter().chain([&LAMP_RIM]) {
         args.extend(["--window", w]);
     }
     let o = run_cli(&args, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report = String::from_utf8_lossy(&o.stdout);
-    let found = windows(&report);
-    assert_eq!(found.len(), WINDOWS.len(), "{report}");
+    let mut found = windows(&report);
+    assert_eq!(found.len(), WINDOWS.len() + 1, "{report}");
+    let (_, _, _, z) = found.pop().expect("the rim window");
+    assert!(z.abs() <= 3.0, "the lamp's rim: z {z}\n{report}");
     for (name, ratio, bar, z) in found {
         eprintln!("{name}: {ratio} ± {bar}, z {z}");
         // Within three of its own bars (the bake's and the reference's together), and within

@@ -112,12 +112,17 @@ struct Node {
 /// only the nodes above it stand in for their faces.
 const CLUSTER: usize = 32;
 
-/// How many levels below a node its weight looks: the sum of its descendants' point
-/// weights that many levels down (four grandchildren), so that a node large beside its
-/// distance is not weighed as one point. On the 10,079-face city (a sky of 2,401 faces),
+/// How many levels below a node large beside its distance its weight looks: the sum of its
+/// descendants' point weights that many levels down (four grandchildren), so that such a
+/// node is not weighed as one point. On the 10,079-face city (a sky of 2,401 faces),
 /// the default bake's residual passes contract by 1.00 per pass with the node itself as
 /// the point, 0.86 with the grandchildren, 0.79 with every face's own weight.
 const LOOKAHEAD: u32 = 2;
+
+/// A node is looked into ([`LOOKAHEAD`]) only when its box's diagonal is more than half its
+/// distance (squared: a quarter): beyond, its faces are as good as one point, and at 10⁶
+/// faces looking into every node made the draw most of the residual pass's time.
+const NEAR: f64 = 0.25;
 
 /// A bounding volume hierarchy over the emitting faces.
 pub(super) struct EmitterTree {
@@ -163,11 +168,14 @@ impl EmitterTree {
         if !self.may_light(node, x, n) {
             return 0.0;
         }
-        if let (Some((l, r)), true) = (nd.children, depth > 0) {
+        let size = (nd.hi - nd.lo).length_squared();
+        let offset = nd.centroid - x;
+        // Only a node large beside its distance is looked into: a small far one is a point.
+        let near = size > NEAR * offset.length_squared();
+        if let (Some((l, r)), true) = (nd.children, depth > 0 && near) {
             return self.weight_ahead(l, x, n, depth - 1) + self.weight_ahead(r, x, n, depth - 1);
         }
-        let size = (nd.hi - nd.lo).length_squared();
-        soft_weight(nd.power, nd.centroid - x, n, nd.plane.map(|p| p.0), size)
+        soft_weight(nd.power, offset, n, nd.plane.map(|p| p.0), size)
     }
 
     /// The faces (indices, ascending) other than `own` that may light `x` (normal `n`), or
