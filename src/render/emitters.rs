@@ -11,9 +11,9 @@
 //!   plane, or `x` behind the plane of every face when they share a normal. The test is
 //!   conservative: a face that may light `x` ([`Face::may_light`]) never sits in a pruned
 //!   node;
-//! - a draw weight: its grandchildren each seen as one face of their power at their
-//!   centroid, softened by their size, so that it is positive wherever a face under it may
-//!   light `x`.
+//! - a draw weight: the node seen as one face of its power at its centroid, softened by its
+//!   size, or, when the node is large beside its distance, the sum of its grandchildren's
+//!   such weights; positive wherever a face under it may light `x`.
 //!
 //! [`EmitterTree::facing`] lists the faces that may light `x` when there are at most a given
 //! number; [`EmitterTree::draw`] descends from the root choosing each child by its weight
@@ -116,7 +116,8 @@ const CLUSTER: usize = 32;
 /// descendants' point weights that many levels down (four grandchildren), so that such a
 /// node is not weighed as one point. On the 10,079-face city (a sky of 2,401 faces),
 /// the default bake's residual passes contract by 1.00 per pass with the node itself as
-/// the point, 0.86 with the grandchildren, 0.79 with every face's own weight.
+/// the point, 0.86 with every node's grandchildren, 0.88 with those of near nodes only
+/// ([`NEAR`]), 0.79 with every face's own weight.
 const LOOKAHEAD: u32 = 2;
 
 /// A node is looked into ([`LOOKAHEAD`]) only when its box's diagonal is more than half its

@@ -51,11 +51,9 @@ pub(crate) struct Bounce {
     pub variance: [f64; 3],
     /// `mean(t_q) / π`: the solution's expected error seen through the bounce, signed.
     pub trend: [f64; 3],
-    /// `Σ ν_q² / (N π)²`: the variance the solution's noise brings through the bounce.
+    /// `Σ ν_q² / (N π)²`: the variance the solution's noise brings through the bounce
+    /// (`trend` holds it too, times [`IndirectLight::trend_noise`] squared).
     pub solution_variance: [f64; 3],
-    /// The variance of `trend` from its own noise: `solution_variance` times the square of
-    /// the trend's noise multiple.
-    pub trend_variance: [f64; 3],
 }
 
 impl<'a> IndirectLight<'a> {
@@ -87,6 +85,12 @@ impl<'a> IndirectLight<'a> {
             trend_noise: k,
             ..self
         }
+    }
+
+    /// The noise of the trend as a multiple of the noise (0 unless set by
+    /// [`IndirectLight::with_trend_noise`]).
+    pub fn trend_noise(&self) -> f64 {
+        self.trend_noise
     }
 
     /// The bounce at `x` (front normal `n`) of `scene` (traced by `tracer`), for the stream
@@ -128,7 +132,6 @@ impl<'a> IndirectLight<'a> {
             out.variance[c] = var / m / (pi * pi);
             out.trend[c] = sys[c] / m / pi;
             out.solution_variance[c] = independent[c] / (m * m * pi * pi);
-            out.trend_variance[c] = self.trend_noise.powi(2) * out.solution_variance[c];
         }
         out
     }

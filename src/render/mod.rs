@@ -273,9 +273,10 @@ impl Context<'_> {
                 // the samples' bounce rays adds in quadrature, as independent leaves do. The
                 // trend's mean holds its own noise, whose variance is taken out of its
                 // square: what remains is the part the rays' leaves share.
+                let k = self.indirect.map_or(0.0, IndirectLight::trend_noise);
                 for ch in 0..3 {
                     let trend = acc[l][ch] * inv;
-                    let held = errors.trend[ch] * inv * inv;
+                    let held = k * k * errors.solution[ch] * inv * inv;
                     let shared =
                         (trend * trend - held).max(0.0).sqrt() + errors.solution[ch].sqrt() * inv;
                     acc[l][ch] = (shared * shared + variance[ch] * inv * inv).sqrt() / inv;
@@ -373,7 +374,6 @@ impl Context<'_> {
                     acc[l][ch] += rho * b.trend[ch];
                 }
                 errors.solution[ch] += rho * rho * b.solution_variance[ch];
-                errors.trend[ch] += rho * rho * b.trend_variance[ch];
             }
             acc[0][ch] += rho * value;
             errors.sampling[ch] += rho * rho * var;
@@ -398,8 +398,6 @@ struct Errors {
     sampling: [f64; 3],
     /// The variance the solution's noise brings through every sample's bounce.
     solution: [f64; 3],
-    /// The variance of the solution's trend from its own noise, through every bounce.
-    trend: [f64; 3],
 }
 
 /// The spread of one pixel's camera samples of layer 0.
